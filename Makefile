@@ -1,0 +1,35 @@
+# Two commands: `make demo` runs the main job on the embedded default, `make test` runs the
+# whole suite (ruff lint + format check, then pytest). Both create or update .venv themselves.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+DEMO_OUT ?= out/demo
+
+.PHONY: demo test lint venv clean bench
+
+$(STAMP): pyproject.toml constraints.txt
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[train,ray,video,dev]"
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/gatherzoo demo --out $(DEMO_OUT)
+
+lint: $(STAMP)
+	$(BIN)/ruff check src tests train
+	$(BIN)/ruff format --check src tests train
+
+test: lint
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/gatherzoo bench fmm
+	$(BIN)/gatherzoo bench env
+	$(BIN)/gatherzoo bench plan
+
+clean:
+	rm -rf $(VENV) out .pytest_cache

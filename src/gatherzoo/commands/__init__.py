@@ -1,0 +1,1 @@
+"""Command-line commands: each module has ``configure(parser)`` and ``run(args) -> int``."""

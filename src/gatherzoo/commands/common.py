@@ -1,0 +1,54 @@
+"""Arguments shared by commands: ``--scenario NAME|PATH`` and repeated ``--set FIELD=VALUE``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from gatherzoo.scenario import Scenario, load_scenario, parse_override
+
+
+def add_scenario_args(parser: argparse.ArgumentParser, default: str = "tiny") -> None:
+    parser.add_argument(
+        "--scenario", default=default, help=f"name in envs/ or a TOML path (default {default})"
+    )
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a scenario field (repeatable), e.g. --set n_agents=12 --set oc=120,80",
+    )
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    overrides = dict(parse_override(t) for t in args.overrides)
+    return load_scenario(args.scenario, **overrides)
+
+
+def parse_cell(text: str, what: str = "--oc") -> tuple[int, int]:
+    try:
+        r, c = (int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{what} {text!r}: expected ROW,COL integers") from None
+    return r, c
+
+
+def print_json(obj: Any) -> None:
+    json.dump(obj, sys.stdout, indent=2, sort_keys=False, default=_default)
+    sys.stdout.write("\n")
+
+
+def _default(o: Any) -> Any:
+    import numpy as np
+
+    if isinstance(o, np.integer):
+        return int(o)
+    if isinstance(o, np.floating):
+        return float(o)
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    return str(o)

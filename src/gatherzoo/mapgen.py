@@ -1,0 +1,154 @@
+"""Seeded procedural maps of the two kinds the paper's experiment uses (Sect. 7, Fig. 6).
+
+* :func:`rooms` -- "homogeneous rooms and obstacles" (in the spirit of scenario (a)): the
+  rectangle is cut by recursive division into rooms; every dividing wall gets one door; each
+  room may hold a few small box obstacles.
+* :func:`halls` -- "large open areas joined by narrow corridors" (in the spirit of scenario
+  (d)): large rectangular halls carved out of solid rock, joined along a minimum spanning tree
+  of their centres (plus one extra loop) by L-shaped corridors ``corridor`` cells wide; a few
+  pillars in each hall.
+
+Both return a :class:`~gatherzoo.maps.GridMap` whose free cells form one 4-connected region.
+Same arguments and seed, same map: all randomness comes from one ``numpy`` Generator.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse.csgraph import minimum_spanning_tree
+
+from gatherzoo.maps import GridMap
+
+__all__ = ["MapKind", "generate", "halls", "rooms"]
+
+MapKind = Literal["rooms", "halls"]
+
+
+def _check(rows: int, cols: int, lo: int) -> None:
+    if rows < lo or cols < lo:
+        raise ValueError(f"map size {rows}x{cols}: expected at least {lo}x{lo} cells")
+
+
+def _largest_region(free: np.ndarray) -> np.ndarray:
+    labels, n = ndimage.label(free)
+    if n <= 1:
+        return free
+    return labels == (np.argmax(np.bincount(labels.ravel())[1:]) + 1)
+
+
+def rooms(
+    rows: int,
+    cols: int,
+    seed: int = 0,
+    *,
+    min_room: int = 12,
+    wall: int = 1,
+    door: int = 3,
+    boxes_per_room: float = 1.5,
+    box: int = 3,
+) -> GridMap:
+    """Rooms by recursive division, one door per wall, and small box obstacles."""
+    _check(rows, cols, 2 * min_room // 2 + 3)
+    rng = np.random.default_rng(seed)
+    free = np.zeros((rows, cols), dtype=bool)
+    free[wall:-wall, wall:-wall] = True
+    leaves: list[tuple[int, int, int, int]] = []
+
+    def divide(r0: int, c0: int, r1: int, c1: int) -> None:
+        h, w = r1 - r0, c1 - c0
+        can_h = h >= 2 * min_room + wall
+        can_v = w >= 2 * min_room + wall
+        if not (can_h or can_v):
+            leaves.append((r0, c0, r1, c1))
+            return
+        horizontal = can_h and (not can_v or (h > w) or (h == w and rng.random() < 0.5))
+        if horizontal:
+            cut = int(rng.integers(r0 + min_room, r1 - min_room - wall + 1))
+            free[cut : cut + wall, c0:c1] = False
+            d = int(rng.integers(c0, max(c0 + 1, c1 - door + 1)))
+            free[cut : cut + wall, d : min(c1, d + door)] = True
+            divide(r0, c0, cut, c1)
+            divide(cut + wall, c0, r1, c1)
+        else:
+            cut = int(rng.integers(c0 + min_room, c1 - min_room - wall + 1))
+            free[r0:r1, cut : cut + wall] = False
+            d = int(rng.integers(r0, max(r0 + 1, r1 - door + 1)))
+            free[d : min(r1, d + door), cut : cut + wall] = True
+            divide(r0, c0, r1, cut)
+            divide(r0, cut + wall, r1, c1)
+
+    divide(wall, wall, rows - wall, cols - wall)
+    for r0, c0, r1, c1 in leaves:
+        for _ in range(int(rng.poisson(boxes_per_room))):
+            if r1 - r0 < box + 6 or c1 - c0 < box + 6:
+                break
+            br = int(rng.integers(r0 + 3, r1 - box - 2))
+            bc = int(rng.integers(c0 + 3, c1 - box - 2))
+            free[br : br + box, bc : bc + box] = False
+    return GridMap(_largest_region(free), name=f"rooms-{rows}x{cols}-s{seed}")
+
+
+def halls(
+    rows: int,
+    cols: int,
+    seed: int = 0,
+    *,
+    n_halls: int = 6,
+    corridor: int = 2,
+    pillars_per_hall: float = 2.0,
+) -> GridMap:
+    """Large open halls joined by narrow corridors along a spanning tree plus one loop."""
+    _check(rows, cols, 16)
+    rng = np.random.default_rng(seed)
+    free = np.zeros((rows, cols), dtype=bool)
+    # Halls on a jittered k x l layout so they rarely overlap.
+    k = max(1, round(np.sqrt(n_halls * rows / cols)))
+    grid_l = max(1, -(-n_halls // k))
+    cell_h, cell_w = rows // k, cols // grid_l
+    centres: list[tuple[int, int]] = []
+    for i in range(k):
+        for j in range(grid_l):
+            if len(centres) == n_halls:
+                break
+            h = int(rng.integers(max(4, cell_h // 2), max(5, cell_h - 3)))
+            w = int(rng.integers(max(4, cell_w // 2), max(5, cell_w - 3)))
+            r0 = i * cell_h + 1 + int(rng.integers(0, max(1, cell_h - h - 1)))
+            c0 = j * cell_w + 1 + int(rng.integers(0, max(1, cell_w - w - 1)))
+            r1, c1 = min(rows - 1, r0 + h), min(cols - 1, c0 + w)
+            free[r0:r1, c0:c1] = True
+            area = (r1 - r0) * (c1 - c0)
+            for _ in range(int(rng.poisson(pillars_per_hall * area / 400.0))):
+                pr = int(rng.integers(r0 + 2, max(r0 + 3, r1 - 3)))
+                pc = int(rng.integers(c0 + 2, max(c0 + 3, c1 - 3)))
+                free[pr : pr + 2, pc : pc + 2] = False
+            centres.append(((r0 + r1) // 2, (c0 + c1) // 2))
+    pts = np.array(centres, dtype=float)
+    dist = np.hypot(*(pts[:, None, :] - pts[None, :, :]).transpose(2, 0, 1))
+    tree = minimum_spanning_tree(dist).toarray() > 0
+    edges = [tuple(e) for e in np.argwhere(tree)]
+    if len(pts) > 2:  # one extra loop: the shortest non-tree edge
+        cand = np.where(tree | tree.T | np.eye(len(pts), dtype=bool), np.inf, dist)
+        edges.append(tuple(np.unravel_index(np.argmin(cand), cand.shape)))
+    for a, b in edges:
+        (ra, ca), (rb, cb) = centres[a], centres[b]
+        if rng.random() < 0.5:
+            free[min(ra, rb) : max(ra, rb) + corridor, ca : ca + corridor] = True
+            free[rb : rb + corridor, min(ca, cb) : max(ca, cb) + corridor] = True
+        else:
+            free[ra : ra + corridor, min(ca, cb) : max(ca, cb) + corridor] = True
+            free[min(ra, rb) : max(ra, rb) + corridor, cb : cb + corridor] = True
+    free[0, :] = free[-1, :] = False
+    free[:, 0] = free[:, -1] = False
+    return GridMap(_largest_region(free), name=f"halls-{rows}x{cols}-s{seed}")
+
+
+def generate(kind: MapKind, rows: int, cols: int, seed: int = 0, **kw: object) -> GridMap:
+    """Dispatch on ``kind`` (``"rooms"`` or ``"halls"``)."""
+    if kind == "rooms":
+        return rooms(rows, cols, seed, **kw)  # type: ignore[arg-type]
+    if kind == "halls":
+        return halls(rows, cols, seed, **kw)  # type: ignore[arg-type]
+    raise ValueError(f"map kind {kind!r}: expected 'rooms' or 'halls'")

@@ -1,0 +1,279 @@
+"""Scenarios: one frozen, keyword-only, validated mission config (paper Sect. 3.1 and 7).
+
+Defaults are the paper's experiment (Sect. 7): N = 20 agents, M = 100 goals, ``d_com`` = 10
+cells, 2 cells/s, 5 s of gathering per goal, 1 s of transmission per package, a 1000 s mission,
+``alpha = beta = 0.5``. Scenario files live in ``envs/NAME.toml`` with these field names as
+keys; :func:`load_scenario` reads one by name or path and applies keyword overrides. A bad
+value raises :class:`ScenarioError`, which names the field, the value and what is allowed.
+
+Fields that the paper does not fix, and our defaults:
+
+* ``dt`` -- seconds per env step; ``None`` means ``1 / speed`` (one orthogonal cell a step).
+* ``t_ref`` -- the reward's refresh-time normaliser; ``None`` means twice the largest travel
+  time from the OC over the mission space (see the env docstring).
+* ``obs_radius`` -- radius of the egocentric observation window; ``None`` means ``d_com``.
+* ``k_requests`` -- how many nearest open requests the observation lists.
+* ``downsample`` -- coarsening factor applied to the map on load (for large real maps); the OC
+  is given in coarse cells.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import sys
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gatherzoo.maps import GridMap, load_map, mission_space, resolve_map_path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["ENVS_DIR", "Scenario", "ScenarioError", "list_scenarios", "load_scenario"]
+
+#: Scenario files shipped with the project (top-level ``envs/``).
+ENVS_DIR = Path(__file__).resolve().parents[2] / "envs"
+
+
+class ScenarioError(ValueError):
+    """A scenario field with a bad value; the message names field, value and allowed range."""
+
+
+@functools.lru_cache(maxsize=32)
+def _load_grid(path: str, mtime: float, factor: int) -> GridMap:
+    return load_map(path).downsample(factor)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """A mission: map, OC, team, and the paper's timing and utility parameters."""
+
+    map: str
+    """Path to a map file, or the name of one in ``maps/`` (suffix optional)."""
+    oc: tuple[int, int]
+    """The operation centre's cell (row, col); must lie on a free cell."""
+    name: str = "custom"
+    """A label for reports."""
+    n_agents: int = 20
+    """N, the team size (workers plus collectors)."""
+    n_goals: int = 100
+    """M, the number of requests the OC keeps open."""
+    n_collectors: int | None = None
+    """N_c; None lets the planner decide (the env then uses 0 unless roles are given)."""
+    d_com: float = 10.0
+    """Communication range in cells (Euclidean, with line of sight)."""
+    speed: float = 2.0
+    """Robot speed in cells/s."""
+    t_gather: float = 5.0
+    """Seconds of staying on a goal to gather its data."""
+    t_tx: float = 1.0
+    """Seconds of unbroken contact to transmit one data package."""
+    t_mission: float = 1000.0
+    """Mission length in seconds."""
+    dt: float | None = None
+    """Seconds per env step; None means 1 / speed."""
+    alpha: float = 0.5
+    """Weight of the refresh time in eq. (5)."""
+    beta: float = 0.5
+    """Weight of the deliveries in eq. (5); alpha + beta = 1."""
+    seed: int = 0
+    """Default seed for reset and planning."""
+    t_ref: float | None = None
+    """Reward normaliser of the refresh time (s); None: twice the largest OC travel time."""
+    obs_radius: int | None = None
+    """Observation window radius in cells; None means ceil(d_com)."""
+    k_requests: int = 4
+    """Number of nearest open requests listed in each observation."""
+    downsample: int = 1
+    """Factor applied to the map on load."""
+    source: Path | None = field(default=None, compare=False)
+    """The TOML file this scenario came from, if any."""
+
+    def __post_init__(self) -> None:
+        def bad(name: str, allowed: str) -> ScenarioError:
+            return ScenarioError(
+                f"scenario field {name!r} = {getattr(self, name)!r}: expected {allowed}"
+            )
+
+        def integer(name: str, lo: int, hi: int | None = None) -> None:
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer):
+                raise bad(name, f"an integer >= {lo}" + (f" and <= {hi}" if hi else ""))
+            if v < lo or (hi is not None and v > hi):
+                raise bad(name, f"an integer in [{lo}, {hi if hi is not None else 'inf'}]")
+
+        def number(name: str, lo: float, strict: bool, hi: float = math.inf) -> None:
+            v = getattr(self, name)
+            ok = isinstance(v, int | float | np.number) and not isinstance(v, bool)
+            ok = ok and math.isfinite(v) and (v > lo if strict else v >= lo) and v <= hi
+            if not ok:
+                op = ">" if strict else ">="
+                raise bad(name, f"a finite number {op} {lo}" + (f" and <= {hi}" if hi < 9e99 else ""))
+
+        if not isinstance(self.map, str | Path) or str(self.map) == "":
+            raise bad("map", "a path to a map file or the name of a map in maps/")
+        object.__setattr__(self, "map", str(self.map))
+        try:
+            oc = tuple(int(x) for x in self.oc)  # type: ignore[union-attr]
+        except (TypeError, ValueError):
+            raise bad("oc", "a (row, col) pair of integers") from None
+        if len(oc) != 2:
+            raise bad("oc", "a (row, col) pair of integers")
+        object.__setattr__(self, "oc", oc)
+        integer("n_agents", 1)
+        integer("n_goals", 1)
+        if self.n_collectors is not None:
+            integer("n_collectors", 0, self.n_agents - 1)
+        number("d_com", 0.0, strict=True)
+        number("speed", 0.0, strict=True)
+        number("t_gather", 0.0, strict=False)
+        number("t_tx", 0.0, strict=False)
+        number("t_mission", 0.0, strict=True)
+        if self.dt is not None:
+            number("dt", 0.0, strict=True)
+        number("alpha", 0.0, strict=False, hi=1.0)
+        number("beta", 0.0, strict=False, hi=1.0)
+        if abs(self.alpha + self.beta - 1.0) > 1e-9:
+            raise ScenarioError(
+                f"scenario fields 'alpha' = {self.alpha!r} and 'beta' = {self.beta!r}: "
+                "expected alpha + beta = 1 (eq. 5)"
+            )
+        integer("seed", 0)
+        if self.t_ref is not None:
+            number("t_ref", 0.0, strict=True)
+        if self.obs_radius is not None:
+            integer("obs_radius", 1, 64)
+        integer("k_requests", 0, 64)
+        integer("downsample", 1, 64)
+        grid = self.grid  # loads the map: a missing file fails here, naming the field
+        r, c = oc
+        if not (0 <= r < grid.rows and 0 <= c < grid.cols):
+            raise bad("oc", f"a cell inside the {grid.rows}x{grid.cols} map {self.map!r}")
+        if not grid.free[r, c]:
+            raise bad("oc", f"a free cell of map {self.map!r} (this one is an obstacle)")
+        if int(self.mission[0].sum()) < 2:
+            raise bad("oc", "a cell whose 4-connected free region has at least 2 cells")
+
+    # ---------------------------------------------------------------- derived
+    @property
+    def map_path(self) -> Path:
+        base = self.source.parent if self.source is not None else None
+        try:
+            return resolve_map_path(self.map, base)
+        except FileNotFoundError as exc:
+            raise ScenarioError(f"scenario field 'map' = {self.map!r}: {exc}") from None
+
+    @property
+    def grid(self) -> GridMap:
+        """The (downsampled) map; cached across scenarios that share the file."""
+        p = self.map_path
+        return _load_grid(str(p), p.stat().st_mtime, self.downsample)
+
+    @property
+    def mission(self) -> tuple[np.ndarray, int]:
+        """``(mask, dropped)``: the free region 4-connected to the OC, and cells left out."""
+        return _mission(self.grid, self.oc)
+
+    @property
+    def step_seconds(self) -> float:
+        return float(self.dt) if self.dt is not None else 1.0 / float(self.speed)
+
+    @property
+    def window_radius(self) -> int:
+        return int(self.obs_radius) if self.obs_radius is not None else math.ceil(self.d_com)
+
+    def replace(self, **overrides: Any) -> Scenario:
+        """A copy with fields changed (validated again); unknown fields are rejected."""
+        _check_names(overrides)
+        return dataclasses.replace(self, **overrides)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "source"}
+        d["oc"] = list(self.oc)
+        return d
+
+
+@functools.lru_cache(maxsize=32)
+def _mission(grid: GridMap, oc: tuple[int, int]) -> tuple[np.ndarray, int]:
+    mask, dropped = mission_space(grid.free, oc)
+    mask.setflags(write=False)
+    return mask, dropped
+
+
+FIELD_NAMES = tuple(f.name for f in fields(Scenario) if f.name != "source")
+
+
+def _check_names(values: dict[str, Any]) -> None:
+    unknown = sorted(set(values) - set(FIELD_NAMES))
+    if unknown:
+        raise ScenarioError(
+            f"unknown scenario field(s) {unknown}; expected some of {list(FIELD_NAMES)}"
+        )
+
+
+def list_scenarios() -> list[str]:
+    """Names of the scenarios in ``envs/``."""
+    return sorted(p.stem for p in ENVS_DIR.glob("*.toml"))
+
+
+def load_scenario(name_or_path: str | Path | Scenario = "tiny", **overrides: Any) -> Scenario:
+    """A scenario by name (``envs/NAME.toml``) or TOML path, with fields overridden.
+
+    ``map`` paths in a TOML file are relative to that file, else names in ``maps/``.
+    """
+    if isinstance(name_or_path, Scenario):
+        return name_or_path.replace(**overrides) if overrides else name_or_path
+    p = Path(name_or_path)
+    if p.suffix != ".toml":
+        p = ENVS_DIR / f"{name_or_path}.toml"
+    if not p.is_file():
+        raise ScenarioError(
+            f"scenario {str(name_or_path)!r} not found: expected a .toml path or one of "
+            f"{list_scenarios()}"
+        )
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{p}: invalid TOML ({exc})") from exc
+    data.setdefault("name", p.stem)
+    _check_names(data)
+    _check_names(overrides)
+    data.update(overrides)
+    return Scenario(**data, source=p.resolve())
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Parse a command-line ``FIELD=VALUE`` (``oc=120,80``, ``n_collectors=none``)."""
+    if "=" not in text:
+        raise ScenarioError(f"--set {text!r}: expected FIELD=VALUE")
+    key, raw = (s.strip() for s in text.split("=", 1))
+    _check_names({key: None})
+    kind = {f.name: str(f.type) for f in fields(Scenario)}[key]
+    value: Any
+    if raw.lower() in ("none", "null") and "None" in kind:
+        value = None
+    elif key == "oc":
+        try:
+            value = tuple(int(v) for v in raw.split(","))
+        except ValueError:
+            raise ScenarioError(f"--set oc={raw!r}: expected ROW,COL integers") from None
+    elif kind.startswith("int"):
+        try:
+            value = int(raw)
+        except ValueError:
+            raise ScenarioError(f"--set {key}={raw!r}: expected an integer") from None
+    elif kind.startswith("float"):
+        try:
+            value = float(raw)
+        except ValueError:
+            raise ScenarioError(f"--set {key}={raw!r}: expected a number") from None
+    else:
+        value = raw
+    return key, value
