@@ -1,0 +1,1 @@
+"""The paper's planner (Sect. 4-6)."""
