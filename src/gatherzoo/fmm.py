@@ -1,21 +1,26 @@
 """The Fast Marching toolkit (paper Sect. 3.2, eq. 4: ``|grad D(x)| F = 1``), on scikit-fmm.
 
 Every planner step (segmentation, collector paths, worker routing) and the environment's
-travel-time features stand on these functions. Conventions:
+travel-time features stand on these functions. Conventions, and the choices the paper leaves
+open:
 
-* Grids are boolean ``free[row, col]`` arrays; cells are ``(row, col)`` integer pairs.
+* Grids are boolean ``free[row, col]`` arrays (a :class:`~gatherzoo.maps.GridMap` is accepted
+  too); cells are ``(row, col)`` integer pairs.
 * :func:`travel_time` returns the geodesic distance **from the source cell's centre**, in
   cells (``speed`` None) or seconds (``speed`` = F of eq. 4, a scalar or an array in cells/s).
-  scikit-fmm puts the zero contour half a cell from the source centre; we add that half cell
-  (``0.5 / F(source)``) back and set the source itself to 0. Obstacles and unreachable cells
-  are ``inf`` (scikit-fmm returns them masked with data 0, which would look like a source).
-  Second-order marching (``order=2``) throughout: on an empty grid its mean error against the
-  exact Euclidean distance is about +0.15 cells, against +1.0 for first order.
+  The level set handed to scikit-fmm is 0 on the source cells and +1 elsewhere, so its zero
+  contour is the source centres themselves: no half-cell offset to correct, the same for any
+  speed map, and distances along a grid axis are exact integers. Obstacles and unreachable
+  cells are ``inf`` (scikit-fmm returns them masked with data 0, which would look like a
+  source). Second-order marching (``order=2``) throughout: on an empty grid its error against
+  the exact Euclidean distance lies in [0, +0.33] cells (mean about +0.2; first order: +1.0).
 * The stencil is 4-neighbour: the front never passes between two obstacle cells that touch
   only at a corner, and a region joined to the rest only through such a corner is unreachable.
 * :func:`partition` labels every cell with the source whose front reaches it first, from one
-  multi-source pass plus steepest-descent parent pointers (pointer jumping), not one pass per
-  source. At exact ties the label is one of the tied sources.
+  multi-source pass plus steepest-descent parent pointers (each chain walked once), not one
+  pass per source: the segment frontiers are where the wavefronts collide (Sect. 3.2). Where two
+  sources are within the scheme's accuracy of each other (under about 0.6 cells apart in
+  single-source time) the label may differ from the argmin over single-source runs.
 * :func:`obstacle_distance` is the paper's obstacle field ``D_o`` (Fig. 2c). The shortest path
   from a free cell to its nearest obstacle is always a straight segment, so the geodesic FMM
   field equals the exact Euclidean distance transform; we compute it exactly with
@@ -23,20 +28,28 @@ travel-time features stand on these functions. Conventions:
   grid border counting as obstacle). :func:`speed_map` is ``F = D_o / max(D_o)`` (used by RAP).
 * :func:`descend` is discrete 8-neighbour steepest descent (largest drop per unit length) on a
   travel-time field: strictly decreasing, so it always ends, and on an FMM field it ends at a
-  source. Diagonal steps between two blocked corner cells are never taken. ``smooth=True``
-  applies line-of-sight string pulling.
+  source. A diagonal step between two blocked corner cells is never taken (one blocked corner
+  is allowed, as in :func:`line_of_sight`). ``smooth=True`` applies line-of-sight string
+  pulling.
 * :func:`line_of_sight` traverses every cell the segment between two cell centres touches
   (exact integer arithmetic, so a->b equals b->a). Passing exactly through a grid corner is
   blocked only when both cells beside the corner are obstacles.
+* A source outside the grid, on an obstacle, or walled in (none of its 4 neighbours free, so
+  the 4-neighbour front cannot leave it) raises ``ValueError`` naming the cell.
 * scikit-fmm holds the GIL: parallelise over processes, not threads.
 """
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numba
 import numpy as np
 import skfmm
 from scipy import ndimage
+
+if TYPE_CHECKING:
+    from gatherzoo.maps import GridMap
 
 __all__ = [
     "MOVES",
@@ -56,33 +69,42 @@ MOVES = np.array(
     [(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1)], dtype=np.int64
 )
 MOVE_LENGTHS = np.hypot(MOVES[:, 0], MOVES[:, 1])
+MOVES.setflags(write=False)
+MOVE_LENGTHS.setflags(write=False)
+
+_FOUR = ((-1, 0), (1, 0), (0, -1), (0, 1))
+
+
+def _as_free(free: np.ndarray | GridMap, what: str = "free") -> np.ndarray:
+    """The boolean mask of ``free`` (an array or anything with a ``.free`` array)."""
+    arr = np.asarray(getattr(free, "free", free))
+    if arr.ndim != 2 or arr.shape[0] < 1 or arr.shape[1] < 1:
+        raise ValueError(f"{what}: expected a non-empty 2-D boolean grid, got shape {arr.shape}")
+    return arr.astype(bool, copy=False)
 
 
 def _as_sources(free: np.ndarray, sources: object) -> np.ndarray:
-    src = np.asarray(sources, dtype=np.int64)
-    if src.ndim == 1:
-        src = src.reshape(1, -1)
-    if src.ndim != 2 or src.shape[1] != 2 or src.shape[0] == 0:
+    raw = np.asarray(sources)
+    if raw.size == 0 or raw.dtype.kind not in "iuf" or raw.ndim not in (1, 2):
         raise ValueError(f"sources: expected a (row, col) pair or an (n, 2) array, got {sources!r}")
+    src = raw.reshape(1, -1) if raw.ndim == 1 else raw
+    if src.shape[1] != 2:
+        raise ValueError(f"sources: expected a (row, col) pair or an (n, 2) array, got {sources!r}")
+    if raw.dtype.kind == "f" and not np.all(np.isfinite(src) & (src == np.round(src))):
+        raise ValueError(f"sources: cells must be integer (row, col) pairs, got {sources!r}")
+    src = src.astype(np.int64)
     rows, cols = free.shape
     for r, c in src:
+        cell = (int(r), int(c))
         if not (0 <= r < rows and 0 <= c < cols):
-            raise ValueError(f"source cell {(int(r), int(c))} is outside the {rows}x{cols} grid")
+            raise ValueError(f"source cell {cell} is outside the {rows}x{cols} grid")
         if not free[r, c]:
-            raise ValueError(f"source cell {(int(r), int(c))} is on an obstacle")
-    return src
-
-
-def _check_walled_in(free: np.ndarray, src: np.ndarray) -> None:
-    rows, cols = free.shape
-    for r, c in src:
+            raise ValueError(f"source cell {cell} is on an obstacle")
         if not any(
-            0 <= r + dr < rows and 0 <= c + dc < cols and free[r + dr, c + dc]
-            for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1))
+            0 <= r + dr < rows and 0 <= c + dc < cols and free[r + dr, c + dc] for dr, dc in _FOUR
         ):
-            raise ValueError(
-                f"source cell {(int(r), int(c))} is walled in: none of its 4 neighbours is free"
-            )
+            raise ValueError(f"source cell {cell} is walled in: none of its 4 neighbours is free")
+    return src
 
 
 def _speed_array(free: np.ndarray, speed: float | np.ndarray | None) -> np.ndarray | None:
@@ -90,19 +112,20 @@ def _speed_array(free: np.ndarray, speed: float | np.ndarray | None) -> np.ndarr
         return None
     if np.isscalar(speed):
         s = float(speed)  # type: ignore[arg-type]
-        if not s > 0:
-            raise ValueError(f"speed: expected a positive number, got {speed!r}")
+        if not (s > 0 and np.isfinite(s)):
+            raise ValueError(f"speed: expected a finite number > 0, got {speed!r}")
         return np.full(free.shape, s)
     arr = np.asarray(speed, dtype=np.float64)
     if arr.shape != free.shape:
         raise ValueError(f"speed: expected shape {free.shape}, got {arr.shape}")
-    if np.any(arr[free] <= 0) or not np.all(np.isfinite(arr[free])):
-        raise ValueError("speed: must be finite and > 0 on every free cell")
+    on_free = arr[free]
+    if not (np.all(np.isfinite(on_free)) and np.all(on_free > np.finfo(np.float64).eps)):
+        raise ValueError("speed: must be finite and > machine epsilon on every free cell")
     return arr
 
 
 def travel_time(
-    free: np.ndarray,
+    free: np.ndarray | GridMap,
     sources: object,
     speed: float | np.ndarray | None = None,
     *,
@@ -110,128 +133,173 @@ def travel_time(
 ) -> np.ndarray:
     """Geodesic distance (cells) or time (s, when ``speed`` is given) to the nearest source.
 
-    ``narrow`` > 0 stops the march at that distance (in the field's units); cells beyond it are
-    ``inf``. Raises ``ValueError`` naming the cell for a source outside the grid, on an
-    obstacle, or walled in.
+    Returns a float64 array of the grid's shape: 0 on the sources, ``inf`` on obstacles and
+    unreachable cells. ``narrow`` > 0 stops the march at that value (in the field's units);
+    cells beyond it are ``inf``. Raises ``ValueError`` naming the cell for a source outside the
+    grid, on an obstacle, or walled in.
     """
-    free = np.asarray(free, dtype=bool)
+    free = _as_free(free)
     src = _as_sources(free, sources)
     spd = _speed_array(free, speed)
+    narrow = float(narrow)
+    if not (narrow >= 0 and np.isfinite(narrow)):
+        raise ValueError(f"narrow: expected a finite number >= 0, got {narrow!r}")
     phi = np.ones(free.shape)
-    phi[src[:, 0], src[:, 1]] = -1.0
+    phi[src[:, 0], src[:, 1]] = 0.0
     masked = np.ma.MaskedArray(phi, mask=~free)
     try:
         if spd is None:
             out = skfmm.distance(masked, order=2, narrow=narrow)
         else:
             out = skfmm.travel_time(masked, spd, order=2, narrow=narrow)
-    except ValueError as exc:
-        _check_walled_in(free, src)
-        raise ValueError(f"travel_time: scikit-fmm failed for sources {src.tolist()}: {exc}") from exc
-    t = np.ma.filled(np.ma.masked_array(out), np.inf).astype(np.float64, copy=False)
+    except ValueError as exc:  # pragma: no cover - the checks above should prevent it
+        raise ValueError(
+            f"travel_time: scikit-fmm failed for sources {src.tolist()}: {exc}"
+        ) from exc
+    t = np.ma.filled(out, np.inf).astype(np.float64, copy=False)
     if narrow > 0:
-        # scikit-fmm leaves cells beyond the band at +-narrow; mark them unreached.
-        t[np.abs(t) >= narrow] = np.inf
-    half = 0.5 if spd is None else 0.5 / spd[src[:, 0], src[:, 1]].min()
-    t = t + half
-    t[src[:, 0], src[:, 1]] = 0.0
+        t[t > narrow] = np.inf
     t[~free] = np.inf
+    t[src[:, 0], src[:, 1]] = 0.0
     return t
 
 
 @numba.njit(cache=True)
-def _parents(t: np.ndarray, moves: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+def _steepest(t: np.ndarray, r: int, c: int, moves: np.ndarray, lengths: np.ndarray) -> int:
+    """Flat index of the 8-neighbour with the largest drop per unit length; -1 if none drops.
+
+    Neighbours must be finite and strictly lower; a diagonal whose two side cells are both
+    non-finite (blocked) is skipped.
+    """
     rows, cols = t.shape
-    parent = np.arange(rows * cols)
+    tc = t[r, c]
+    best = 0.0
+    arg = -1
+    for k in range(8):
+        nr = r + moves[k, 0]
+        nc = c + moves[k, 1]
+        if nr < 0 or nr >= rows or nc < 0 or nc >= cols:
+            continue
+        tn = t[nr, nc]
+        if not np.isfinite(tn) or tn >= tc:
+            continue
+        if k % 2 == 1 and not (np.isfinite(t[nr, c]) or np.isfinite(t[r, nc])):
+            continue
+        drop = (tc - tn) / lengths[k]
+        if drop > best:
+            best = drop
+            arg = nr * cols + nc
+    return arg
+
+
+@numba.njit(cache=True)
+def _parents(t: np.ndarray, moves: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """Steepest-descent parent of every cell: itself at a minimum, -1 where ``t`` is inf."""
+    rows, cols = t.shape
+    parent = np.empty(rows * cols, dtype=np.int64)
     for r in range(rows):
         for c in range(cols):
-            tc = t[r, c]
-            if not np.isfinite(tc):
-                parent[r * cols + c] = -1
+            i = r * cols + c
+            if not np.isfinite(t[r, c]):
+                parent[i] = -1
                 continue
-            best = 0.0
-            arg = r * cols + c
-            for k in range(8):
-                nr = r + moves[k, 0]
-                nc = c + moves[k, 1]
-                if nr < 0 or nr >= rows or nc < 0 or nc >= cols:
-                    continue
-                tn = t[nr, nc]
-                if not np.isfinite(tn) or tn >= tc:
-                    continue
-                if k % 2 == 1 and not (np.isfinite(t[nr, c]) or np.isfinite(t[r, nc])):
-                    continue
-                drop = (tc - tn) / lengths[k]
-                if drop > best:
-                    best = drop
-                    arg = nr * cols + nc
-            parent[r * cols + c] = arg
+            arg = _steepest(t, r, c, moves, lengths)
+            parent[i] = i if arg < 0 else arg
     return parent
 
 
 def partition(
-    free: np.ndarray, sources: object, speed: float | np.ndarray | None = None
+    free: np.ndarray | GridMap, sources: object, speed: float | np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(labels, times)``: for each cell the index of the source reached first (one pass).
 
     ``labels`` is int64 with ``-1`` on obstacles and unreachable cells; ``times`` is
-    :func:`travel_time` from all sources at once.
+    :func:`travel_time` from all sources at once. A source listed twice keeps its first index.
     """
-    free = np.asarray(free, dtype=bool)
+    free = _as_free(free)
     src = _as_sources(free, sources)
     times = travel_time(free, src, speed)
     parent = _parents(times, MOVES, MOVE_LENGTHS)
-    # Pointer jumping: log2(path length) rounds of parent = parent[parent].
-    valid = parent >= 0
-    p = np.where(valid, parent, np.arange(parent.size))
-    while True:
-        q = p[p]
-        if np.array_equal(q, p):
-            break
-        p = q
     flat_src = src[:, 0] * free.shape[1] + src[:, 1]
     root_label = np.full(parent.size, -1, dtype=np.int64)
-    # A later duplicate source keeps the first index.
     root_label[flat_src[::-1]] = np.arange(len(src))[::-1]
-    labels = np.where(valid, root_label[p], -1)
-    # Cells whose descent stalled on a plateau (rare numerical ties) take the label of
-    # their lowest labelled neighbour.
-    stalled = valid & (labels < 0)
-    if stalled.any():
-        lab = labels.reshape(free.shape)
-        for _ in range(free.size):
-            todo = np.argwhere(stalled.reshape(free.shape))
-            if len(todo) == 0:
-                break
-            for r, c in todo:
-                best, arg = np.inf, -1
-                for dr, dc in MOVES:
-                    nr, nc = r + dr, c + dc
-                    inside = 0 <= nr < free.shape[0] and 0 <= nc < free.shape[1]
-                    if inside and lab[nr, nc] >= 0 and times[nr, nc] < best:
-                        best, arg = times[nr, nc], lab[nr, nc]
-                if arg >= 0:
-                    lab[r, c] = arg
-            new_stalled = valid & (labels < 0)
-            if np.array_equal(new_stalled, stalled):
-                break
-            stalled = new_stalled
-    return labels.reshape(free.shape), times
+    labels = _follow_parents(parent, root_label).reshape(free.shape)
+    valid = parent >= 0
+    stalled = np.argwhere(valid.reshape(free.shape) & (labels < 0))
+    if len(stalled):
+        # A descent that stopped on a numerical plateau before a source (not seen on FMM
+        # fields, kept as a guard): take the label of the lowest labelled 8-neighbour,
+        # repeating until nothing changes.
+        _fill_stalled(labels, times, stalled)
+    return labels, times
 
 
-def obstacle_distance(free: np.ndarray) -> np.ndarray:
+@numba.njit(cache=True)
+def _follow_parents(parent: np.ndarray, root_label: np.ndarray) -> np.ndarray:
+    """Label of the root each cell's parent chain ends at (-1: no parent or a non-source root).
+
+    Each chain is walked once and every cell on it labelled (path compression): O(cells).
+    """
+    n = parent.size
+    labels = root_label.copy()
+    done = labels >= 0
+    chain = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        if done[i] or parent[i] < 0:
+            continue
+        k = 0
+        j = i
+        while not done[j] and parent[j] != j:
+            chain[k] = j
+            k += 1
+            j = parent[j]
+        lab = labels[j]
+        done[j] = True
+        for m in range(k):
+            labels[chain[m]] = lab
+            done[chain[m]] = True
+    return labels
+
+
+def _fill_stalled(labels: np.ndarray, times: np.ndarray, todo: np.ndarray) -> None:
+    rows, cols = labels.shape
+    while len(todo):
+        left = []
+        for r, c in todo:
+            best, arg = np.inf, -1
+            for dr, dc in MOVES:
+                nr, nc = r + dr, c + dc
+                inside = 0 <= nr < rows and 0 <= nc < cols
+                if inside and labels[nr, nc] >= 0 and times[nr, nc] < best:
+                    best, arg = times[nr, nc], labels[nr, nc]
+            if arg >= 0:
+                labels[r, c] = arg
+            else:
+                left.append((r, c))
+        if len(left) == len(todo):
+            break
+        todo = np.array(left, dtype=np.int64).reshape(-1, 2)
+
+
+def obstacle_distance(free: np.ndarray | GridMap) -> np.ndarray:
     """The obstacle field ``D_o`` (paper Fig. 2c): distance (cells) to the nearest obstacle.
 
     The grid border counts as an obstacle; obstacles themselves are 0.
     """
-    free = np.asarray(free, dtype=bool)
+    free = _as_free(free)
     padded = np.pad(free, 1, constant_values=False)
     return ndimage.distance_transform_edt(padded)[1:-1, 1:-1]
 
 
-def speed_map(free: np.ndarray, d_o: np.ndarray | None = None) -> np.ndarray:
-    """RAP's speed map ``F = D_o / max(D_o)``: fast in open areas, slow near walls and doors."""
+def speed_map(free: np.ndarray | GridMap, d_o: np.ndarray | None = None) -> np.ndarray:
+    """RAP's speed map ``F = D_o / max(D_o)``: fast in open areas, slow near walls and doors.
+
+    Values lie in (0, 1] on free cells and are 0 on obstacles.
+    """
+    free = _as_free(free)
     d = obstacle_distance(free) if d_o is None else np.asarray(d_o, dtype=np.float64)
+    if d.shape != free.shape:
+        raise ValueError(f"speed_map: d_o has shape {d.shape}, expected {free.shape}")
     top = float(d.max())
     if top <= 0:
         raise ValueError("speed_map: the grid has no free cell")
@@ -240,59 +308,44 @@ def speed_map(free: np.ndarray, d_o: np.ndarray | None = None) -> np.ndarray:
 
 @numba.njit(cache=True)
 def _descend(t: np.ndarray, r: int, c: int, moves: np.ndarray, lengths: np.ndarray) -> np.ndarray:
-    rows, cols = t.shape
-    out = np.empty((rows * cols, 2), dtype=np.int64)
+    cols = t.shape[1]
+    out = np.empty((256, 2), dtype=np.int64)
     n = 0
-    out[n, 0] = r
-    out[n, 1] = c
-    n += 1
     while True:
-        tc = t[r, c]
-        if tc <= 0.0:
-            break
-        best = 0.0
-        br = -1
-        bc = -1
-        for k in range(8):
-            nr = r + moves[k, 0]
-            nc = c + moves[k, 1]
-            if nr < 0 or nr >= rows or nc < 0 or nc >= cols:
-                continue
-            tn = t[nr, nc]
-            if not np.isfinite(tn) or tn >= tc:
-                continue
-            if k % 2 == 1 and not (np.isfinite(t[nr, c]) or np.isfinite(t[r, nc])):
-                continue
-            drop = (tc - tn) / lengths[k]
-            if drop > best:
-                best = drop
-                br = nr
-                bc = nc
-        if br < 0:
-            break
-        r = br
-        c = bc
+        if n == len(out):
+            bigger = np.empty((2 * len(out), 2), dtype=np.int64)
+            bigger[:n] = out
+            out = bigger
         out[n, 0] = r
         out[n, 1] = c
         n += 1
-    return out[:n]
+        if t[r, c] <= 0.0:
+            break
+        arg = _steepest(t, r, c, moves, lengths)
+        if arg < 0:
+            break
+        r = arg // cols
+        c = arg % cols
+    return out[:n].copy()
 
 
 def descend(
     times: np.ndarray,
     start: tuple[int, int],
     *,
-    free: np.ndarray | None = None,
+    free: np.ndarray | GridMap | None = None,
     smooth: bool = False,
 ) -> np.ndarray:
     """The path of cells from ``start`` down ``times`` to a source (a cell with time 0).
 
-    Returns an ``(k, 2)`` int array from ``start`` to the source. ``smooth`` keeps only the
-    cells needed for line-of-sight hops (string pulling), on ``free`` (default: finite times).
-    Raises ``ValueError`` when ``start`` is outside the grid or unreachable, or when the descent
-    stalls before a source.
+    Returns a ``(k, 2)`` int64 array from ``start`` to the source; consecutive cells are
+    8-neighbours. ``smooth`` keeps only the cells needed for line-of-sight hops (string
+    pulling), on ``free`` (default: the finite cells of ``times``). Raises ``ValueError`` when
+    ``start`` is outside the grid or unreachable, or when the descent stalls before a source.
     """
     t = np.asarray(times, dtype=np.float64)
+    if t.ndim != 2:
+        raise ValueError(f"descend: times must be a 2-D field, got shape {t.shape}")
     r, c = int(start[0]), int(start[1])
     if not (0 <= r < t.shape[0] and 0 <= c < t.shape[1]):
         raise ValueError(f"descend: start {(r, c)} is outside the {t.shape[0]}x{t.shape[1]} grid")
@@ -303,8 +356,10 @@ def descend(
     if t[end[0], end[1]] > 0:
         raise ValueError(f"descend: stalled at {tuple(end.tolist())} before reaching a source")
     if smooth and len(path) > 2:
-        grid = np.isfinite(t) if free is None else np.asarray(free, dtype=bool)
-        path = _string_pull(grid, path)
+        grid = np.isfinite(t) if free is None else _as_free(free)
+        if grid.shape != t.shape:
+            raise ValueError(f"descend: free has shape {grid.shape}, expected {t.shape}")
+        path = _string_pull(np.ascontiguousarray(grid), path)
     return path
 
 
@@ -376,9 +431,12 @@ def _los(free: np.ndarray, r0: int, c0: int, r1: int, c1: int) -> bool:
     return True
 
 
-def line_of_sight(free: np.ndarray, a: tuple[int, int], b: tuple[int, int]) -> bool:
-    """True when the segment between the centres of cells ``a`` and ``b`` crosses no obstacle."""
-    f = np.asarray(free, dtype=bool)
+def line_of_sight(free: np.ndarray | GridMap, a: tuple[int, int], b: tuple[int, int]) -> bool:
+    """True when the segment between the centres of cells ``a`` and ``b`` crosses no obstacle.
+
+    False when either end is outside the grid or on an obstacle.
+    """
+    f = np.ascontiguousarray(_as_free(free))
     return bool(_los(f, int(a[0]), int(a[1]), int(b[0]), int(b[1])))
 
 
@@ -390,10 +448,10 @@ def _los_many(free: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-def line_of_sight_many(free: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def line_of_sight_many(free: np.ndarray | GridMap, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Batched :func:`line_of_sight` over pairs ``a[i]``, ``b[i]`` (``(k, 2)`` int arrays)."""
     aa = np.ascontiguousarray(np.asarray(a, dtype=np.int64).reshape(-1, 2))
     bb = np.ascontiguousarray(np.asarray(b, dtype=np.int64).reshape(-1, 2))
     if aa.shape != bb.shape:
         raise ValueError(f"line_of_sight_many: a {aa.shape} and b {bb.shape} differ in shape")
-    return _los_many(np.ascontiguousarray(free, dtype=np.bool_), aa, bb)
+    return _los_many(np.ascontiguousarray(_as_free(free)), aa, bb)

@@ -4,11 +4,15 @@
   rectangle is cut by recursive division into rooms; every dividing wall gets one door; each
   room may hold a few small box obstacles.
 * :func:`halls` -- "large open areas joined by narrow corridors" (in the spirit of scenario
-  (d)): large rectangular halls carved out of solid rock, joined along a minimum spanning tree
-  of their centres (plus one extra loop) by L-shaped corridors ``corridor`` cells wide; a few
-  pillars in each hall.
+  (d)): large rectangular halls carved out of solid rock on a jittered layout, joined along a
+  minimum spanning tree of their centres (plus the shortest other edge, one loop) by L-shaped
+  corridors ``corridor`` cells wide; 2x2 pillars in each hall, ``pillars_per_hall`` per 400
+  cells of hall on average.
 
-Both return a :class:`~gatherzoo.maps.GridMap` whose free cells form one 4-connected region.
+The paper shows its two maps only as figures (Fig. 6a, 6d, taken from a patrolling
+benchmark); these generators are our reading of "homogeneous obstacle distribution" and "large
+diaphanous areas and narrow corridors". Both return a :class:`~gatherzoo.maps.GridMap` whose
+free cells form one 4-connected region (anything cut off is dropped), with an obstacle border.
 Same arguments and seed, same map: all randomness comes from one ``numpy`` Generator.
 """
 
@@ -28,8 +32,16 @@ MapKind = Literal["rooms", "halls"]
 
 
 def _check(rows: int, cols: int, lo: int) -> None:
+    for name, v in (("rows", rows), ("cols", cols)):
+        if isinstance(v, bool) or not isinstance(v, int | np.integer):
+            raise ValueError(f"{name}: expected an integer, got {v!r}")
     if rows < lo or cols < lo:
         raise ValueError(f"map size {rows}x{cols}: expected at least {lo}x{lo} cells")
+
+
+def _check_param(name: str, value: float, lo: float) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.number) or value < lo:
+        raise ValueError(f"{name}: expected a number >= {lo}, got {value!r}")
 
 
 def _largest_region(free: np.ndarray) -> np.ndarray:
@@ -50,8 +62,20 @@ def rooms(
     boxes_per_room: float = 1.5,
     box: int = 3,
 ) -> GridMap:
-    """Rooms by recursive division, one door per wall, and small box obstacles."""
-    _check(rows, cols, 2 * min_room // 2 + 3)
+    """Rooms by recursive division, one door per wall, and small box obstacles.
+
+    A region is split while both halves can be at least ``min_room`` cells across; walls are
+    ``wall`` cells thick with one ``door``-wide gap; each room gets Poisson(``boxes_per_room``)
+    square boxes of side ``box``, kept 3 cells clear of its walls so no door is blocked.
+    """
+    _check_param("wall", wall, 1)
+    _check_param("min_room", min_room, 4)
+    _check_param("door", door, 1)
+    _check_param("box", box, 1)
+    _check_param("boxes_per_room", boxes_per_room, 0)
+    if door > min_room:
+        raise ValueError(f"door: expected at most min_room ({min_room}), got {door}")
+    _check(rows, cols, min_room + 2 * wall)
     rng = np.random.default_rng(seed)
     free = np.zeros((rows, cols), dtype=bool)
     free[wall:-wall, wall:-wall] = True
@@ -101,6 +125,9 @@ def halls(
     pillars_per_hall: float = 2.0,
 ) -> GridMap:
     """Large open halls joined by narrow corridors along a spanning tree plus one loop."""
+    _check_param("n_halls", n_halls, 1)
+    _check_param("corridor", corridor, 1)
+    _check_param("pillars_per_hall", pillars_per_hall, 0)
     _check(rows, cols, 16)
     rng = np.random.default_rng(seed)
     free = np.zeros((rows, cols), dtype=bool)
@@ -152,3 +179,36 @@ def generate(kind: MapKind, rows: int, cols: int, seed: int = 0, **kw: object) -
     if kind == "halls":
         return halls(rows, cols, seed, **kw)  # type: ignore[arg-type]
     raise ValueError(f"map kind {kind!r}: expected 'rooms' or 'halls'")
+
+
+#: How each map in ``maps/`` was made: name -> (kind, rows, cols, seed, parameters).
+#: ``python -m gatherzoo.mapgen`` writes them again; a test checks they match the files.
+PROJECT_MAPS: dict[str, tuple[MapKind, int, int, int, dict[str, float]]] = {
+    "paper-a": ("rooms", 220, 300, 7, {"min_room": 22, "door": 4, "boxes_per_room": 2.0, "box": 4}),
+    "paper-d": ("halls", 250, 350, 3, {"n_halls": 7, "corridor": 3, "pillars_per_hall": 0.6}),
+    "tiny": ("rooms", 24, 32, 1, {"min_room": 10, "door": 3, "boxes_per_room": 0.5, "box": 2}),
+    "small-rooms": (
+        "rooms",
+        40,
+        40,
+        2,
+        {"min_room": 11, "door": 3, "boxes_per_room": 1.0, "box": 2},
+    ),
+    "small-halls": ("halls", 36, 40, 4, {"n_halls": 4, "corridor": 2, "pillars_per_hall": 0.5}),
+}
+
+
+def project_map(name: str) -> GridMap:
+    """Regenerate the map ``maps/NAME.map`` from its entry in :data:`PROJECT_MAPS`."""
+    if name not in PROJECT_MAPS:
+        raise ValueError(f"project map {name!r}: expected one of {sorted(PROJECT_MAPS)}")
+    kind, rows, cols, seed, params = PROJECT_MAPS[name]
+    grid = generate(kind, rows, cols, seed, **params)
+    return GridMap(grid.free, name=name)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    from gatherzoo.maps import MAPS_DIR, save_map
+
+    for map_name in PROJECT_MAPS:
+        print(save_map(project_map(map_name), MAPS_DIR / f"{map_name}.map"))

@@ -10,13 +10,19 @@ Formats, chosen by file suffix (:func:`load_map`):
   YAML file), ``negate``, ``occupied_thresh``, ``free_thresh``. The map_server rule is
   ``p = (255 - pixel) / 255`` (``pixel / 255`` when ``negate`` is 1); a cell is free when
   ``p < free_thresh``, occupied when ``p > occupied_thresh``, unknown otherwise. Unknown cells
-  are **not** traversable.
+  are **not** traversable. ``mode`` ``trinary`` (the default) and ``scale`` share this rule
+  for traversability; ``raw`` is rejected. Colour images are reduced to grey by PIL's ``L``
+  conversion; the alpha channel is ignored.
 * ``.map`` -- MovingAI (``type octile``, ``height``, ``width``, ``map``); ``.``, ``G`` and ``S``
   are free, every other character is blocked.
 * ``.png`` / ``.pgm`` / ``.bmp`` -- a grey image: a pixel is free when it is at least
   ``threshold`` (default 128, so white is free).
 * ``.txt`` -- the ASCII form used by tests and hand-written maps: ``.`` free, ``#`` obstacle
-  (``@``, ``T`` and ``O`` are read as obstacles too, as in MovingAI); all rows equal length.
+  (``@``, ``T``, ``O`` and ``W`` are read as obstacles, ``G`` and ``S`` as free, as in
+  MovingAI); all rows of equal length; whitespace around a row and blank lines are ignored.
+
+Writers (:func:`save_map`): ``.map`` (MovingAI, ``.`` and ``@``), ``.png`` / ``.pgm`` (white
+free, black blocked) and ``.txt``.
 
 Mission space (:func:`mission_space`): the free region 4-connected to the operation centre (the
 FMM stencil is 4-neighbour, so anything else is unreachable for the wavefront). Other free
@@ -54,7 +60,9 @@ __all__ = [
 MAPS_DIR = Path(__file__).resolve().parents[2] / "maps"
 
 _FOUR = ndimage.generate_binary_structure(2, 1)
-_MAP_SUFFIXES = (".map", ".yaml", ".yml", ".png", ".pgm", ".txt")
+_MAP_SUFFIXES = (".map", ".yaml", ".yml", ".png", ".pgm", ".bmp", ".txt")
+_FREE_CHARS = frozenset(".GS")
+_MAP_CHARS = frozenset(".GS#@TOW")
 
 
 class MapFormatError(ValueError):
@@ -75,8 +83,20 @@ class GridMap:
         free = np.array(self.free, dtype=bool, copy=True)
         if free.ndim != 2 or free.shape[0] < 1 or free.shape[1] < 1:
             raise ValueError(f"GridMap.free: expected a non-empty 2-D array, got {free.shape}")
+        if self.resolution is not None and not (
+            isinstance(self.resolution, int | float | np.number)
+            and not isinstance(self.resolution, bool)
+            and np.isfinite(self.resolution)
+            and self.resolution > 0
+        ):
+            raise ValueError(
+                f"GridMap.resolution: expected a finite number > 0 (m/cell) or None, "
+                f"got {self.resolution!r}"
+            )
         free.setflags(write=False)
         object.__setattr__(self, "free", free)
+        if self.source is not None:
+            object.__setattr__(self, "source", Path(self.source))
         object.__setattr__(self, "_hash", hash((free.shape, free.tobytes())))
 
     @property
@@ -106,8 +126,12 @@ class GridMap:
         return 0 <= r < self.rows and 0 <= c < self.cols and bool(self.free[r, c])
 
     def downsample(self, factor: int) -> GridMap:
-        """Coarsen by ``factor``: a coarse cell is free when more than half its block is free."""
-        if not isinstance(factor, int | np.integer) or factor < 1:
+        """Coarsen by ``factor``: a coarse cell is free when more than half its block is free.
+
+        Blocks cut by the right or bottom edge count their missing cells as blocked. Warns
+        (``UserWarning``) when the largest 4-connected free region falls into several pieces.
+        """
+        if isinstance(factor, bool) or not isinstance(factor, int | np.integer) or factor < 1:
             raise ValueError(f"downsample: factor must be an integer >= 1, got {factor!r}")
         if factor == 1:
             return self
@@ -144,10 +168,14 @@ class GridMap:
 def mission_space(free: np.ndarray, oc: tuple[int, int] | None = None) -> tuple[np.ndarray, int]:
     """The free region 4-connected to ``oc`` (the largest region when ``oc`` is None).
 
+    ``free`` is a boolean grid or a :class:`GridMap`.
+
     Returns ``(mask, dropped)``: the mission mask and the number of free cells left out.
     Raises ``ValueError`` naming the cell when ``oc`` is outside the grid or not free.
     """
-    free = np.asarray(free, dtype=bool)
+    free = np.asarray(getattr(free, "free", free), dtype=bool)
+    if free.ndim != 2:
+        raise ValueError(f"mission_space: expected a 2-D grid, got shape {free.shape}")
     labels, n = ndimage.label(free, structure=_FOUR)
     if n == 0:
         raise ValueError("mission_space: the map has no free cell")
@@ -168,9 +196,9 @@ def mission_space(free: np.ndarray, oc: tuple[int, int] | None = None) -> tuple[
 
 
 def from_ascii(text: str, name: str = "ascii") -> GridMap:
-    """Parse the ASCII form: ``.`` free, ``#`` (or ``@``, ``T``, ``O``) obstacle."""
-    lines = [ln.rstrip("\r") for ln in text.strip("\n").split("\n")]
-    lines = [ln for ln in lines if ln.strip() != ""]
+    """Parse the ASCII form: ``.`` free, ``#`` obstacle (see the module docstring)."""
+    lines = [ln.strip() for ln in text.splitlines()]
+    lines = [ln for ln in lines if ln != ""]
     if not lines:
         raise MapFormatError(f"{name}: empty ASCII map")
     width = len(lines[0])
@@ -179,17 +207,31 @@ def from_ascii(text: str, name: str = "ascii") -> GridMap:
             raise MapFormatError(
                 f"{name}: ASCII row {i} has {len(ln)} characters, expected {width}"
             )
-        bad = set(ln) - set(".#@TOGS")
+        bad = set(ln) - _MAP_CHARS
         if bad:
             raise MapFormatError(
                 f"{name}: ASCII row {i} has characters {sorted(bad)}; expected '.' or '#'"
             )
-    arr = np.array([[ch in ".GS" for ch in ln] for ln in lines], dtype=bool)
-    return GridMap(arr, name=name)
+    return GridMap(_chars_to_free(lines), name=name)
+
+
+def _chars_to_free(lines: list[str]) -> np.ndarray:
+    codes = np.frombuffer("".join(lines).encode("ascii"), dtype=np.uint8)
+    free = np.isin(codes, np.frombuffer("".join(sorted(_FREE_CHARS)).encode(), dtype=np.uint8))
+    return free.reshape(len(lines), len(lines[0]))
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise MapFormatError(
+            f"{path}: not a text map file ({exc.reason} at byte {exc.start})"
+        ) from None
 
 
 def _read_movingai(path: Path) -> GridMap:
-    lines = path.read_text().splitlines()
+    lines = _read_text(path).splitlines()
     header: dict[str, str] = {}
     i = 0
     while i < len(lines) and lines[i].strip().lower() != "map":
@@ -207,11 +249,21 @@ def _read_movingai(path: Path) -> GridMap:
         raise MapFormatError(f"{path}: MovingAI header needs integer height and width") from exc
     if header.get("type", "octile") != "octile":
         raise MapFormatError(f"{path}: MovingAI type {header['type']!r}, expected 'octile'")
-    body = lines[i + 1 : i + 1 + height]
-    if len(body) != height or any(len(r) < width for r in body):
-        raise MapFormatError(f"{path}: expected {height} rows of {width} characters")
-    arr = np.array([[ch in ".GS" for ch in r[:width]] for r in body], dtype=bool)
-    return GridMap(arr, name=path.stem, source=path)
+    if height < 1 or width < 1:
+        raise MapFormatError(f"{path}: MovingAI height {height} and width {width} must be >= 1")
+    body = [r.rstrip() for r in lines[i + 1 :]]
+    while body and body[-1] == "":
+        body.pop()
+    if len(body) != height:
+        raise MapFormatError(f"{path}: header says {height} rows, the map has {len(body)}")
+    for k, r in enumerate(body):
+        if len(r) != width:
+            raise MapFormatError(
+                f"{path}: map row {k} has {len(r)} characters, header says width {width}"
+            )
+        if not r.isascii():
+            raise MapFormatError(f"{path}: map row {k} has non-ASCII characters")
+    return GridMap(_chars_to_free(body), name=path.stem, source=path)
 
 
 def _read_image(path: Path, threshold: int = 128) -> np.ndarray:
@@ -242,10 +294,24 @@ def _read_ros(path: Path) -> GridMap:
         raise MapFormatError(
             f"{path}: negate, occupied_thresh, free_thresh, resolution must be numbers"
         ) from exc
+    if negate not in (0, 1):
+        raise MapFormatError(f"{path}: negate = {negate}, expected 0 or 1")
+    if not 0.0 <= free_t <= occ <= 1.0:
+        raise MapFormatError(
+            f"{path}: expected 0 <= free_thresh ({free_t}) <= occupied_thresh ({occ}) <= 1"
+        )
+    if res is not None and not (np.isfinite(res) and res > 0):
+        raise MapFormatError(f"{path}: resolution = {res}, expected a number > 0 (m/cell)")
+    mode = str(meta.get("mode", "trinary")).lower()
+    if mode not in ("trinary", "scale"):
+        raise MapFormatError(f"{path}: mode {mode!r} is not supported; expected trinary or scale")
     image = (path.parent / str(meta["image"])).resolve()
     if not image.exists():
         raise MapFormatError(f"{path}: image file {image} not found")
-    pix = _read_image(image).astype(np.float64)
+    try:
+        pix = _read_image(image).astype(np.float64)
+    except MapFormatError as exc:
+        raise MapFormatError(f"{path}: {exc}") from None
     p = pix / 255.0 if negate else (255.0 - pix) / 255.0
     free = p < free_t
     return GridMap(free, name=path.stem, resolution=res, source=path)
@@ -254,8 +320,10 @@ def _read_ros(path: Path) -> GridMap:
 def load_map(path: str | Path, *, threshold: int = 128) -> GridMap:
     """Load a map, choosing the reader by suffix (see the module docstring)."""
     p = Path(path)
-    if not p.exists():
+    if not p.is_file():
         raise FileNotFoundError(f"map file {p} not found")
+    if isinstance(threshold, bool) or not isinstance(threshold, int) or not 0 <= threshold <= 256:
+        raise ValueError(f"load_map: threshold must be an integer in [0, 256], got {threshold!r}")
     suffix = p.suffix.lower()
     if suffix in (".yaml", ".yml"):
         return _read_ros(p)
@@ -265,7 +333,7 @@ def load_map(path: str | Path, *, threshold: int = 128) -> GridMap:
         arr = _read_image(p)
         return GridMap(arr >= threshold, name=p.stem, source=p)
     if suffix == ".txt":
-        gm = from_ascii(p.read_text(), name=p.stem)
+        gm = from_ascii(_read_text(p), name=f"{p}")
         return GridMap(gm.free, name=p.stem, source=p)
     raise MapFormatError(f"{p}: unknown map suffix {suffix!r}; expected one of {_MAP_SUFFIXES}")
 
@@ -309,6 +377,8 @@ def save_map(grid: GridMap, path: str | Path) -> Path:
             tmp, format="PNG" if suffix == ".png" else "PPM"
         )
     else:
-        raise MapFormatError(f"{p}: cannot write suffix {suffix!r}; expected .map, .png or .txt")
+        raise MapFormatError(
+            f"{p}: cannot write suffix {suffix!r}; expected .map, .png, .pgm or .txt"
+        )
     tmp.replace(p)
     return p

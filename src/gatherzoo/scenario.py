@@ -105,7 +105,7 @@ class Scenario:
         def integer(name: str, lo: int, hi: int | None = None) -> None:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | np.integer):
-                raise bad(name, f"an integer >= {lo}" + (f" and <= {hi}" if hi else ""))
+                raise bad(name, f"an integer >= {lo}" + (f" and <= {hi}" if hi is not None else ""))
             if v < lo or (hi is not None and v > hi):
                 raise bad(name, f"an integer in [{lo}, {hi if hi is not None else 'inf'}]")
 
@@ -115,17 +115,24 @@ class Scenario:
             ok = ok and math.isfinite(v) and (v > lo if strict else v >= lo) and v <= hi
             if not ok:
                 op = ">" if strict else ">="
-                raise bad(name, f"a finite number {op} {lo}" + (f" and <= {hi}" if hi < 9e99 else ""))
+                raise bad(
+                    name, f"a finite number {op} {lo}" + (f" and <= {hi}" if hi < 9e99 else "")
+                )
 
         if not isinstance(self.map, str | Path) or str(self.map) == "":
             raise bad("map", "a path to a map file or the name of a map in maps/")
         object.__setattr__(self, "map", str(self.map))
+        if not isinstance(self.name, str) or self.name == "":
+            raise bad("name", "a non-empty string")
         try:
-            oc = tuple(int(x) for x in self.oc)  # type: ignore[union-attr]
-        except (TypeError, ValueError):
+            items = list(self.oc)  # type: ignore[call-overload]
+        except TypeError:
             raise bad("oc", "a (row, col) pair of integers") from None
-        if len(oc) != 2:
+        if len(items) != 2 or not all(
+            isinstance(x, int | np.integer) and not isinstance(x, bool) for x in items
+        ):
             raise bad("oc", "a (row, col) pair of integers")
+        oc = (int(items[0]), int(items[1]))
         object.__setattr__(self, "oc", oc)
         integer("n_agents", 1)
         integer("n_goals", 1)

@@ -1,0 +1,117 @@
+"""``gatherzoo map info|show PATH``: inspect and draw a map file (issue 2, Sect. 3.1 grids).
+
+* ``gatherzoo map info PATH [--oc ROW,COL] [--downsample F] [--json]`` -- size, free cells and
+  the mission space: the free region 4-connected to ``--oc``, or the largest region when no
+  OC is given. ``--json`` prints one object with keys ``name``, ``path``, ``rows``, ``cols``,
+  ``resolution``, ``free_cells``, ``regions`` (4-connected free regions), ``oc``,
+  ``mission_cells``, ``dropped_cells`` and, with an OC, ``max_distance`` (cells, the largest
+  FMM distance from the OC over the mission space).
+* ``gatherzoo map show PATH [--oc ROW,COL] [--downsample F] --out FILE.png`` -- the map, the
+  mission space, and the FMM travel-time field (cells) from the OC when one is given.
+
+``PATH`` is a map file of any format :func:`gatherzoo.maps.load_map` reads, or the name of a
+map in ``maps/``. The OC is given in cells of the (downsampled) map.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from gatherzoo import fmm
+from gatherzoo.commands.common import parse_cell, print_json
+from gatherzoo.maps import GridMap, load_map, mission_space, resolve_map_path
+
+__all__ = ["configure", "load_for_command", "map_summary", "run"]
+
+
+def _cell(text: str) -> tuple[int, int]:
+    return parse_cell(text, "--oc")
+
+
+def _factor(text: str) -> int:
+    try:
+        f = int(text)
+    except ValueError:
+        f = 0
+    if f < 1:
+        raise argparse.ArgumentTypeError(f"--downsample {text!r}: expected an integer >= 1")
+    return f
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    sub = parser.add_subparsers(dest="map_command", metavar="ACTION", required=True)
+    info = sub.add_parser("info", help="size, free cells and mission space of a map")
+    show = sub.add_parser("show", help="draw a map and the travel-time field from the OC")
+    for p in (info, show):
+        p.add_argument("path", metavar="PATH", help="a map file, or the name of one in maps/")
+        p.add_argument(
+            "--oc", type=_cell, default=None, metavar="ROW,COL", help="operation centre cell"
+        )
+        p.add_argument(
+            "--downsample", type=_factor, default=1, metavar="F", help="coarsen by F first"
+        )
+    info.add_argument("--json", action="store_true", help="print one JSON object")
+    show.add_argument("--out", required=True, metavar="FILE.png", help="image to write")
+
+
+def load_for_command(path: str, downsample: int = 1) -> GridMap:
+    """The map at ``path`` (or named in ``maps/``), coarsened by ``downsample``."""
+    return load_map(resolve_map_path(path)).downsample(downsample)
+
+
+def map_summary(grid: GridMap, oc: tuple[int, int] | None = None) -> dict[str, Any]:
+    """The figures of ``map info`` for ``grid`` (and its mission space from ``oc``)."""
+    _, regions = ndimage.label(grid.free)  # default structure: 4-connectivity
+    mask, dropped = mission_space(grid.free, oc)
+    out: dict[str, Any] = {
+        "name": grid.name,
+        "path": None if grid.source is None else str(grid.source),
+        "rows": grid.rows,
+        "cols": grid.cols,
+        "resolution": grid.resolution,
+        "free_cells": grid.free_cells,
+        "regions": int(regions),
+        "oc": None if oc is None else [int(oc[0]), int(oc[1])],
+        "mission_cells": int(mask.sum()),
+        "dropped_cells": int(dropped),
+    }
+    if oc is not None:
+        t = fmm.travel_time(mask, oc)
+        out["max_distance"] = round(float(t[np.isfinite(t)].max()), 3)
+    return out
+
+
+def _print_human(summary: dict[str, Any]) -> None:
+    width = max(len(k) for k in summary)
+    for key, value in summary.items():
+        print(f"{key:<{width}}  {'-' if value is None else value}")
+
+
+def run(args: argparse.Namespace) -> int:
+    grid = load_for_command(args.path, args.downsample)
+    if args.map_command == "info":
+        summary = map_summary(grid, args.oc)
+        if args.json:
+            print_json(summary)
+        else:
+            _print_human(summary)
+        return 0
+    from gatherzoo.figures_map import save_map_figure
+
+    mask, _ = mission_space(grid.free, args.oc)
+    field = None if args.oc is None else fmm.travel_time(mask, args.oc)
+    out = save_map_figure(
+        Path(args.out),
+        grid,
+        oc=args.oc,
+        field=field,
+        mission=mask,
+        field_label="FMM distance from the OC (cells)",
+    )
+    print(f"wrote {out} ({grid.rows}x{grid.cols}, mission {int(mask.sum())} cells)")
+    return 0

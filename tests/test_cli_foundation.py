@@ -1,0 +1,114 @@
+"""Smoke runs of the foundation's commands (issue 2 Sect. 6) through ``gatherzoo.cli.main``."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from gatherzoo import cli
+from gatherzoo.maps import MAPS_DIR, load_map, mission_space
+
+
+def run_json(capsys, argv: list[str]) -> dict:
+    assert cli.main(argv) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_map_info_json_on_a_project_map(capsys):
+    out = run_json(capsys, ["map", "info", str(MAPS_DIR / "small-rooms.map"), "--json"])
+    g = load_map(MAPS_DIR / "small-rooms.map")
+    assert {"rows", "cols", "free_cells", "mission_cells", "dropped_cells"} <= set(out)
+    assert (out["rows"], out["cols"], out["free_cells"]) == (g.rows, g.cols, g.free_cells)
+    assert out["mission_cells"] + out["dropped_cells"] == out["free_cells"]
+    assert out["oc"] is None and "max_distance" not in out
+
+
+def test_map_info_with_oc_and_downsample(tmp_path, capsys):
+    p = tmp_path / "two.txt"
+    p.write_text("....#....\n" * 4)  # two 4x4 rooms split by a wall
+    g = load_map(p)
+    mask, dropped = mission_space(g.free, (0, 0))
+    out = run_json(capsys, ["map", "info", str(p), "--oc", "0,0", "--json"])
+    assert (out["rows"], out["cols"]) == (4, 9) and out["oc"] == [0, 0]
+    assert out["mission_cells"] == mask.sum() == 16 and out["dropped_cells"] == dropped == 16
+    assert out["regions"] == 2 and out["max_distance"] == pytest.approx(np.hypot(3, 3), abs=0.35)
+    out = run_json(capsys, ["map", "info", "paper-a", "--downsample", "2", "--json"])
+    assert (out["rows"], out["cols"]) == (110, 150)
+
+
+def test_map_info_human_output(capsys):
+    assert cli.main(["map", "info", "tiny", "--oc", "2,2"]) == 0
+    text = capsys.readouterr().out
+    assert "mission_cells" in text and "24" in text and "max_distance" in text
+
+
+def test_map_info_cumberland_reports_the_building(shared_maps, manifest, capsys):
+    out = run_json(
+        capsys, ["map", "info", str(shared_maps / "cumberland.yaml"), "--oc", "300,500", "--json"]
+    )
+    assert out["mission_cells"] == manifest["cumberland"].largest == 171_703
+    assert out["free_cells"] == manifest["cumberland"].free
+    assert out["dropped_cells"] == out["free_cells"] - 171_703
+    assert out["resolution"] == 0.075
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["map", "info", "tiny", "--oc", "0,0"], "(0, 0) is on an obstacle"),
+        (["map", "info", "tiny", "--oc", "99,1"], "(99, 1) is outside the 24x32 grid"),
+        (["map", "info", "no-such-map"], "'no-such-map' not found"),
+        (["demo", "--set", "n_agents=0"], "'n_agents' = 0"),
+    ],
+)
+def test_errors_exit_2_with_a_message(capsys, argv, message):
+    assert cli.main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [["map", "info", "tiny", "--oc", "1;2"], ["map", "show", "tiny"]])
+def test_bad_arguments_are_usage_errors(capsys, argv):
+    with pytest.raises(SystemExit) as info:
+        cli.main(argv)
+    assert info.value.code == 2
+
+
+def test_map_show_writes_a_png(tmp_path, capsys):
+    out = tmp_path / "fig" / "tiny.png"
+    assert cli.main(["map", "show", "tiny", "--oc", "2,2", "--out", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    with Image.open(out) as img:
+        assert img.format == "PNG" and img.width > 200 and img.height > 100
+    plain = tmp_path / "plain.png"
+    assert cli.main(["map", "show", "paper-d", "--downsample", "2", "--out", str(plain)]) == 0
+    assert plain.stat().st_size > 1000
+
+
+def test_demo_writes_its_figure_and_summary(tmp_path, capsys):
+    assert cli.main(["demo", "--out", str(tmp_path), "--set", "n_agents=5"]) == 0
+    text = capsys.readouterr().out
+    assert "scenario tiny" in text and "mission space 606" in text
+    with Image.open(tmp_path / "map.png") as img:
+        assert img.format == "PNG"
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["n_agents"] == 5 and summary["map"]["mission_cells"] == 606
+    assert 0 < summary["oc_travel_time_s"]["mean"] < summary["oc_travel_time_s"]["max"]
+
+
+def test_bench_fmm_quick_json(capsys):
+    out = run_json(capsys, ["bench", "fmm", "--quick", "--json"])
+    assert out["machine"]["cpus"] >= 1 and out["maps"]
+    for row in out["maps"]:
+        for key in ("tt_ms", "raw_ms", "part20_ms", "single20_ms", "descend_us", "los_long_ms"):
+            assert row[key] > 0, (row["map"], key)
+        assert row["mission_cells"] > 0
+    assert {r["map"] for r in out["maps"]} >= {"maps/tiny", "rooms-128"}
+
+
+def test_bench_fmm_quick_table(capsys):
+    assert cli.main(["bench", "fmm", "--quick"]) == 0
+    text = capsys.readouterr().out
+    assert "part/tt" in text and "rooms-128" in text and "targets:" in text
