@@ -1,0 +1,582 @@
+"""``gatherzoo/DataGathering-v0``: multi-robot on-demand data gathering with periodic upload.
+
+A PettingZoo ``ParallelEnv`` of the mission of Marchukov and Montano (PAAMS 2019), Sect. 3.1,
+6.2 and 7: an operation centre (OC) keeps M data requests open at goal cells of a grid map; N
+robots, workers and collectors, gather the data and bring it to the OC within a limited
+communication range. The paper's planner runs in it as an expert policy and learned policies
+are scored under the same reward.
+
+=====================  ==================================================================
+Import                 ``gatherzoo.parallel_env(scenario="tiny", **overrides)``,
+                       ``pettingzoo.make("parallel", "gatherzoo/DataGathering-v0")``
+Agents                 ``agent_0`` ... ``agent_{N-1}`` (N = ``n_agents``), all act every step
+Actions                ``Discrete(9)``: 0 stay, 1..8 moves N, NE, E, SE, S, SW, W, NW
+Observation            ``Dict(observation=Box(-1, 1, (5*(2r+1)^2 + 19 + 5K,), float32),
+                       action_mask=Box(0, 1, (9,), int8))``
+State                  ``Box(0, 1, (9N + 5M + 1,), float32)``
+Reward                 shared by the team, paid at each delivery (see "Reward")
+Episode end            truncation (never termination) at ``t_mission``
+=====================  ==================================================================
+
+Rules
+-----
+**Time and motion.** All agents start on the OC cell at t = 0. A step lasts ``dt`` seconds
+(scenario field; default ``1 / speed``, one orthogonal cell per step; ``dt > 1 / speed`` is
+refused because an agent moves at most one cell per step). A move lasts ``length / speed``
+seconds: 1 cell orthogonally, sqrt(2) diagonally. The agent stays on its cell, *in transit*,
+until the move is complete and then appears on the new cell at the end of that step; time left
+in the step of arrival carries into an immediately following move (not into a stay), so an
+agent that follows an FMM path of length L arrives at a time in ``[L / speed, L / speed +
+dt)``. While in transit only action 0 is allowed. A move is masked when it ends on an
+obstacle, off the map or off the mission space (the free region 4-connected to the OC), and a
+diagonal when both cells beside the corner it cuts are blocked. Agents do not collide: any
+number of them may share a cell.
+
+**Roles.** Each agent is a worker or a collector, set at reset (option ``roles`` or
+``n_collectors``; default the scenario's ``n_collectors``, else 0; the *last* ``n_collectors``
+agents are collectors). Roles are observed (feature ``role``) and never rename agents. At
+least one agent must be a worker. Only workers gather (the paper's collectors only relay).
+
+**Requests.** The OC keeps exactly M (``n_goals``) requests outstanding. Each is issued at a
+mission cell drawn uniformly, with the episode's request stream, among the cells that hold no
+other open request (so a cell holds at most one), and stamped with its request time. When the
+OC receives the data of m requests it issues m new ones at that instant. A request is *open*
+until gathered, then *taken* (its package is held by an agent) until delivered.
+
+**Gathering.** A resting (not in transit) enabled worker on an open request claims it if no
+one else does (lowest agent index first) and holds the request's data package once it has
+rested on that cell for ``ceil(t_gather / dt)`` steps, counted from the latest of its
+arrival, the request's issue and the moment the previous claimant left (so ``t_gather = 0``
+gathers on arrival). Starting a move or being disabled resets the progress and frees the
+claim.
+
+**Links.** Two parties (agent-agent, agent-OC) can communicate when the Euclidean distance
+between their cell centres is at most ``d_com`` and :func:`gatherzoo.fmm.line_of_sight`
+between the centres is clear on the map's obstacles. Disabled agents have no links. Links are
+sampled at step ends (after motion).
+
+**Transmission.** A sender passes one package at a time, the oldest it holds (earliest request
+time, then lowest slot). Receiver choice when a transmission starts: the OC if linked, else
+(workers only) the nearest linked enabled collector (Euclidean, ties to the lowest index).
+Workers send to a collector or the OC, collectors to the OC only, so a package is relayed at
+most once (as in the paper); workers never send to workers. The package crosses after
+``ceil(t_tx / dt)`` further steps in which the same link holds at every step end; a broken
+link resets the transmission and the package stays with its sender, which picks a receiver
+again at the same instant. A transmission in progress is not switched to a better receiver.
+A sender that completes a package may start the next at the same instant; with ``t_tx = 0``
+each sender passes at most one package per step.
+
+**Delivery.** When the OC receives a package its refresh time ``tau = t_delivery -
+t_request`` is recorded in the ledger and a new request replaces it.
+
+**Faults.** Option ``faults`` disables an agent from a time on: from the first step end at
+or after that time it stops (a move in progress is abandoned; it stays on its cell), does
+not gather and has no links; its packages stay counted as held (and are never delivered).
+It stays in ``agents`` (a live agent whose only allowed action is stay, feature
+``disabled`` = 1) and the episode goes on.
+
+**End.** All agents are truncated at the first step end ``t >= t_mission`` (or after
+``max_cycles`` steps when that argument is given); ``agents`` is then empty and a further
+``step`` raises :class:`EpisodeEndedError`.
+
+Reward
+------
+Each delivery with refresh time ``tau`` pays every agent ``(1/M) * (beta + alpha * max(0, 1 -
+tau / T_ref))``; ``T_ref`` is the scenario field ``t_ref`` (default twice the largest FMM
+travel time from the OC). The episode return is ``beta * M_d / M + alpha * (M_d / M) * (1 -
+mean tau / T_ref)`` whenever no ``tau`` exceeds ``T_ref``. Eq. (5) normalises ``T_c`` and
+``M_d`` by their maxima over the *compared plans*; we use the fixed ``T_ref`` and ``M``
+instead so that an episode has a return of its own; :func:`gatherzoo.env.reward.eq5_utilities`
+recomputes eq. (5) over a set of episode summaries (:mod:`gatherzoo.env.reward`).
+
+Observations, state, actions
+----------------------------
+See :mod:`gatherzoo.env.observation` for every channel and feature (an egocentric window of
+radius ``r`` = ``obs_radius`` or ``ceil(d_com)`` with planes blocked / open requests / other
+workers / other collectors / OC, then role, disabled, in transit, packages held, gathering and
+transmission progress, links, time left, own position, direction and FMM travel time to the
+OC, the K = ``k_requests`` nearest open requests and the nearest collector) and for the global
+``state()``. ``observation_space(agent)`` and ``action_space(agent)`` return the same object
+on every call.
+
+**Masked actions** (``masked_action`` argument): ``"raise"`` (default) raises
+:class:`ActionError` naming the agent, the action and why it is masked; ``"stay"`` replaces it
+by 0 and emits a ``UserWarning``.
+
+Reset options
+-------------
+``roles``
+    a sequence of N role names (``"worker"``/``"collector"``, or :class:`Role`), or a mapping
+    ``{agent: role}`` (agents not named are workers).
+``n_collectors``
+    an int in ``[0, N-1]``: the last ones are collectors (not together with ``roles``).
+``positions``
+    N cells ``(row, col)`` or ``{agent: cell}`` (others start on the OC); mission cells only.
+``requests``
+    cells for the requests in issue order: the first M are the initial requests (distinct),
+    later ones are used for the replacements (one that holds an open request when its turn
+    comes is skipped); once the list is used up cells are drawn at random.
+``faults``
+    ``{agent: time_s}`` or ``[(agent, time_s), ...]``: when each agent is disabled.
+
+Unknown option keys are ignored with a ``UserWarning`` (PettingZoo's conformance test passes
+``{"options": 1}``); bad values raise :class:`OptionError` and leave the env as it was.
+
+Arguments
+---------
+``scenario`` (a :class:`~gatherzoo.scenario.Scenario`, a name in ``envs/`` or a TOML path;
+default ``"tiny"``), ``render_mode`` (``None``, ``"rgb_array"``, ``"ansi"``, ``"human"``),
+``masked_action`` (``"raise"`` or ``"stay"``), ``max_cycles`` (optional step cap), and any
+scenario field as a keyword override (``map=``, ``oc=``, ``n_agents=`` ...).
+
+Metrics (``infos``)
+-------------------
+Every step each agent's info holds the team metrics: ``t``, ``step``, ``deliveries``,
+``mean_refresh`` (None before the first), ``open_requests`` (not yet gathered),
+``open_age_mean``, ``outstanding_age_mean`` (all M undelivered requests), ``held`` (a tuple,
+per agent), ``held_total``, ``in_flight``. At the final step they also hold ``summary``: the
+episode summary of :meth:`gatherzoo.env.world.World.summary` (deliveries, mean and max
+refresh time, return and its two terms, relayed packages, per-agent gathering counts, packages
+left). (Not ``episode``: that key means Monitor statistics to SB3 and Gymnasium.)
+
+What policies may read besides observations
+-------------------------------------------
+:meth:`DataGatheringEnv.snapshot` returns a read-only :class:`~gatherzoo.env.world.Snapshot`:
+the OC's *broadcast* (the M outstanding requests: cell, request time, id, whether already
+taken) and the team's *telemetry* (each agent's cell, role, enabled flag, in-transit flag,
+packages held, claimed request, transmission target). :attr:`DataGatheringEnv.layout` holds
+the static map data (mission mask, FMM field and descent actions towards the OC, OC link
+area). Observations are per-agent local sensing; the snapshot is what a centralised planner
+(the paper's, which plans at the OC) or a scripted policy is allowed to know.
+
+Determinism
+-----------
+``reset(seed)`` makes a ``SeedSequence`` from which each episode spawns its request stream
+and the seeds of the agents' action and observation spaces; ``reset()`` without a seed spawns
+the next episode of the same sequence (the first one uses the scenario's ``seed``). Same seed
+and actions, same episode, step for step.
+
+Version history
+---------------
+* v0 (gatherzoo 0.1.0): first release.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any, ClassVar, Literal, get_args
+
+import numba
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from gatherzoo.env.errors import ActionError, EpisodeEndedError, OptionError
+from gatherzoo.env.layout import Layout, get_layout
+from gatherzoo.env.observation import (
+    ObservationSpec,
+    build_observations,
+    build_state,
+    observation_space,
+    state_space,
+)
+from gatherzoo.env.reward import default_t_ref
+from gatherzoo.env.world import Action, Role, Snapshot, World
+from gatherzoo.scenario import Scenario, load_scenario
+
+__all__ = ["ENV_ID", "DataGatheringEnv", "env", "parallel_env"]
+
+ENV_ID = "gatherzoo/DataGathering-v0"
+RenderMode = Literal["human", "rgb_array", "ansi"]
+MaskedAction = Literal["raise", "stay"]
+OPTION_KEYS = ("roles", "n_collectors", "positions", "requests", "faults")
+_INT_TYPES = frozenset(
+    {int, np.int64, np.int32, np.int16, np.int8, np.uint8, np.uint16, np.uint32, np.uint64, np.intp}
+)
+_ACTION_NAMES = [a.name for a in Action]
+
+
+class DataGatheringEnv(ParallelEnv):
+    """The data-gathering mission as a PettingZoo ``ParallelEnv``; see the module docstring."""
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "gatherzoo/DataGathering-v0",
+        "render_modes": list(get_args(RenderMode)),
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        scenario: Scenario | str | Path = "tiny",
+        render_mode: RenderMode | None = None,
+        *,
+        masked_action: MaskedAction = "raise",
+        max_cycles: int | None = None,
+        **overrides: Any,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode {render_mode!r}: expected None or one of "
+                f"{self.metadata['render_modes']}"
+            )
+        if masked_action not in get_args(MaskedAction):
+            raise ValueError(f"masked_action {masked_action!r}: expected 'raise' or 'stay'")
+        if max_cycles is not None and (
+            isinstance(max_cycles, bool) or not isinstance(max_cycles, int) or max_cycles < 1
+        ):
+            raise ValueError(f"max_cycles {max_cycles!r}: expected None or an integer >= 1")
+        sc = load_scenario(scenario, **overrides)
+        self.scenario: Scenario = sc
+        self.render_mode = render_mode
+        self.masked_action: MaskedAction = masked_action
+        self.max_cycles = max_cycles
+        self.layout: Layout = get_layout(sc.grid, sc.oc, float(sc.d_com), sc.window_radius)
+        t_ref = (
+            sc.t_ref if sc.t_ref is not None else default_t_ref(self.layout.oc_time_max, sc.speed)
+        )
+        self.world = World(sc, self.layout, t_ref)
+        n = sc.n_agents
+        self.possible_agents = [f"agent_{i}" for i in range(n)]
+        self.agents: list[str] = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        self._agent_set = frozenset(self.possible_agents)
+        self._ar = np.arange(n)
+        self.obs_spec = ObservationSpec(radius=sc.window_radius, k_requests=sc.k_requests)
+        self._obs_spaces = {a: observation_space(self.obs_spec) for a in self.possible_agents}
+        self._act_spaces = {a: spaces.Discrete(9) for a in self.possible_agents}
+        self.state_space = state_space(n, sc.n_goals)
+        self._root: np.random.SeedSequence | None = None
+        self._started = False
+        self._masks = np.zeros((n, 9), dtype=np.int8)
+        self._renderer: Any = None
+
+    # ------------------------------------------------------------------------------ spaces
+    def observation_space(self, agent: str) -> spaces.Dict:
+        return self._obs_spaces[self._check_agent(agent)]
+
+    def action_space(self, agent: str) -> spaces.Discrete:
+        return self._act_spaces[self._check_agent(agent)]
+
+    def _check_agent(self, agent: str) -> str:
+        if agent not in self._index:
+            raise KeyError(f"unknown agent {agent!r}; expected one of {self.possible_agents}")
+        return agent
+
+    @property
+    def t_ref(self) -> float:
+        return self.world.t_ref
+
+    # ------------------------------------------------------------------------------- reset
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict[str, Any]]]:
+        if seed is not None and (
+            isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0
+        ):
+            raise OptionError(f"reset seed {seed!r}: expected None or an integer >= 0")
+        roles, positions, requests, faults = self._parse_options(options)
+        if seed is not None:
+            self._root = np.random.SeedSequence(int(seed))
+        elif self._root is None:
+            self._root = np.random.SeedSequence(int(self.scenario.seed))
+        episode = self._root.spawn(1)[0]
+        req_ss, space_ss = episode.spawn(2)
+        if seed is not None:
+            space_seeds = space_ss.generate_state(2 * len(self.possible_agents))
+            for i, a in enumerate(self.possible_agents):
+                self._act_spaces[a].seed(int(space_seeds[2 * i]))
+                self._obs_spaces[a].seed(int(space_seeds[2 * i + 1]))
+        rng = np.random.Generator(np.random.PCG64(req_ss))
+        self.world.reset(rng, roles, positions, requests, faults)
+        self.agents = self.possible_agents[:]
+        self._started = True
+        obs = self._observe()
+        metrics = self.world.metrics()
+        return obs, {a: dict(metrics) for a in self.agents}
+
+    def _parse_options(
+        self, options: Mapping[str, Any] | None
+    ) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]], np.ndarray]:
+        sc = self.scenario
+        n = sc.n_agents
+        if options is None:
+            options = {}
+        if not isinstance(options, Mapping):
+            raise OptionError(f"reset options: expected a dict or None, got {type(options)}")
+        unknown = sorted(str(k) for k in options if k not in OPTION_KEYS)
+        if unknown:
+            warnings.warn(
+                f"reset options {unknown} are not used by {ENV_ID}; known: {list(OPTION_KEYS)}",
+                UserWarning,
+                stacklevel=3,
+            )
+        roles = np.zeros(n, dtype=np.int8)
+        if "roles" in options and "n_collectors" in options:
+            raise OptionError("reset options 'roles' and 'n_collectors': give one, not both")
+        if "roles" in options:
+            roles = self._parse_roles(options["roles"])
+        else:
+            k = options.get("n_collectors", sc.n_collectors or 0)
+            if isinstance(k, bool) or not isinstance(k, int | np.integer) or not 0 <= k < n:
+                raise OptionError(
+                    f"reset option 'n_collectors' = {k!r}: expected an integer in [0, {n - 1}]"
+                )
+            roles[n - int(k) :] = Role.COLLECTOR
+        if not np.any(roles == Role.WORKER):
+            raise OptionError("reset option 'roles': expected at least one worker")
+        positions = np.tile(np.asarray(sc.oc, dtype=np.int64), (n, 1))
+        if "positions" in options:
+            for i, cell in self._per_agent("positions", options["positions"]):
+                positions[i] = self._cell("positions", cell)
+        requests = []
+        if "requests" in options:
+            raw = options["requests"]
+            if isinstance(raw, str | bytes) or not isinstance(raw, Sequence | np.ndarray):
+                raise OptionError("reset option 'requests': expected a sequence of (row, col)")
+            requests = [self._cell("requests", c) for c in raw]
+            first = requests[: sc.n_goals]
+            if len(set(first)) != len(first):
+                raise OptionError(
+                    "reset option 'requests': the first M (initial) cells must be distinct"
+                )
+        faults = np.full(n, np.inf)
+        if "faults" in options:
+            raw = options["faults"]
+            items = raw.items() if isinstance(raw, Mapping) else raw
+            try:
+                pairs = [(a, t) for a, t in items]
+            except (TypeError, ValueError):
+                raise OptionError(
+                    "reset option 'faults': expected {agent: time_s} or [(agent, time_s), ...]"
+                ) from None
+            for a, t in pairs:
+                i = self._agent_id("faults", a)
+                ok = isinstance(t, int | float | np.number) and not isinstance(t, bool)
+                if not ok or not np.isfinite(t) or t < 0:
+                    raise OptionError(
+                        f"reset option 'faults' for {a!r}: time {t!r}, expected seconds >= 0"
+                    )
+                faults[i] = float(t)
+        return roles, positions, requests, faults
+
+    def _agent_id(self, option: str, agent: Any) -> int:
+        if agent not in self._index:
+            raise OptionError(
+                f"reset option {option!r}: unknown agent {agent!r}; expected one of "
+                f"{self.possible_agents}"
+            )
+        return self._index[agent]
+
+    def _per_agent(self, option: str, raw: Any) -> list[tuple[int, Any]]:
+        if isinstance(raw, Mapping):
+            return [(self._agent_id(option, a), v) for a, v in raw.items()]
+        if isinstance(raw, str | bytes) or not isinstance(raw, Sequence | np.ndarray):
+            raise OptionError(
+                f"reset option {option!r}: expected a sequence of N = {len(self._index)} "
+                f"values or a dict {{agent: value}}, got {type(raw).__name__}"
+            )
+        if len(raw) != len(self._index):
+            raise OptionError(
+                f"reset option {option!r}: expected {len(self._index)} values (one per "
+                f"agent), got {len(raw)}"
+            )
+        return list(enumerate(raw))
+
+    def _parse_roles(self, raw: Any) -> np.ndarray:
+        roles = np.zeros(len(self._index), dtype=np.int8)
+        for i, v in self._per_agent("roles", raw):
+            if isinstance(v, Role):
+                roles[i] = v
+            elif isinstance(v, str) and v.lower() in ("worker", "collector"):
+                roles[i] = Role[v.upper()]
+            else:
+                raise OptionError(
+                    f"reset option 'roles' for agent_{i}: {v!r}, expected 'worker' or 'collector'"
+                )
+        return roles
+
+    def _cell(self, option: str, cell: Any) -> tuple[int, int]:
+        try:
+            r, c = cell
+            ok = all(isinstance(x, int | np.integer) and not isinstance(x, bool) for x in (r, c))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise OptionError(f"reset option {option!r}: cell {cell!r}, expected (row, col) ints")
+        if not self.layout.in_mission((int(r), int(c))):
+            raise OptionError(
+                f"reset option {option!r}: cell {(int(r), int(c))} is not a free cell of the "
+                f"mission space of {self.scenario.map!r} ({self.layout.rows}x{self.layout.cols})"
+            )
+        return int(r), int(c)
+
+    # -------------------------------------------------------------------------------- step
+    def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
+        if not self._started:
+            raise EpisodeEndedError("step() called before reset()")
+        if not self.agents:
+            raise EpisodeEndedError(
+                f"step() called after the episode ended at t = {self.world.t:g} s; call reset()"
+            )
+        acts = self._parse_actions(actions)
+        reward = self.world.step(acts)
+        world = self.world
+        trunc = world.done or (self.max_cycles is not None and world.k >= self.max_cycles)
+        agents = self.agents
+        obs = self._observe()
+        rewards = dict.fromkeys(agents, reward)
+        terms = dict.fromkeys(agents, False)
+        truncs = dict.fromkeys(agents, trunc)
+        metrics = world.metrics()
+        if trunc:
+            metrics["summary"] = world.summary()
+            self.agents = []
+        infos = {a: dict(metrics) for a in agents}
+        if self.render_mode == "human":
+            self.render()
+        return obs, rewards, terms, truncs, infos
+
+    def _parse_actions(self, actions: Any) -> np.ndarray:
+        if not isinstance(actions, Mapping):
+            raise ActionError(f"actions: expected a dict {{agent: action}}, got {type(actions)}")
+        if actions.keys() != self._agent_set:
+            unknown = [a for a in actions if a not in self._index]
+            if unknown:
+                raise ActionError(
+                    f"actions: unknown agent key(s) {unknown}; expected the agents "
+                    f"{self.possible_agents}"
+                )
+            missing = [a for a in self.agents if a not in actions]
+            raise ActionError(f"actions: no action for live agent(s) {missing}")
+        vals = list(map(actions.__getitem__, self.possible_agents))
+        if not _INT_TYPES.issuperset(map(type, vals)):
+            vals = [self._as_int(a, v) for a, v in zip(self.possible_agents, vals)]
+        try:
+            acts = np.array(vals, dtype=np.int64)
+        except OverflowError:
+            raise ActionError(
+                "actions: an action is out of range; expected integers in [0, 8]"
+            ) from None
+        first_bad, n_masked = _check_actions(acts, self._masks)
+        if first_bad >= 0:
+            raise ActionError(
+                f"actions[{self.possible_agents[first_bad]!r}] = {vals[first_bad]!r}: expected "
+                "an integer in [0, 8] (0 stay, 1..8 N, NE, E, SE, S, SW, W, NW)"
+            )
+        if n_masked:
+            masked = np.flatnonzero(self._masks[self._ar, acts] == 0)
+            if self.masked_action == "raise":
+                raise ActionError(self._masked_message(int(masked[0]), int(acts[masked[0]])))
+            warnings.warn(
+                "masked actions replaced by stay: "
+                + "; ".join(self._masked_message(int(i), int(acts[i])) for i in masked),
+                UserWarning,
+                stacklevel=3,
+            )
+            acts[masked] = Action.STAY
+        return acts
+
+    def _as_int(self, agent: str, v: Any) -> int:
+        if isinstance(v, np.ndarray) and v.shape == () and np.issubdtype(v.dtype, np.integer):
+            return int(v)
+        if isinstance(v, int | np.integer) and not isinstance(v, bool | np.bool_):
+            return int(v)
+        raise ActionError(
+            f"actions[{agent!r}] = {v!r} ({type(v).__name__}): expected an integer in [0, 8]"
+        )
+
+    def _masked_message(self, i: int, a: int) -> str:
+        w = self.world
+        if not w.enabled[i]:
+            why = "the agent is disabled (only 0 stay is allowed)"
+        elif w.move_left[i] > 0:
+            why = "the agent is in transit (a diagonal move is not complete; only 0 stay)"
+        else:
+            why = "the move leaves the mission space or cuts a blocked corner"
+        r, c = (int(x) for x in w.pos[i])
+        return (
+            f"actions[{self.possible_agents[i]!r}] = {a} ({_ACTION_NAMES[a]}) at cell "
+            f"{(r, c)} is masked: {why}"
+        )
+
+    def _observe(self) -> dict[str, dict[str, np.ndarray]]:
+        obs, masks = build_observations(self.world, self.obs_spec)
+        self._masks = masks
+        return {
+            a: {"observation": o, "action_mask": m}
+            for a, o, m in zip(self.possible_agents, list(obs), list(masks))
+        }
+
+    # ------------------------------------------------------------------------ read access
+    def state(self) -> np.ndarray:
+        if not self._started:
+            raise EpisodeEndedError("state() called before reset()")
+        return build_state(self.world)
+
+    def snapshot(self) -> Snapshot:
+        """The OC's broadcast and the team telemetry, read-only (see the module docstring)."""
+        if not self._started:
+            raise EpisodeEndedError("snapshot() called before reset()")
+        return self.world.snapshot()
+
+    def summary(self) -> dict[str, Any]:
+        """The episode summary so far (the final one is also in the last step's infos)."""
+        return self.world.summary()
+
+    # ------------------------------------------------------------------------------ render
+    def render(self) -> np.ndarray | str | None:
+        if self.render_mode is None:
+            warnings.warn(
+                "render() called with render_mode None; pass render_mode='rgb_array', 'ansi' "
+                "or 'human'",
+                UserWarning,
+                stacklevel=2,
+            )
+            return None
+        if not self._started:
+            raise EpisodeEndedError("render() called before reset()")
+        from gatherzoo.env import render as _render
+
+        if self.render_mode == "ansi":
+            return _render.ansi(self.world)
+        frame = _render.rgb_frame(self.world)
+        if self.render_mode == "rgb_array":
+            return frame
+        if self._renderer is None:
+            self._renderer = _render.HumanWindow(self.metadata["render_fps"])
+        self._renderer.show(frame)
+        return None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+@numba.njit(cache=True)
+def _check_actions(acts: np.ndarray, masks: np.ndarray) -> tuple[int, int]:
+    """(first out-of-range index or -1, number of masked actions)."""
+    masked = 0
+    for i in range(acts.shape[0]):
+        if acts[i] < 0 or acts[i] > 8:
+            return i, 0
+        if masks[i, acts[i]] == 0:
+            masked += 1
+    return -1, masked
+
+
+def parallel_env(
+    scenario: Scenario | str | Path = "tiny", render_mode: RenderMode | None = None, **kw: Any
+) -> DataGatheringEnv:
+    """A :class:`DataGatheringEnv`; ``kw`` takes env arguments and scenario field overrides."""
+    return DataGatheringEnv(scenario, render_mode, **kw)
+
+
+def env(scenario: Scenario | str | Path = "tiny", render_mode: RenderMode | None = None, **kw: Any):
+    """The AEC version, through PettingZoo's ``parallel_to_aec``."""
+    from pettingzoo.utils.conversions import parallel_to_aec
+
+    return parallel_to_aec(parallel_env(scenario, render_mode, **kw))

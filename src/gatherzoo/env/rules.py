@@ -1,0 +1,300 @@
+"""The mission's rules as numba kernels (paper Sect. 3.1 and 6.2), one per rule.
+
+Called by :meth:`gatherzoo.env.world.World.step` in this order, over the world's arrays
+(agents ``i`` in 0..N-1, request slots ``s`` in 0..M-1; roles 0 worker / 1 collector; slot
+states 0 open / 1 held / 2 delivered, the last only until the world refills the slot):
+
+1. :func:`motion` -- a move lasts ``length / speed`` seconds; the agent stays on its cell
+   (in transit) until the move is complete; time left in the step of arrival carries into an
+   immediately following move.
+2. :func:`gather` -- resting workers keep or drop their claim, free ones claim the open
+   request under them (lowest index first; the step counts if they rested there through it
+   and the request was free through it), claims that reached the needed steps become held
+   packages.
+3. :func:`link_candidates` / :func:`set_links` -- worker-collector pairs within ``d_com``
+   (line of sight is tested in between by :func:`gatherzoo.fmm.line_of_sight_many`).
+4. :func:`transmit` -- transmissions in progress continue or break, complete ones hand the
+   package over, idle senders holding packages start their oldest towards the OC or the
+   nearest linked collector.
+
+The rules themselves, and the choices the paper leaves open, are documented on the env's page
+(:mod:`gatherzoo.env.data_gathering`).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+__all__ = [
+    "DELIVERED",
+    "EPS",
+    "NOBODY",
+    "OC",
+    "gather",
+    "link_candidates",
+    "motion",
+    "set_links",
+    "tally",
+    "transmit",
+]
+
+#: Receiver id of the operation centre in ``tx_to``; ``NOBODY`` means no transmission.
+OC = -1
+NOBODY = -2
+#: Slot state of a package just received by the OC (until the world issues a new request).
+DELIVERED = 2
+#: Tolerance (s) on move completion.
+EPS = 1e-9
+
+
+@numba.njit(cache=True)
+def motion(
+    actions, pos, target, move_left, credit, enabled, dt, inv_speed, moves, lengths, arrived
+):
+    for i in range(pos.shape[0]):
+        arrived[i] = False
+        if not enabled[i]:
+            continue
+        if move_left[i] <= 0.0:
+            a = actions[i]
+            if a == 0:
+                credit[i] = 0.0
+                continue
+            target[i, 0] = pos[i, 0] + moves[a - 1, 0]
+            target[i, 1] = pos[i, 1] + moves[a - 1, 1]
+            move_left[i] = lengths[a - 1] * inv_speed - credit[i]
+            credit[i] = 0.0
+        move_left[i] -= dt
+        if move_left[i] <= EPS:
+            pos[i, 0] = target[i, 0]
+            pos[i, 1] = target[i, 1]
+            credit[i] = max(0.0, -move_left[i])
+            move_left[i] = 0.0
+            arrived[i] = True
+
+
+@numba.njit(cache=True)
+def gather(
+    pos,
+    role,
+    enabled,
+    move_left,
+    arrived,
+    gather_slot,
+    gather_count,
+    need,
+    req_at,
+    slot_state,
+    slot_claim,
+    slot_holder,
+    slot_by,
+    slot_t_gathered,
+    held,
+    t_now,
+):
+    n = pos.shape[0]
+    released = np.zeros(slot_state.shape[0], dtype=np.bool_)
+    for i in range(n):
+        s = gather_slot[i]
+        if s < 0:
+            continue
+        if enabled[i] and move_left[i] <= 0.0 and not arrived[i]:
+            gather_count[i] += 1
+        else:
+            slot_claim[s] = -1
+            released[s] = True
+            gather_slot[i] = -1
+            gather_count[i] = 0
+    for i in range(n):
+        if gather_slot[i] >= 0 or role[i] != 0 or not enabled[i] or move_left[i] > 0.0:
+            continue
+        s = req_at[pos[i, 0], pos[i, 1]]
+        if s >= 0 and slot_claim[s] < 0:
+            # A worker that rested here through the whole step, on a request that was free
+            # all along, has already gathered for one step.
+            slot_claim[s] = i
+            gather_slot[i] = s
+            gather_count[i] = 0 if (arrived[i] or released[s]) else 1
+    got = 0
+    for i in range(n):
+        s = gather_slot[i]
+        if s >= 0 and gather_count[i] >= need:
+            slot_state[s] = 1
+            slot_holder[s] = i
+            slot_by[s] = i
+            slot_claim[s] = -1
+            slot_t_gathered[s] = t_now
+            req_at[pos[i, 0], pos[i, 1]] = -1
+            held[i] += 1
+            gather_slot[i] = -1
+            gather_count[i] = 0
+            got += 1
+    return got
+
+
+@numba.njit(cache=True)
+def _receiver(i, pos, role, enabled, oc_link, link, d2):
+    if oc_link[pos[i, 0], pos[i, 1]]:
+        return OC
+    best = NOBODY
+    if role[i] == 0:
+        bd = 1 << 62
+        for j in range(pos.shape[0]):
+            if role[j] == 1 and enabled[j] and link[i, j] and d2[i, j] < bd:
+                bd = d2[i, j]
+                best = j
+    return best
+
+
+@numba.njit(cache=True)
+def _hand_over(
+    i, nd, held, tx_slot, tx_to, tx_count, slot_state, slot_holder, slot_hops, out_slot, out_sender
+):
+    s = tx_slot[i]
+    j = tx_to[i]
+    held[i] -= 1
+    if j == OC:
+        slot_state[s] = DELIVERED
+        slot_holder[s] = -1
+        out_slot[nd] = s
+        out_sender[nd] = i
+        nd += 1
+    else:
+        slot_holder[s] = j
+        slot_hops[s] += 1
+        held[j] += 1
+    tx_slot[i] = -1
+    tx_to[i] = NOBODY
+    tx_count[i] = 0
+    return nd
+
+
+@numba.njit(cache=True)
+def transmit(
+    pos,
+    role,
+    enabled,
+    held,
+    tx_slot,
+    tx_to,
+    tx_count,
+    need,
+    oc_link,
+    link,
+    d2,
+    slot_state,
+    slot_holder,
+    slot_t,
+    slot_hops,
+    out_slot,
+    out_sender,
+):
+    n = pos.shape[0]
+    m = slot_state.shape[0]
+    sent = np.zeros(n, dtype=np.bool_)
+    nd = 0
+    for i in range(n):  # contact sampled at the step end: continue or break
+        if tx_slot[i] < 0:
+            continue
+        j = tx_to[i]
+        if j == OC:
+            ok = enabled[i] and oc_link[pos[i, 0], pos[i, 1]]
+        else:
+            ok = enabled[i] and enabled[j] and link[i, j]
+        if ok:
+            tx_count[i] += 1
+        else:
+            tx_slot[i] = -1
+            tx_to[i] = NOBODY
+            tx_count[i] = 0
+    for i in range(n):  # complete
+        if tx_slot[i] >= 0 and tx_count[i] >= need:
+            nd = _hand_over(
+                i,
+                nd,
+                held,
+                tx_slot,
+                tx_to,
+                tx_count,
+                slot_state,
+                slot_holder,
+                slot_hops,
+                out_slot,
+                out_sender,
+            )
+            sent[i] = True
+    for i in range(n):  # start the oldest held package towards the chosen receiver
+        if tx_slot[i] >= 0 or held[i] == 0 or not enabled[i]:
+            continue
+        j = _receiver(i, pos, role, enabled, oc_link, link, d2)
+        if j == NOBODY:
+            continue
+        best = -1
+        bt = np.inf
+        for s in range(m):
+            if slot_state[s] == 1 and slot_holder[s] == i and slot_t[s] < bt:
+                bt = slot_t[s]
+                best = s
+        tx_slot[i] = best
+        tx_to[i] = j
+        tx_count[i] = 0
+        if need == 0 and not sent[i]:
+            nd = _hand_over(
+                i,
+                nd,
+                held,
+                tx_slot,
+                tx_to,
+                tx_count,
+                slot_state,
+                slot_holder,
+                slot_hops,
+                out_slot,
+                out_sender,
+            )
+            sent[i] = True
+    return nd
+
+
+@numba.njit(cache=True)
+def link_candidates(pos, wc_pairs, enabled, dcom2, d2, link, cand):
+    """Squared distances of all pairs; worker-collector pairs within range into ``cand``."""
+    n = pos.shape[0]
+    k = 0
+    for i in range(n):
+        for j in range(n):
+            dy = pos[i, 0] - pos[j, 0]
+            dx = pos[i, 1] - pos[j, 1]
+            d2[i, j] = dy * dy + dx * dx
+            link[i, j] = False
+            if wc_pairs[i, j] and enabled[i] and enabled[j] and d2[i, j] <= dcom2:
+                cand[k, 0] = i
+                cand[k, 1] = j
+                k += 1
+    return k
+
+
+@numba.njit(cache=True)
+def set_links(link, cand, los):
+    for q in range(los.shape[0]):
+        if los[q]:
+            link[cand[q, 0], cand[q, 1]] = True
+            link[cand[q, 1], cand[q, 0]] = True
+
+
+@numba.njit(cache=True)
+def tally(slot_state, slot_t, tx_slot):
+    n_open = 0
+    t_open = 0.0
+    t_all = 0.0
+    for s in range(slot_state.shape[0]):
+        t_all += slot_t[s]
+        if slot_state[s] == 0:
+            n_open += 1
+            t_open += slot_t[s]
+    flying = 0
+    for i in range(tx_slot.shape[0]):
+        if tx_slot[i] >= 0:
+            flying += 1
+    return n_open, t_open, t_all, flying

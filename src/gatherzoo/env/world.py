@@ -1,0 +1,481 @@
+"""The mission's dynamics over a world state (paper Sect. 3.1, 6.2 and 7).
+
+:class:`World` holds the agents, the M request slots and the delivery ledger as plain numpy
+arrays (structure of arrays) and advances them one step of ``dt`` seconds. The rules are
+documented, with the choices the paper leaves open, in :mod:`gatherzoo.env.data_gathering`
+(the env's documentation page); :mod:`gatherzoo.env.rules` implements them as numba kernels,
+one per rule, called in this order every step:
+
+1. ``motion`` -- moves take ``length / speed`` seconds (a diagonal is sqrt(2) times an
+   orthogonal move); an agent is *in transit* until its move is complete, and time left over
+   in the step of arrival carries into an immediately following move.
+2. ``gather`` -- a resting worker on an open request claims it (one gatherer per
+   request, lowest agent index first) and holds its package after ``ceil(t_gather / dt)``
+   resting steps there; moving or being disabled drops the claim and the progress.
+3. ``transmit`` -- links are sampled at step ends; a package crosses a link after
+   ``ceil(t_tx / dt)`` steps of unbroken contact, a broken link resets it (it stays with the
+   sender); workers send to the OC or a collector, collectors to the OC only.
+
+Every request lives in exactly one slot from its issue to its delivery, so the ledger cannot
+lose a package: a slot is OPEN (on the map, maybe being gathered) or HELD (a package held by
+``slot_holder``, maybe in flight); when the OC receives it the slot is refilled by a new
+request at that instant. :meth:`World.check_invariants` verifies this bookkeeping.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import Any
+
+import numpy as np
+
+from gatherzoo.env import rules
+from gatherzoo.env.layout import Layout
+from gatherzoo.env.reward import delivery_reward
+from gatherzoo.env.rules import EPS, NOBODY, OC
+from gatherzoo.fmm import MOVE_LENGTHS, MOVES, line_of_sight_many
+from gatherzoo.scenario import Scenario
+
+__all__ = ["OC", "Action", "RequestState", "Role", "Snapshot", "World", "steps_for"]
+
+
+class Role(IntEnum):
+    WORKER = 0
+    COLLECTOR = 1
+
+
+class RequestState(IntEnum):
+    OPEN = 0
+    HELD = 1
+
+
+class Action(IntEnum):
+    """The 9 actions: stay, then the 8 moves of :data:`gatherzoo.fmm.MOVES`."""
+
+    STAY = 0
+    N = 1
+    NE = 2
+    E = 3
+    SE = 4
+    S = 5
+    SW = 6
+    W = 7
+    NW = 8
+
+
+def steps_for(seconds: float, dt: float) -> int:
+    """Whole steps needed to cover ``seconds`` (rounded up; 0 for 0 s)."""
+    return max(0, math.ceil(seconds / dt - 1e-9))
+
+
+# ------------------------------------------------------------------------------------ state
+@dataclass(frozen=True)
+class Snapshot:
+    """A read-only copy of what the OC broadcasts and the team's telemetry at one instant.
+
+    Agents are indexed 0..N-1 (``agent_i``); requests by slot 0..M-1. ``request_taken`` is
+    True when the request's data is already held by an agent (not yet at the OC);
+    ``transmitting_to`` is -2 (none), -1 (the OC) or an agent index.
+    """
+
+    t: float
+    step: int
+    positions: np.ndarray
+    roles: np.ndarray
+    enabled: np.ndarray
+    in_transit: np.ndarray
+    held: np.ndarray
+    gathering: np.ndarray
+    transmitting_to: np.ndarray
+    request_ids: np.ndarray
+    request_cells: np.ndarray
+    request_times: np.ndarray
+    request_taken: np.ndarray
+    request_claimed_by: np.ndarray
+
+    @property
+    def open_mask(self) -> np.ndarray:
+        """Requests still to be gathered (on the map)."""
+        return ~self.request_taken
+
+
+class World:
+    """Agents, request slots and the delivery ledger of one mission; see the module docstring."""
+
+    def __init__(self, scenario: Scenario, layout: Layout, t_ref: float) -> None:
+        self.scenario = scenario
+        self.layout = layout
+        self.n = int(scenario.n_agents)
+        self.m = int(scenario.n_goals)
+        self.dt = float(scenario.step_seconds)
+        if self.dt * scenario.speed > 1.0 + 1e-9:
+            raise ValueError(
+                f"scenario field 'dt' = {scenario.dt!r}: expected at most 1/speed = "
+                f"{1.0 / scenario.speed:g} s (an agent moves at most one cell per step)"
+            )
+        if len(layout.free_cells) < self.m:
+            raise ValueError(
+                f"scenario field 'n_goals' = {self.m}: expected at most the "
+                f"{len(layout.free_cells)} free mission cells (one open request per cell)"
+            )
+        self.t_ref = float(t_ref)
+        self.gather_steps = steps_for(scenario.t_gather, self.dt)
+        self.tx_steps = steps_for(scenario.t_tx, self.dt)
+        self.n_steps = max(1, steps_for(scenario.t_mission, self.dt))
+        self._dcom2 = float(scenario.d_com) ** 2 + 1e-9
+        self._inv_speed = 1.0 / float(scenario.speed)
+        n, m = self.n, self.m
+        self.pos = np.zeros((n, 2), dtype=np.int64)
+        self.target = np.zeros((n, 2), dtype=np.int64)
+        self.move_left = np.zeros(n)
+        self.credit = np.zeros(n)
+        self.arrived = np.zeros(n, dtype=bool)
+        self.role = np.zeros(n, dtype=np.int8)
+        self.enabled = np.ones(n, dtype=bool)
+        self.fault_time = np.full(n, np.inf)
+        self.gather_slot = np.full(n, -1, dtype=np.int64)
+        self.gather_count = np.zeros(n, dtype=np.int64)
+        self.tx_slot = np.full(n, -1, dtype=np.int64)
+        self.tx_to = np.full(n, NOBODY, dtype=np.int64)
+        self.tx_count = np.zeros(n, dtype=np.int64)
+        self.held = np.zeros(n, dtype=np.int64)
+        self.link = np.zeros((n, n), dtype=bool)
+        self.d2 = np.zeros((n, n), dtype=np.int64)
+        self._wc_pairs = np.zeros((n, n), dtype=bool)
+        self._cand = np.zeros((n * n, 2), dtype=np.int64)
+        self._free = np.ascontiguousarray(layout.grid.free)
+        self._next_fault = np.inf
+        self._tau_sum = 0.0
+        self.slot_id = np.zeros(m, dtype=np.int64)
+        self.slot_cell = np.zeros((m, 2), dtype=np.int64)
+        self.slot_t = np.zeros(m)
+        self.slot_state = np.zeros(m, dtype=np.int8)
+        self.slot_claim = np.full(m, -1, dtype=np.int64)
+        self.slot_holder = np.full(m, -1, dtype=np.int64)
+        self.slot_by = np.full(m, -1, dtype=np.int64)
+        self.slot_t_gathered = np.full(m, np.nan)
+        self.slot_hops = np.zeros(m, dtype=np.int64)
+        self.req_at = np.full((layout.rows, layout.cols), -1, dtype=np.int64)
+        self._out_slot = np.zeros(n, dtype=np.int64)
+        self._out_sender = np.zeros(n, dtype=np.int64)
+        self.k = 0
+        self.ledger: dict[str, list[Any]] = {}
+        self._rng: np.random.Generator = np.random.default_rng(0)
+        self._queue: list[tuple[int, int]] = []
+
+    # ----------------------------------------------------------------------------- episode
+    @property
+    def t(self) -> float:
+        return self.k * self.dt
+
+    @property
+    def done(self) -> bool:
+        return self.k >= self.n_steps
+
+    def reset(
+        self,
+        rng: np.random.Generator,
+        roles: np.ndarray,
+        positions: np.ndarray,
+        requests: list[tuple[int, int]],
+        faults: np.ndarray,
+    ) -> None:
+        """Start a mission (inputs already validated by the env)."""
+        self._rng = rng
+        self.k = 0
+        self.pos[:] = positions
+        self.target[:] = positions
+        self.move_left[:] = 0.0
+        self.credit[:] = 0.0
+        self.arrived[:] = False
+        self.role[:] = roles
+        self.enabled[:] = True
+        self.fault_time[:] = faults
+        self.gather_slot[:] = -1
+        self.gather_count[:] = 0
+        self.tx_slot[:] = -1
+        self.tx_to[:] = NOBODY
+        self.tx_count[:] = 0
+        self.held[:] = 0
+        self._wc_pairs[:] = np.triu(self.role[:, None] != self.role[None, :], 1)
+        self.req_at[:] = -1
+        self.slot_state[:] = RequestState.OPEN
+        self.slot_claim[:] = -1
+        self.slot_holder[:] = -1
+        self.slot_by[:] = -1
+        self.slot_t_gathered[:] = np.nan
+        self.slot_hops[:] = 0
+        self.ledger = {
+            k: []
+            for k in (
+                "id",
+                "t_request",
+                "t_gathered",
+                "t_delivered",
+                "tau",
+                "gatherer",
+                "sender",
+                "hops",
+                "reward",
+            )
+        }
+        self._next_id = 0
+        self._tau_sum = 0.0
+        self._queue = [(int(r), int(c)) for r, c in requests]
+        for s in range(self.m):
+            self._issue(s)
+        self._apply_faults()
+        self.compute_links()
+
+    def _draw_cell(self) -> tuple[int, int]:
+        while self._queue:
+            r, c = self._queue.pop(0)
+            if self.req_at[r, c] < 0:
+                return r, c
+        cells = self.layout.free_cells
+        while True:
+            r, c = cells[self._rng.integers(len(cells))]
+            if self.req_at[r, c] < 0:
+                return int(r), int(c)
+
+    def _issue(self, s: int) -> None:
+        r, c = self._draw_cell()
+        self.slot_id[s] = self._next_id
+        self._next_id += 1
+        self.slot_cell[s] = (r, c)
+        self.slot_t[s] = self.t
+        self.slot_state[s] = RequestState.OPEN
+        self.slot_claim[s] = -1
+        self.slot_holder[s] = -1
+        self.slot_by[s] = -1
+        self.slot_t_gathered[s] = np.nan
+        self.slot_hops[s] = 0
+        self.req_at[r, c] = s
+
+    def _apply_faults(self) -> None:
+        newly = self.enabled & (self.fault_time <= self.t + EPS)
+        pending = self.fault_time[self.enabled & ~newly]
+        self._next_fault = float(pending.min()) if len(pending) else np.inf
+        for i in np.flatnonzero(newly):
+            self.enabled[i] = False
+            if self.gather_slot[i] >= 0:
+                self.slot_claim[self.gather_slot[i]] = -1
+            self.gather_slot[i] = -1
+            self.gather_count[i] = 0
+            self.tx_slot[i] = -1
+            self.tx_to[i] = NOBODY
+            self.tx_count[i] = 0
+            self.move_left[i] = 0.0
+            self.credit[i] = 0.0
+            self.target[i] = self.pos[i]
+
+    def compute_links(self) -> None:
+        """Worker-collector links (distance <= d_com and line of sight) at the current instant."""
+        k = rules.link_candidates(
+            self.pos, self._wc_pairs, self.enabled, self._dcom2, self.d2, self.link, self._cand
+        )
+        if k:
+            cand = self._cand[:k]
+            los = line_of_sight_many(self._free, self.pos[cand[:, 0]], self.pos[cand[:, 1]])
+            rules.set_links(self.link, cand, los)
+
+    def step(self, actions: np.ndarray) -> float:
+        """Advance one step with validated actions (int64, one per agent); returns the reward."""
+        rules.motion(
+            actions,
+            self.pos,
+            self.target,
+            self.move_left,
+            self.credit,
+            self.enabled,
+            self.dt,
+            self._inv_speed,
+            MOVES,
+            MOVE_LENGTHS,
+            self.arrived,
+        )
+        t_next = (self.k + 1) * self.dt
+        rules.gather(
+            self.pos,
+            self.role,
+            self.enabled,
+            self.move_left,
+            self.arrived,
+            self.gather_slot,
+            self.gather_count,
+            self.gather_steps,
+            self.req_at,
+            self.slot_state,
+            self.slot_claim,
+            self.slot_holder,
+            self.slot_by,
+            self.slot_t_gathered,
+            self.held,
+            t_next,
+        )
+        self.compute_links()
+        nd = rules.transmit(
+            self.pos,
+            self.role,
+            self.enabled,
+            self.held,
+            self.tx_slot,
+            self.tx_to,
+            self.tx_count,
+            self.tx_steps,
+            self.layout.oc_link,
+            self.link,
+            self.d2,
+            self.slot_state,
+            self.slot_holder,
+            self.slot_t,
+            self.slot_hops,
+            self._out_slot,
+            self._out_sender,
+        )
+        self.k += 1
+        reward = self._deliver(nd) if nd else 0.0
+        if self.t + EPS >= self._next_fault:
+            self._apply_faults()
+        return reward
+
+    def _deliver(self, nd: int) -> float:
+        sc = self.scenario
+        t = self.t
+        total = 0.0
+        led = self.ledger
+        for q in range(nd):
+            s = int(self._out_slot[q])
+            tau = t - float(self.slot_t[s])
+            r = delivery_reward(tau, m=self.m, alpha=sc.alpha, beta=sc.beta, t_ref=self.t_ref)
+            total += r
+            led["id"].append(int(self.slot_id[s]))
+            led["t_request"].append(float(self.slot_t[s]))
+            led["t_gathered"].append(float(self.slot_t_gathered[s]))
+            led["t_delivered"].append(t)
+            led["tau"].append(tau)
+            self._tau_sum += tau
+            led["gatherer"].append(int(self.slot_by[s]))
+            led["sender"].append(int(self._out_sender[q]))
+            led["hops"].append(int(self.slot_hops[s]))
+            led["reward"].append(r)
+            self._issue(s)
+        return total
+
+    # ------------------------------------------------------------------------------- views
+    def action_masks(self) -> np.ndarray:
+        """``(N, 9)`` int8: 1 where an action is allowed (stay only when in transit/disabled)."""
+        mask = self.layout.move_mask[self.pos[:, 0], self.pos[:, 1]].astype(np.int8)
+        mask[~self.enabled | (self.move_left > 0.0), 1:] = 0
+        return mask
+
+    def snapshot(self) -> Snapshot:
+        def ro(a: np.ndarray) -> np.ndarray:
+            a = a.copy()
+            a.setflags(write=False)
+            return a
+
+        return Snapshot(
+            t=self.t,
+            step=self.k,
+            positions=ro(self.pos),
+            roles=ro(self.role),
+            enabled=ro(self.enabled),
+            in_transit=ro(self.move_left > 0.0),
+            held=ro(self.held),
+            gathering=ro(self.gather_slot),
+            transmitting_to=ro(np.where(self.tx_slot >= 0, self.tx_to, NOBODY)),
+            request_ids=ro(self.slot_id),
+            request_cells=ro(self.slot_cell),
+            request_times=ro(self.slot_t),
+            request_taken=ro(self.slot_state == RequestState.HELD),
+            request_claimed_by=ro(self.slot_claim),
+        )
+
+    def metrics(self) -> dict[str, Any]:
+        """Team metrics at the current instant (see the env docstring, "Metrics")."""
+        md = len(self.ledger["tau"])
+        n_open, t_open, t_all, flying = rules.tally(self.slot_state, self.slot_t, self.tx_slot)
+        t = self.t
+        held = tuple(self.held.tolist())
+        return {
+            "t": t,
+            "step": self.k,
+            "deliveries": md,
+            "mean_refresh": self._tau_sum / md if md else None,
+            "open_requests": n_open,
+            "open_age_mean": t - t_open / n_open if n_open else None,
+            "outstanding_age_mean": t - t_all / self.m,
+            "held": held,
+            "held_total": sum(held),
+            "in_flight": flying,
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """The episode summary: deliveries, refresh times, return and its eq. (5) terms."""
+        led = self.ledger
+        md = len(led["tau"])
+        mean_tau = (sum(led["tau"]) / md) if md else None
+        sc = self.scenario
+        gathered = np.bincount(np.asarray(led["gatherer"], dtype=np.int64), minlength=self.n)
+        return {
+            "t": self.t,
+            "steps": self.k,
+            "deliveries": md,
+            "mean_refresh": mean_tau,
+            "max_refresh": max(led["tau"]) if md else None,
+            "return": float(sum(led["reward"])),
+            "delivery_term": sc.beta * md / self.m,
+            "refresh_term": (sc.alpha * md / self.m * (1.0 - mean_tau / self.t_ref)) if md else 0.0,
+            "t_ref": self.t_ref,
+            "relayed": int(sum(1 for h in led["hops"] if h > 0)),
+            "gathered_by_agent": tuple(int(g) for g in gathered),
+            "held_at_end": int(self.held.sum()),
+            "open_at_end": int((self.slot_state == RequestState.OPEN).sum()),
+            "n_collectors": int((self.role == Role.COLLECTOR).sum()),
+            "disabled": tuple(int(i) for i in np.flatnonzero(~self.enabled)),
+        }
+
+    # -------------------------------------------------------------------------- invariants
+    def check_invariants(self) -> None:
+        """Raise ``AssertionError`` naming the first broken bookkeeping rule."""
+        open_ = self.slot_state == RequestState.OPEN
+        held_ = self.slot_state == RequestState.HELD
+        assert np.all(open_ | held_), "a slot is neither open nor held (a lost package)"
+        ids = self.slot_id.tolist()
+        delivered = self.ledger["id"]
+        assert len(set(ids)) == self.m, "two slots carry the same request id"
+        assert len(set(delivered)) == len(delivered), "a package was delivered twice"
+        assert not set(ids) & set(delivered), "a delivered request is still open or held"
+        assert set(ids) | set(delivered) == set(range(self._next_id)), "an issued request is lost"
+        assert np.all(self.slot_holder[open_] == -1), "an open request has a holder"
+        assert np.all(self.slot_holder[held_] >= 0), "a held package has no holder"
+        counts = np.bincount(self.slot_holder[held_], minlength=self.n)
+        assert np.array_equal(counts, self.held), f"held counts {self.held} != ledger {counts}"
+        cells = self.slot_cell[open_]
+        assert np.array_equal(self.req_at[cells[:, 0], cells[:, 1]], np.flatnonzero(open_)), (
+            "the request map disagrees with the open slots"
+        )
+        assert int((self.req_at >= 0).sum()) == int(open_.sum()), "a stale request on the map"
+        assert np.all(self.layout.mission[self.pos[:, 0], self.pos[:, 1]]), "an agent left"
+        for i in range(self.n):
+            s = self.gather_slot[i]
+            if s >= 0:
+                assert open_[s] and self.slot_claim[s] == i, f"agent {i} gathers a bad slot"
+                assert self.enabled[i] and self.role[i] == Role.WORKER, f"agent {i} gathers"
+            s = self.tx_slot[i]
+            if s >= 0:
+                assert held_[s] and self.slot_holder[s] == i, f"agent {i} sends a package it lacks"
+                assert self.enabled[i], f"disabled agent {i} transmits"
+                j = self.tx_to[i]
+                assert j == OC or (
+                    self.role[i] == Role.WORKER and self.role[j] == Role.COLLECTOR
+                ), f"agent {i} transmits to {j}, against the role rules"
+        claims = self.slot_claim[self.slot_claim >= 0]
+        assert len(set(claims.tolist())) == len(claims), "one agent claims two requests"
+        tg = self.scenario.t_gather - 1e-6
+        assert all(x >= tg for x in self.ledger["tau"]), "a refresh time below t_gather"
+        gt = self.slot_t_gathered[held_] - self.slot_t[held_]
+        assert np.all(gt >= tg), "a package gathered faster than t_gather"

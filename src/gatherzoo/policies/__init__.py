@@ -1,0 +1,77 @@
+"""Policies for ``DataGathering-v0``: one interface (:class:`Policy`), baselines, a registry.
+
+Commands (``gatherzoo record --policy NAME``) resolve policies by name through
+:func:`make_policy`; a later policy (the paper's planner as ``expert``, a trained model)
+joins with :func:`register_policy`. Modules named in :data:`PLUGIN_MODULES` register
+themselves on import; :func:`policy_names` and :func:`make_policy` import them on first use
+(a module that is not installed is skipped).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from typing import Any
+
+from gatherzoo.policies.base import Policy, run_episode
+from gatherzoo.policies.baselines import GreedyPolicy, RandomPolicy
+
+__all__ = [
+    "PLUGIN_MODULES",
+    "POLICIES",
+    "GreedyPolicy",
+    "Policy",
+    "RandomPolicy",
+    "make_policy",
+    "policy_names",
+    "register_policy",
+    "run_episode",
+]
+
+#: name -> factory taking keyword arguments and returning a :class:`Policy`.
+POLICIES: dict[str, Callable[..., Policy]] = {
+    "random": RandomPolicy,
+    "greedy": GreedyPolicy,
+}
+
+
+#: Modules that call :func:`register_policy` when imported (loaded lazily, in this order).
+PLUGIN_MODULES: tuple[str, ...] = ("gatherzoo.policies.expert",)
+_loaded = False
+
+
+def _load_plugins() -> None:
+    global _loaded
+    if _loaded:
+        return
+    _loaded = True
+    for module in PLUGIN_MODULES:
+        try:
+            importlib.import_module(module)
+        except ModuleNotFoundError as exc:
+            if exc.name != module:
+                raise
+
+
+def register_policy(name: str, factory: Callable[..., Policy], *, replace: bool = False) -> None:
+    """Add a policy factory under ``name`` (an error if taken, unless ``replace``)."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"policy name {name!r}: expected a non-empty string")
+    if name in POLICIES and not replace:
+        raise ValueError(f"policy {name!r} is already registered; pass replace=True")
+    POLICIES[name] = factory
+
+
+def policy_names() -> list[str]:
+    _load_plugins()
+    return sorted(POLICIES)
+
+
+def make_policy(name: str, **kwargs: Any) -> Policy:
+    """A policy by registered name, e.g. ``make_policy("greedy", batch=2)``."""
+    _load_plugins()
+    try:
+        factory = POLICIES[name]
+    except KeyError:
+        raise ValueError(f"policy {name!r}: expected one of {policy_names()}") from None
+    return factory(**kwargs)

@@ -1,0 +1,226 @@
+"""Bad input: each gets a clear error that names it, and the env state is left as it was."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from env_helpers import OPEN, ascii_scenario, masked_random
+from gatherzoo.env.data_gathering import DataGatheringEnv
+from gatherzoo.env.errors import ActionError, EpisodeEndedError, OptionError
+from gatherzoo.env.world import Action
+from gatherzoo.scenario import ScenarioError
+
+
+def fingerprint(env: DataGatheringEnv) -> dict:
+    w = env.world
+    arrays = {k: v.copy() for k, v in vars(w).items() if isinstance(v, np.ndarray)}
+    return {
+        "arrays": arrays,
+        "k": w.k,
+        "ledger": {k: list(v) for k, v in w.ledger.items()},
+        "agents": list(env.agents),
+        "rng": w._rng.bit_generator.state,
+        "masks": env._masks.copy(),
+    }
+
+
+def same(a: object, b: object) -> bool:
+    """Deep equality; NaN equals NaN (unset gathering times are NaN)."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(same(a[k], b[k]) for k in a)
+    if isinstance(a, np.ndarray):
+        nan = a.dtype.kind == "f"
+        return isinstance(b, np.ndarray) and np.array_equal(a, b, equal_nan=nan)
+    return a == b
+
+
+@pytest.fixture
+def env() -> DataGatheringEnv:
+    e = DataGatheringEnv("tiny", n_collectors=1)
+    obs, _ = e.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(7):
+        obs, *_ = e.step(masked_random(obs, rng))
+    return e
+
+
+def stay(env: DataGatheringEnv) -> dict:
+    return dict.fromkeys(env.agents, 0)
+
+
+BAD_ACTIONS = [
+    ({"agent_9": 0}, "unknown agent key"),
+    ({"nobody": 1}, "unknown agent key"),
+    ("drop agent_1", "no action for live agent"),
+    ({"agent_0": 9}, r"\[0, 8\]"),
+    ({"agent_0": -1}, r"\[0, 8\]"),
+    ({"agent_0": 1.0}, "float"),
+    ({"agent_0": True}, "bool"),
+    ({"agent_0": "N"}, "str"),
+    ({"agent_0": np.array([1])}, "ndarray"),
+    ({"agent_0": 2**70}, "out of range"),
+]
+
+
+@pytest.mark.parametrize(("change", "message"), BAD_ACTIONS, ids=[m for _, m in BAD_ACTIONS])
+def test_bad_actions_raise_and_leave_the_state(env, change, message):
+    acts = stay(env)
+    if change == "drop agent_1":
+        del acts["agent_1"]
+    else:
+        acts.update(change)
+    before = fingerprint(env)
+    with pytest.raises(ActionError, match=message):
+        env.step(acts)
+    assert same(before, fingerprint(env))
+
+
+def test_actions_must_be_a_dict(env):
+    with pytest.raises(ActionError, match="expected a dict"):
+        env.step([0, 0, 0, 0])
+
+
+def test_numpy_integer_actions_are_accepted(env):
+    acts = {a: np.int64(0) for a in env.agents}
+    acts["agent_1"] = np.array(0)
+    env.step(acts)
+
+
+def masked_move(env: DataGatheringEnv) -> tuple[str, int]:
+    for i, a in enumerate(env.possible_agents):
+        blocked = np.flatnonzero(env._masks[i] == 0)
+        if len(blocked):
+            return a, int(blocked[0])
+    raise AssertionError("no masked action in this state")
+
+
+def test_masked_action_raises_by_default(env):
+    agent, a = masked_move(env)
+    before = fingerprint(env)
+    with pytest.raises(ActionError, match=rf"{agent}.*is masked"):
+        env.step({**stay(env), agent: a})
+    assert same(before, fingerprint(env))
+
+
+def test_masked_action_stays_with_a_warning_when_asked():
+    runs = []
+    for policy in ("stay", "raise"):
+        e = DataGatheringEnv("tiny", masked_action=policy)
+        e.reset(seed=0, options={"positions": {"agent_0": (1, 1)}})
+        runs.append(e)
+    lenient, strict = runs
+    with pytest.warns(UserWarning, match=r"agent_0.*\(N\).*masked"):
+        lenient.step({**stay(lenient), "agent_0": Action.N})  # into the wall
+    strict.step(stay(strict))
+    assert same(fingerprint(lenient), fingerprint(strict))
+
+
+def test_in_transit_and_disabled_agents_are_named_in_the_error(tmp_path):
+    e = DataGatheringEnv(ascii_scenario(tmp_path, OPEN, (3, 1), n_agents=2))
+    e.reset(seed=0, options={"positions": [(2, 2), (2, 2)], "faults": {"agent_1": 0.0}})
+    e.step({"agent_0": Action.SE, "agent_1": 0})
+    with pytest.raises(ActionError, match=r"agent_0.*in transit"):
+        e.step({"agent_0": Action.E, "agent_1": 0})
+    with pytest.raises(ActionError, match=r"agent_1.*disabled"):
+        e.step({"agent_0": 0, "agent_1": Action.E})
+
+
+def test_step_before_reset_and_after_the_end():
+    e = DataGatheringEnv("tiny", t_mission=1.0)
+    with pytest.raises(EpisodeEndedError, match="before reset"):
+        e.step({})
+    with pytest.raises(EpisodeEndedError, match="before reset"):
+        e.state()
+    e.reset(seed=0)
+    e.step(stay(e))
+    e.step(stay(e))
+    assert e.agents == []
+    before = fingerprint(e)
+    with pytest.raises(EpisodeEndedError, match="after the episode ended"):
+        e.step({a: 0 for a in e.possible_agents})
+    assert same(before, fingerprint(e))
+    e.reset(seed=0)  # and a reset starts over
+    assert e.agents == e.possible_agents
+
+
+BAD_OPTIONS = [
+    ({"roles": ["worker", "collector"]}, "expected 4 values"),
+    ({"roles": ["worker", "pilot", "worker", "worker"]}, "pilot"),
+    ({"roles": ["collector"] * 4}, "at least one worker"),
+    ({"roles": {"agent_7": "collector"}}, "unknown agent 'agent_7'"),
+    ({"roles": "worker"}, "sequence"),
+    ({"roles": ["worker"] * 4, "n_collectors": 1}, "not both"),
+    ({"n_collectors": 4}, r"n_collectors.*\[0, 3\]"),
+    ({"n_collectors": -1}, "n_collectors"),
+    ({"positions": {"agent_0": (0, 0)}}, r"\(0, 0\) is not a free cell"),
+    ({"positions": {"agent_0": (99, 3)}}, "not a free cell"),
+    ({"positions": {"agent_0": (1.5, 3)}}, r"\(row, col\) ints"),
+    ({"positions": [(2, 2)]}, "expected 4 values"),
+    ({"requests": [(2, 2), (2, 2)]}, "distinct"),
+    ({"requests": [(0, 0)]}, "not a free cell"),
+    ({"requests": 5}, "sequence"),
+    ({"faults": {"agent_0": -1.0}}, "seconds >= 0"),
+    ({"faults": {"agent_0": float("nan")}}, "seconds >= 0"),
+    ({"faults": {"agent_x": 3.0}}, "unknown agent 'agent_x'"),
+    ({"faults": [("agent_0",)]}, "agent, time_s"),
+    ("not a dict", "expected a dict"),
+]
+
+
+@pytest.mark.parametrize(("options", "message"), BAD_OPTIONS, ids=[m for _, m in BAD_OPTIONS])
+def test_bad_options_raise_and_leave_the_state(env, options, message):
+    before = fingerprint(env)
+    with pytest.raises(OptionError, match=message):
+        env.reset(seed=1, options=options)
+    assert same(before, fingerprint(env))
+    env.step(stay(env))  # the episode goes on
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "1", True])
+def test_bad_seed(env, seed):
+    before = fingerprint(env)
+    with pytest.raises(OptionError, match="seed"):
+        env.reset(seed=seed)
+    assert same(before, fingerprint(env))
+
+
+def test_unknown_option_keys_warn_and_are_ignored():
+    e = DataGatheringEnv("tiny")
+    with pytest.warns(UserWarning, match=r"\['role'\] are not used"):
+        e.reset(seed=0, options={"role": ["collector"] * 4})
+    assert (e.world.role == 0).sum() == 3  # the scenario's n_collectors = 1 applies
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "error", "message"),
+    [
+        ({"render_mode": "video"}, ValueError, "render_mode 'video'"),
+        ({"masked_action": "ignore"}, ValueError, "masked_action 'ignore'"),
+        ({"max_cycles": 0}, ValueError, "max_cycles 0"),
+        ({"n_agent": 3}, ScenarioError, "unknown scenario field"),
+        ({"dt": 1.0}, ValueError, r"'dt' = 1.0.*at most 1/speed"),
+        ({"n_goals": 10_000}, ValueError, "'n_goals' = 10000"),
+        ({"oc": (0, 0)}, ScenarioError, "'oc'"),
+    ],
+)
+def test_bad_constructor_arguments(kwargs, error, message):
+    with pytest.raises(error, match=message):
+        DataGatheringEnv("tiny", **kwargs)
+
+
+def test_unknown_agent_in_space_lookup():
+    e = DataGatheringEnv("tiny")
+    with pytest.raises(KeyError, match="agent_4"):
+        e.observation_space("agent_4")
+
+
+def test_render_without_mode_warns():
+    e = DataGatheringEnv("tiny")
+    e.reset(seed=0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert e.render() is None
+    assert any("render_mode None" in str(w.message) for w in caught)
