@@ -18,6 +18,7 @@ from scipy.sparse import csgraph
 
 from gatherzoo import fmm, mapgen
 from gatherzoo.maps import GridMap, from_ascii, load_map, mission_space
+from gatherzoo.scenario import load_scenario
 
 # --------------------------------------------------------------------------- references
 
@@ -510,3 +511,17 @@ def test_gridmap_is_accepted_everywhere():
     np.testing.assert_array_equal(fmm.obstacle_distance(g), fmm.obstacle_distance(g.free))
     labels, _ = fmm.partition(g, [(0, 0)])
     assert (labels[g.free] == 0).sum() == g.free_cells - 1
+
+
+def test_travel_time_accepts_a_strided_speed_view() -> None:
+    # scikit-fmm misreads non-contiguous speed arrays; the wrapper must hand it a copy.
+    grid = load_scenario("tiny").grid
+    speed = fmm.speed_map(grid.free)
+    wide = np.zeros((grid.rows, 2 * grid.cols))
+    wide[:, ::2] = speed
+    big = wide[:, ::2]
+    assert not big.flags["C_CONTIGUOUS"]
+    strided = fmm.travel_time(grid.free, (2, 2), big)
+    dense = fmm.travel_time(grid.free, (2, 2), speed)
+    np.testing.assert_array_equal(strided, dense)
+    assert np.isfinite(strided).sum() == grid.free.sum()

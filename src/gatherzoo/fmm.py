@@ -115,7 +115,7 @@ def _speed_array(free: np.ndarray, speed: float | np.ndarray | None) -> np.ndarr
         if not (s > 0 and np.isfinite(s)):
             raise ValueError(f"speed: expected a finite number > 0, got {speed!r}")
         return np.full(free.shape, s)
-    arr = np.asarray(speed, dtype=np.float64)
+    arr = np.ascontiguousarray(speed, dtype=np.float64)  # scikit-fmm misreads strided views
     if arr.shape != free.shape:
         raise ValueError(f"speed: expected shape {free.shape}, got {arr.shape}")
     on_free = arr[free]
