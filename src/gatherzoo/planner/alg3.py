@@ -1,0 +1,382 @@
+"""The general planning procedure (Alg. 3, Sect. 5.2) and the utility of eq. (5).
+
+For each partition method (BAP, PAP, RAP; l.3) and each ``N_c = 0 .. floor(N/2)`` (l.4):
+``N_w = N - N_c`` (l.5), segment the mission space for ``N_w`` workers (l.6, Sect. 4),
+estimate the working times (l.7, Sect. 5.1), compute the collector paths, ``P_cw``, ``T_c``
+and ``M_d`` (l.8, Sect. 5.3) and keep every configuration's ``(T_refresh, M_d)`` (l.9).
+The plan is the configuration maximising eq. (5) (l.12):
+
+    U = alpha (1 - T_refresh / max T_refresh) + beta M_d / max M_d
+
+with the scenario's ``alpha`` and ``beta``, the maxima taken over all feasible
+configurations of the table, as in the paper. Choices:
+
+* Configurations are independent, so they run in parallel processes
+  (:func:`gatherzoo.parallel.parallel_map`; scikit-fmm holds the GIL), heaviest first; the
+  table is always in the order BAP, PAP, RAP x ``N_c`` ascending. Each process computes
+  ``D_OC`` once per scenario. Worker processes are spawned, so a script calling
+  :func:`run_alg3` with more than one process needs the ``if __name__ == "__main__":``
+  guard; ``processes=1`` runs in-process.
+* Infeasible configurations (see :mod:`gatherzoo.planner.collectors`) stay in the table with
+  ``utility`` None and are never chosen. Ties in ``U`` go to the first row of the table.
+* When the scenario pins ``n_collectors`` (not None), the table still holds every ``N_c``
+  (plus the pinned one if it exceeds ``N/2``) and is normalised as a whole, but the choice is
+  the best row with that ``N_c``. ``--set n_collectors=none`` lets eq. (5) choose ``N_c``.
+* The planner draws no random numbers: the same scenario gives the same plan, bit for bit,
+  in any process (ties are broken by index everywhere). The scenario's ``seed`` is unused.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from gatherzoo import fmm
+from gatherzoo.parallel import Backend, parallel_map
+from gatherzoo.planner.collectors import (
+    WEIGHTINGS,
+    CollectorPlan,
+    Weighting,
+    coll_paths,
+    infeasible_plan,
+)
+from gatherzoo.planner.estimate import WorkEstimate, estimate_work
+from gatherzoo.planner.itpart import STEP_RULES, StepRule
+from gatherzoo.planner.plan import Plan
+from gatherzoo.planner.segmentation import PARTITIONS, Partition, Segmentation, segment
+from gatherzoo.scenario import Scenario
+
+__all__ = [
+    "Alg3Result",
+    "Configuration",
+    "PlannerOptions",
+    "choose",
+    "collector_counts",
+    "evaluate",
+    "plan",
+    "run_alg3",
+    "utilities",
+]
+
+
+@dataclass(frozen=True)
+class PlannerOptions:
+    """The planner's own knobs (choices the paper leaves open; see ``docs/planner.md``)."""
+
+    step: StepRule = "geometric"
+    """``it_part`` step rule (:mod:`gatherzoo.planner.itpart`)."""
+    eta: float = 0.5
+    gamma: float = 0.6
+    """Step decay of ``it_part`` in the segmentation (PAP, RAP)."""
+    goal_gamma: float = 0.4
+    """Step decay of ``it_part`` placing the pseudo-goals (Sect. 5.1)."""
+    collector_gamma: float = 0.4
+    """Step decay of ``it_part`` forming the collector segments (Sect. 5.3)."""
+    max_iter: int = 50
+    """Bound on ``it_part`` iterations."""
+    bap_threshold: float = 0.5
+    """BAP's new-segment threshold, a fraction of ``A_opt``."""
+    weighting: Weighting = "uploaders"
+    """How ``T_refresh`` averages the uploaders (:mod:`gatherzoo.planner.collectors`)."""
+    start_level: int = 1
+    """First graph level of direct-to-OC workers."""
+
+    def __post_init__(self) -> None:
+        def bad(name: str, allowed: str) -> ValueError:
+            return ValueError(
+                f"PlannerOptions.{name} = {getattr(self, name)!r}: expected {allowed}"
+            )
+
+        if self.step not in STEP_RULES:
+            raise bad("step", f"one of {STEP_RULES}")
+        for name in ("eta", "gamma", "goal_gamma", "collector_gamma", "bap_threshold"):
+            v = getattr(self, name)
+            if not isinstance(v, int | float) or not 0 < v <= 1:
+                raise bad(name, "a number in (0, 1]")
+        for name, lo in (("max_iter", 1), ("start_level", 0)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise bad(name, f"an integer >= {lo}")
+        if self.weighting not in WEIGHTINGS:
+            raise bad("weighting", f"one of {WEIGHTINGS}")
+
+
+@dataclass(frozen=True, eq=False)
+class Configuration:
+    """One row of Alg. 3: a partition method and ``N_c`` with all its intermediate results."""
+
+    partition: Partition
+    n_collectors: int
+    segmentation: Segmentation
+    work: WorkEstimate | None
+    """None when the configuration is infeasible before any estimate (N_c >= N_w)."""
+    collectors: CollectorPlan
+    seconds: float
+    """Wall time spent on this configuration (not part of the plan files)."""
+    cpu_seconds: float = 0.0
+    """CPU time of the process spent on it (unlike ``seconds``, not inflated by other load)."""
+
+    @property
+    def n_workers(self) -> int:
+        return self.segmentation.n
+
+    @property
+    def feasible(self) -> bool:
+        return self.collectors.feasible
+
+    @property
+    def t_refresh(self) -> float:
+        return self.collectors.t_refresh
+
+    @property
+    def deliveries(self) -> float:
+        return self.collectors.deliveries
+
+
+@dataclass(frozen=True, eq=False)
+class Alg3Result:
+    """Every configuration, their utilities, and the chosen plan."""
+
+    scenario: Scenario
+    configurations: list[Configuration]
+    utilities: np.ndarray
+    """eq. (5) per configuration (NaN where infeasible)."""
+    chosen: int
+    plan: Plan
+    seconds: float = 0.0
+    """Wall time of the whole of Alg. 3."""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def collector_counts(scenario: Scenario) -> list[int]:
+    """``N_c = 0 .. floor(N/2)`` (Alg. 3 l.4), plus a pinned ``n_collectors`` beyond it."""
+    counts = list(range(scenario.n_agents // 2 + 1))
+    pinned = scenario.n_collectors
+    if pinned is not None and pinned not in counts:
+        counts.append(int(pinned))
+    return [n for n in counts if scenario.n_agents - n >= 1]
+
+
+def utilities(
+    t_refresh: np.ndarray, deliveries: np.ndarray, alpha: float, beta: float
+) -> np.ndarray:
+    """Eq. (5) per configuration, normalised over the finite entries (NaN stays NaN)."""
+    t = np.asarray(t_refresh, dtype=np.float64)
+    m = np.asarray(deliveries, dtype=np.float64)
+    ok = np.isfinite(t) & np.isfinite(m)
+    out = np.full(t.shape, np.nan)
+    if not ok.any():
+        return out
+    t_max = float(t[ok].max())
+    m_max = float(m[ok].max())
+    term_t = 1.0 - t[ok] / t_max if t_max > 0 else np.zeros(int(ok.sum()))
+    term_m = m[ok] / m_max if m_max > 0 else np.zeros(int(ok.sum()))
+    out[ok] = alpha * term_t + beta * term_m
+    return out
+
+
+def choose(utility: np.ndarray, n_collectors: list[int], pinned: int | None = None) -> int:
+    """Index of the largest utility (first on ties), among rows with ``N_c = pinned`` if set."""
+    u = np.asarray(utility, dtype=np.float64)
+    ok = np.isfinite(u)
+    if pinned is not None:
+        ok &= np.asarray(n_collectors) == pinned
+    if not ok.any():
+        what = f" with n_collectors = {pinned}" if pinned is not None else ""
+        raise ValueError(
+            f"Alg. 3: no feasible configuration{what}; "
+            "try --set n_collectors=none or a smaller n_agents"
+        )
+    return int(np.flatnonzero(ok)[np.argmax(u[ok])])
+
+
+_D_OC: dict[tuple[Any, ...], np.ndarray] = {}
+
+
+def _d_oc(scenario: Scenario) -> np.ndarray:
+    key = (str(scenario.map_path), scenario.downsample, scenario.oc)
+    if key not in _D_OC:
+        _D_OC.clear()
+        _D_OC[key] = fmm.travel_time(scenario.mission[0], [scenario.oc])
+    return _D_OC[key]
+
+
+def evaluate(
+    scenario: Scenario,
+    partition: Partition,
+    n_collectors: int,
+    options: PlannerOptions | None = None,
+) -> Configuration:
+    """Alg. 3 l.5-8 for one configuration."""
+    opt = options or PlannerOptions()
+    if partition not in PARTITIONS:
+        raise ValueError(f"partition must be one of {PARTITIONS}, got {partition!r}")
+    t0, c0 = time.perf_counter(), time.process_time()
+    free = scenario.mission[0]
+    d_oc = _d_oc(scenario)
+    n_w = scenario.n_agents - n_collectors
+    if n_w < 1:
+        raise ValueError(f"n_collectors = {n_collectors} leaves no worker of {scenario.n_agents}")
+    seg = segment(
+        partition,
+        free,
+        n_w,
+        oc=scenario.oc,
+        d_oc=d_oc,
+        step=opt.step,
+        eta=opt.eta,
+        gamma=opt.gamma,
+        max_iter=opt.max_iter,
+        bap_threshold=opt.bap_threshold,
+    )
+    if n_collectors > n_w - 1:  # the OC's segment is always direct: too few segments left
+        col = infeasible_plan(seg, scenario.oc, n_collectors)
+        return Configuration(
+            partition,
+            n_collectors,
+            seg,
+            None,
+            col,
+            time.perf_counter() - t0,
+            time.process_time() - c0,
+        )
+    work = estimate_work(
+        seg,
+        n_goals=scenario.n_goals,
+        speed=scenario.speed,
+        t_gather=scenario.t_gather,
+        step=opt.step,
+        gamma=opt.goal_gamma,
+        max_iter=opt.max_iter,
+    )
+    col = coll_paths(
+        free,
+        scenario.oc,
+        d_oc,
+        seg,
+        work,
+        n_collectors,
+        speed=scenario.speed,
+        d_com=scenario.d_com,
+        t_tx=scenario.t_tx,
+        t_mission=scenario.t_mission,
+        weighting=opt.weighting,
+        step=opt.step,
+        gamma=opt.collector_gamma,
+        max_iter=opt.max_iter,
+        start_level=opt.start_level,
+    )
+    return Configuration(
+        partition,
+        n_collectors,
+        seg,
+        work,
+        col,
+        time.perf_counter() - t0,
+        time.process_time() - c0,
+    )
+
+
+def _evaluate_task(task: tuple[Scenario, Partition, int, PlannerOptions]) -> Configuration:
+    return evaluate(*task)
+
+
+def _row(c: Configuration, u: float) -> dict[str, Any]:
+    def num(x: float) -> float | None:
+        return float(x) if np.isfinite(x) else None
+
+    return {
+        "partition": c.partition,
+        "n_collectors": c.n_collectors,
+        "n_workers": c.n_workers,
+        "feasible": c.feasible,
+        "t_refresh": num(c.t_refresh) if c.feasible else None,
+        "deliveries": num(c.deliveries) if c.feasible else None,
+        "utility": num(u) if c.feasible else None,
+        "direct_level": c.collectors.direct_level,
+        "converged": c.segmentation.converged,
+        "iterations": c.segmentation.iterations,
+        "area_spread": float(c.segmentation.area_spread),
+        "t_c": [float(t) for t in c.collectors.t_c],
+        "reason": c.collectors.reason,
+    }
+
+
+def build_plan(
+    scenario: Scenario, configs: list[Configuration], utility: np.ndarray, chosen: int
+) -> Plan:
+    """The :class:`Plan` of row ``chosen`` with the whole table."""
+    c = configs[chosen]
+    seg, work, col = c.segmentation, c.work, c.collectors
+    return Plan(
+        scenario=scenario.to_dict(),
+        oc=tuple(int(v) for v in scenario.oc),
+        partition=c.partition,
+        n_collectors=c.n_collectors,
+        labels=seg.labels.astype(np.int64),
+        centroids=seg.centroids.astype(np.int64),
+        edges=seg.edges,
+        delivery=col.delivery.astype(np.int64),
+        delivery_cell=col.meet.astype(np.int64),
+        goals=work.goals.astype(np.int64),
+        goal_share=work.share.astype(np.float64),
+        t_work=work.t_work.astype(np.float64),
+        t_cycle=col.t_cycle.astype(np.float64),
+        t_reach=col.t_reach.astype(np.float64),
+        delivered=col.delivered.astype(np.float64),
+        collector_paths=[p.astype(np.int64) for p in col.paths],
+        x_col=col.x_col.astype(np.int64).reshape(-1, 2),
+        t_c=col.t_c.astype(np.float64),
+        direct_level=int(col.direct_level),
+        t_refresh=float(col.t_refresh),
+        deliveries=float(col.deliveries),
+        utility=float(utility[chosen]),
+        configurations=[_row(k, float(u)) for k, u in zip(configs, utility)],
+        chosen=int(chosen),
+    )
+
+
+def run_alg3(
+    scenario: Scenario,
+    *,
+    options: PlannerOptions | None = None,
+    processes: int | None = None,
+    backend: Backend = "local",
+    progress: bool = True,
+    partitions: tuple[Partition, ...] = PARTITIONS,
+) -> Alg3Result:
+    """Alg. 3 on ``scenario``: every configuration, eq. (5), the chosen :class:`Plan`."""
+    opt = options or PlannerOptions()
+    for p in partitions:
+        if p not in PARTITIONS:
+            raise ValueError(f"partitions: expected some of {PARTITIONS}, got {p!r}")
+    t0 = time.perf_counter()
+    counts = collector_counts(scenario)
+    tasks = [(scenario, p, n, opt) for p in partitions for n in counts]
+    # Heaviest first (PAP/RAP iterate, more collectors cost more) for a balanced pool.
+    order = sorted(range(len(tasks)), key=lambda i: (tasks[i][1] == "BAP", -tasks[i][2], i))
+    done = parallel_map(
+        _evaluate_task,
+        [tasks[i] for i in order],
+        processes=processes,
+        backend=backend,
+        desc="Alg. 3 configurations",
+        progress=progress,
+    )
+    configs: list[Configuration] = [None] * len(tasks)  # type: ignore[list-item]
+    for i, c in zip(order, done):
+        configs[i] = c
+    t = np.array([c.t_refresh if c.feasible else np.nan for c in configs])
+    m = np.array([c.deliveries if c.feasible else np.nan for c in configs])
+    u = utilities(t, m, scenario.alpha, scenario.beta)
+    chosen = choose(u, [c.n_collectors for c in configs], scenario.n_collectors)
+    result_plan = build_plan(scenario, configs, u, chosen)
+    return Alg3Result(scenario, configs, u, chosen, result_plan, time.perf_counter() - t0)
+
+
+def plan(scenario: Scenario, **kwargs: Any) -> Plan:
+    """The plan chosen by Alg. 3 (see :func:`run_alg3` for the keyword arguments)."""
+    return run_alg3(scenario, **kwargs).plan

@@ -1,0 +1,488 @@
+"""Collector paths and worker association (Sect. 5.3, Alg. 3 l.8 ``coll_paths``; eq. 2-3).
+
+Input: the worker segmentation ``S_w`` (Sect. 4), its working-time estimate (Sect. 5.1), the
+OC field ``D_OC`` and ``N_c``. Steps, as in the paper (Fig. 4):
+
+1. The segment graph (vertices: segments, edges: 4-neighbour contact). The workers of the
+   OC's segment and of the segments up to graph level ``L`` from it upload directly to the
+   OC ("direct workers"); their edges are removed from the graph. ``L = 1`` first (the OC's
+   segment and its neighbours), then ``L = 2, 3, ...`` while the estimated ``T_refresh``
+   decreases; the best level is kept. At a new level the collector segments of the previous
+   level are kept (minus the segments that became direct) unless a turning point fell into
+   a newly direct segment; then steps 2-3 run again on the smaller region.
+2. The ``N_c`` remaining vertices of highest degree (in the graph without the direct
+   vertices) give the initial turning points ``x_col`` (their centroids).
+3. ``D_front``: FMM from the segment frontiers (cells with a 4-neighbour in another segment)
+   over the non-direct cells. ``it_part(x_col, F)`` (Alg. 2) with ``F = (D_front + 1) /
+   (max D_front + 1)`` forms the collector segments ``S_col``: wavefronts fill segment
+   interiors fast and slow down at frontiers. Each non-direct worker is associated with the
+   collector whose ``S_col`` covers most of its segment (``P_cw``; the segment holding
+   ``x_col_j`` always goes to ``j``).
+4. Collector paths ``pi_c``: descent of ``D_OC`` from each ``x_col``, reversed (OC ->
+   ``x_col``).
+5. Contraction (eq. 2-3): the path end moves back toward the OC one path cell at a time (all
+   prefixes are evaluated in closed form) and the shortest prefix that still satisfies
+   eq. (3) for every associated worker is kept; it minimises eq. (2)'s
+   ``t(pi_c) - mean t(Pi_w)`` because ``T_c`` only falls and worker times only rise as the
+   path contracts. When even the full path violates eq. (3) it is kept uncontracted.
+
+Formulas (``v`` = speed in cells/s, ``d`` = ``d_com`` in cells, ``k_i`` = pseudo-goals of
+worker ``i``, ``T_work,i`` of Sect. 5.1, ``s(l)`` = arc length of the path up to cell ``l``):
+
+* Collector period: ``T_c = 2 s(end) / v`` (OC -> x_col -> OC without stopping).
+* Direct worker ``i``: ``T_i = 2 max(0, D_OC(c_i) - d) / v + T_work,i + t_tx k_i``.
+* Collector worker ``i``: its geodesic distance ``D_i`` from its centroid ``c_i`` to the full
+  path (one FMM from the path cells), reached at path cell ``l_i``. For the prefix ending at
+  ``e``: ``reach_i = max(0, D_i + max(0, s(l_i) - s(e)) - d) / v`` (to the path, then along
+  it: an upper bound by the triangle inequality) and its need per cycle is
+  ``T_i = 2 reach_i + T_work,i + t_tx k_i``. Eq. (3): ``T_c >= T_i`` for all its workers.
+  Its delivery cell is path cell ``min(l_i, e)``.
+* Packages per cycle: ``m_i = k_i`` for direct workers and for collector workers meeting
+  eq. (3); otherwise only the share of its goals that fits:
+  ``m_i = k_i * clip((T_c - 2 reach_i) / (T_work,i + t_tx k_i), 0, 1)``.
+* ``T_refresh`` = mean of the upload periods of the *uploaders*: every collector with at
+  least one worker (``T_c``) and every direct worker (``T_i``). ``weighting="uploaders"``
+  (default, the paper's "mean time of the collectors T_c and of the workers that transmit
+  directly") weighs each uploader once; ``"packages"`` weighs each by its packages per cycle.
+* ``M_d = T_mission * (sum_j sum_{i->j} m_i / T_c,j + sum_{i direct} k_i / T_i)``: packages
+  delivered at the OC over the mission at the steady-state rates (fractional cycles count;
+  the initial deployment is not modelled).
+
+Other choices: degree ties go to the centroid farther from the OC, then the lower index;
+non-direct segments that no collector segment reaches (another component of the non-direct
+region) upload directly; a configuration with fewer non-direct segments than ``N_c`` at
+level 1 is tried at level 0 (only the OC's segment direct), and is infeasible when even
+then fewer remain (``feasible = False``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from gatherzoo import fmm
+from gatherzoo.planner.estimate import WorkEstimate
+from gatherzoo.planner.itpart import StepRule, it_part
+from gatherzoo.planner.regions import frontier, graph_levels
+from gatherzoo.planner.segmentation import Segmentation
+
+__all__ = [
+    "WEIGHTINGS",
+    "CollectorPlan",
+    "Weighting",
+    "coll_paths",
+    "direct_times",
+    "infeasible_plan",
+    "refresh_and_deliveries",
+]
+
+Weighting = Literal["uploaders", "packages"]
+WEIGHTINGS: tuple[Weighting, ...] = ("uploaders", "packages")
+OC = -1
+"""The delivery target of a direct worker in ``CollectorPlan.delivery``."""
+
+
+@dataclass(frozen=True, eq=False)
+class CollectorPlan:
+    """Alg. 3 l.8's output for one configuration: ``Pi_c``, ``P_cw``, ``T_c``, ``M_d``."""
+
+    n_collectors: int
+    feasible: bool
+    reason: str
+    direct_level: int
+    """Graph level up to which workers upload directly (-1 when infeasible)."""
+    oc_segment: int
+    delivery: np.ndarray
+    """``(N_w,)`` int: ``-1`` = the OC, ``j`` = collector ``j`` (P_cw)."""
+    meet: np.ndarray
+    """``(N_w, 2)`` delivery cell: the OC, or the cell of the collector path to reach."""
+    t_reach: np.ndarray
+    """``(N_w,)`` s from the centroid to within ``d_com`` of the delivery cell."""
+    t_cycle: np.ndarray
+    """``(N_w,)`` s: a direct worker's period ``T_i``; a collector worker's need ``T_i``."""
+    delivered: np.ndarray
+    """``(N_w,)`` packages per cycle ``m_i``."""
+    x_col: np.ndarray
+    """``(N_c, 2)`` turning points (the contracted path ends)."""
+    paths: list[np.ndarray]
+    """Per collector the ``(L, 2)`` cells OC -> ``x_col``."""
+    t_c: np.ndarray
+    """``(N_c,)`` collector periods ``T_c`` (s)."""
+    t_refresh: float
+    deliveries: float
+    col_labels: np.ndarray | None = None
+    """``S_col``: collector-segment index per cell (-1 elsewhere), None without collectors."""
+    levels: list[tuple[int, float]] = field(default_factory=list)
+    """``(level, T_refresh)`` of every direct level tried."""
+    iterations: int = 0
+    """``it_part`` FMM passes summed over the levels tried."""
+    x_far: np.ndarray | None = None
+    """``(N_c, 2)`` turning points from ``it_part`` before the contraction."""
+
+
+def direct_times(
+    seg: Segmentation,
+    work: WorkEstimate,
+    d_oc: np.ndarray,
+    *,
+    speed: float,
+    d_com: float,
+    t_tx: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(T_i, reach_i)`` of every worker if it uploaded directly to the OC (s)."""
+    d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
+    reach = np.maximum(0.0, d - d_com) / speed
+    return 2 * reach + work.t_work + t_tx * work.goals, reach
+
+
+def refresh_and_deliveries(
+    periods: np.ndarray, packages: np.ndarray, t_mission: float, weighting: Weighting
+) -> tuple[float, float]:
+    """``(T_refresh, M_d)`` from the uploaders' periods and packages per cycle."""
+    periods = np.asarray(periods, dtype=np.float64)
+    packages = np.asarray(packages, dtype=np.float64)
+    if periods.size == 0:
+        return float("inf"), 0.0
+    if weighting == "packages" and packages.sum() > 0:
+        t_refresh = float((periods * packages).sum() / packages.sum())
+    else:
+        t_refresh = float(periods.mean())
+    rate = np.divide(packages, periods, out=np.zeros_like(packages), where=periods > 0)
+    return t_refresh, float(t_mission * rate.sum())
+
+
+def _arc(path: np.ndarray) -> np.ndarray:
+    if len(path) < 2:
+        return np.zeros(len(path))
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+
+
+def _path_distances(
+    free: np.ndarray, paths: list[np.ndarray], delivery: np.ndarray, centroids: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per worker: distance (cells) from its centroid to its collector's full path, and the
+    index on that path where it arrives (``-1``/``inf`` for direct workers).
+
+    One FMM from the union of all paths. The paths descend ``D_OC``, so they form a tree
+    rooted at the OC; a worker whose nearest path cell ``p`` lies on another collector's
+    branch goes to ``p`` and then down that branch to the first cell of its own path (the
+    junction, at the latest the OC): ``D_i = D(c_i) + arc(p -> junction)``.
+    """
+    n_w = len(delivery)
+    dist = np.full(n_w, np.inf)
+    near = np.full(n_w, -1, dtype=np.int64)
+    if not paths or not (delivery >= 0).any():
+        return dist, near
+    union = np.unique(np.vstack(paths), axis=0)
+    t_union = fmm.travel_time(free, union)
+    where: dict[tuple[int, int], list[tuple[int, int]]] = {}
+    for j, p in enumerate(paths):
+        for k, (r, c) in enumerate(p):
+            where.setdefault((int(r), int(c)), []).append((j, k))
+    arcs = [_arc(p) for p in paths]
+    for i in np.flatnonzero(delivery >= 0):
+        j = int(delivery[i])
+        cell = (int(centroids[i][0]), int(centroids[i][1]))
+        end = fmm.descend(t_union, cell)[-1]
+        hits = where[(int(end[0]), int(end[1]))]
+        own = [k for jj, k in hits if jj == j]
+        if own:
+            dist[i], near[i] = t_union[cell], own[0]
+            continue
+        jj, k = hits[0]
+        on_j = {(int(r), int(c)): kk for kk, (r, c) in enumerate(paths[j])}
+        for kk in range(k, -1, -1):  # down branch jj toward the OC
+            q = (int(paths[jj][kk][0]), int(paths[jj][kk][1]))
+            if q in on_j:
+                dist[i] = t_union[cell] + arcs[jj][k] - arcs[jj][kk]
+                near[i] = on_j[q]
+                break
+    return dist, near
+
+
+@dataclass
+class _Level:
+    level: int
+    delivery: np.ndarray
+    meet: np.ndarray
+    t_reach: np.ndarray
+    t_cycle: np.ndarray
+    delivered: np.ndarray
+    x_col: np.ndarray
+    paths: list[np.ndarray]
+    t_c: np.ndarray
+    t_refresh: float
+    deliveries: float
+    col_labels: np.ndarray
+    iterations: int
+    x_far: np.ndarray
+
+
+def _collector_segments(
+    free: np.ndarray,
+    seg: Segmentation,
+    d_oc: np.ndarray,
+    n_c: int,
+    rest: np.ndarray,
+    *,
+    step: StepRule,
+    gamma: float,
+    max_iter: int,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """``[S_col, x_col] <- it_part(x_col, grad D_front)`` over the non-direct segments ``rest``.
+
+    Returns the turning points before contraction, ``S_col`` and the FMM passes run.
+    """
+    sub_adj = seg.adjacency[np.ix_(rest, rest)]
+    degree = sub_adj.sum(axis=1)
+    d_cent = d_oc[seg.centroids[rest, 0], seg.centroids[rest, 1]]
+    order = np.lexsort((rest, -d_cent, -degree))
+    x0 = seg.centroids[rest[order[:n_c]]]
+    domain = free & np.isin(seg.labels, rest)
+    front = frontier(seg.labels) & domain
+    try:
+        d_front = fmm.travel_time(domain, np.argwhere(front)) if front.any() else None
+    except ValueError:  # a one-cell segment as a source: no FMM, flat speed
+        d_front = None
+    if d_front is None:
+        d_front = np.where(domain, 0.0, np.inf)
+    finite = np.isfinite(d_front) & domain
+    top = float(d_front[finite].max()) if finite.any() else 0.0
+    d_front = np.where(domain & ~np.isfinite(d_front), top, d_front)
+    speed_map = np.where(domain, (d_front + 1.0) / (top + 1.0), 0.0)
+    res = it_part(domain, x0, speed_map, step=step, gamma=gamma, max_iter=max_iter)
+    return res.centroids, res.labels, res.iterations
+
+
+def _level(
+    free: np.ndarray,
+    oc: tuple[int, int],
+    d_oc: np.ndarray,
+    seg: Segmentation,
+    work: WorkEstimate,
+    n_c: int,
+    direct: np.ndarray,
+    *,
+    speed: float,
+    d_com: float,
+    t_tx: float,
+    t_mission: float,
+    weighting: Weighting,
+    step: StepRule,
+    gamma: float,
+    max_iter: int,
+    previous: _Level | None = None,
+) -> _Level:
+    n_w = seg.n
+    t_direct, reach_direct = direct_times(seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx)
+    rest = np.flatnonzero(~direct)
+    iterations = 0
+    if (
+        previous is not None
+        and not direct[seg.labels[previous.x_far[:, 0], previous.x_far[:, 1]]].any()
+    ):
+        # The direct set grew but every turning point stays beyond it: keep S_col and P_cw
+        # of the previous level minus the segments that became direct.
+        x_far = previous.x_far
+        col_labels = np.where(np.isin(seg.labels, rest), previous.col_labels, -1)
+        delivery = np.where(direct, OC, previous.delivery)
+    else:
+        x_far, col_labels, iterations = _collector_segments(
+            free, seg, d_oc, n_c, rest, step=step, gamma=gamma, max_iter=max_iter
+        )
+        delivery = np.full(n_w, OC, dtype=np.int64)
+        for s in rest:
+            lab = col_labels[seg.labels == s]
+            lab = lab[lab >= 0]
+            if lab.size:
+                delivery[s] = int(np.argmax(np.bincount(lab, minlength=n_c)))
+        for j in range(n_c):
+            delivery[seg.labels[x_far[j][0], x_far[j][1]]] = j
+    meet = np.tile(np.asarray(oc, dtype=np.int64), (n_w, 1))
+    t_reach = reach_direct.copy()
+    t_cycle = t_direct.copy()
+    delivered = work.goals.astype(np.float64).copy()
+    paths: list[np.ndarray] = []
+    t_c = np.zeros(n_c)
+    x_col = np.zeros((n_c, 2), dtype=np.int64)
+    periods: list[float] = [float(t) for t in t_direct[delivery == OC]]
+    packages: list[float] = [float(k) for k in work.goals[delivery == OC]]
+    fulls = [fmm.descend(d_oc, tuple(x_far[j]))[::-1].copy() for j in range(n_c)]
+    dist_all, near_all = _path_distances(free, fulls, delivery, seg.centroids)
+    for j in range(n_c):
+        full = fulls[j]
+        arc = _arc(full)
+        members = np.flatnonzero(delivery == j)
+        if members.size == 0:
+            paths.append(full)
+            x_col[j] = full[-1]
+            t_c[j] = 2 * arc[-1] / speed
+            continue
+        dist, near = dist_all[members], near_all[members]
+        fixed = work.t_work[members] + t_tx * work.goals[members]
+        # reach[m, e] for every prefix end e (closed-form contraction, one path cell a step)
+        back = np.maximum(0.0, arc[near][:, None] - arc[None, :])
+        reach = np.maximum(0.0, dist[:, None] + back - d_com) / speed
+        need = 2 * reach + fixed[:, None]
+        tc_all = 2 * arc / speed
+        ok = tc_all >= need.max(axis=0)
+        ok[0] = ok[0] and len(full) == 1
+        e = int(np.argmax(ok)) if ok.any() else len(full) - 1
+        paths.append(full[: e + 1])
+        x_col[j] = full[e]
+        t_c[j] = tc_all[e]
+        meet[members] = full[np.minimum(near, e)]
+        t_reach[members] = reach[:, e]
+        t_cycle[members] = need[:, e]
+        frac = np.divide(
+            t_c[j] - 2 * reach[:, e], fixed, out=np.ones(members.size), where=fixed > 0
+        )
+        delivered[members] = work.goals[members] * np.clip(frac, 0.0, 1.0)
+        periods.append(float(t_c[j]))
+        packages.append(float(delivered[members].sum()))
+    t_refresh, deliveries = refresh_and_deliveries(
+        np.array(periods), np.array(packages), t_mission, weighting
+    )
+    return _Level(
+        -1,
+        delivery,
+        meet,
+        t_reach,
+        t_cycle,
+        delivered,
+        x_col,
+        paths,
+        t_c,
+        t_refresh,
+        deliveries,
+        col_labels,
+        iterations,
+        x_far,
+    )
+
+
+def infeasible_plan(seg: Segmentation, oc: tuple[int, int], n_c: int) -> CollectorPlan:
+    """The plan of a configuration with fewer non-direct segments than ``N_c`` (NaN values)."""
+    n_w = seg.n
+    nan = np.full(n_w, np.nan)
+    return CollectorPlan(
+        n_c,
+        False,
+        f"fewer than N_c = {n_c} segments remain beyond the OC's segment",
+        -1,
+        seg.segment_of(oc),
+        np.full(n_w, OC, dtype=np.int64),
+        np.tile(np.asarray(oc, np.int64), (n_w, 1)),
+        nan,
+        nan.copy(),
+        nan.copy(),
+        np.zeros((0, 2), np.int64),
+        [],
+        np.zeros(0),
+        float("nan"),
+        float("nan"),
+    )
+
+
+def coll_paths(
+    free: np.ndarray,
+    oc: tuple[int, int],
+    d_oc: np.ndarray,
+    seg: Segmentation,
+    work: WorkEstimate,
+    n_c: int,
+    *,
+    speed: float,
+    d_com: float,
+    t_tx: float,
+    t_mission: float,
+    weighting: Weighting = "uploaders",
+    step: StepRule = "geometric",
+    gamma: float = 0.4,
+    max_iter: int = 50,
+    start_level: int = 1,
+) -> CollectorPlan:
+    """Alg. 3 l.8: collector paths, ``P_cw``, ``T_c``, ``T_refresh`` and ``M_d`` (Sect. 5.3)."""
+    if isinstance(n_c, bool) or not isinstance(n_c, int | np.integer) or n_c < 0:
+        raise ValueError(f"coll_paths: n_c must be an integer >= 0, got {n_c!r}")
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"coll_paths: weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+    if isinstance(start_level, bool) or not isinstance(start_level, int) or start_level < 0:
+        raise ValueError(f"coll_paths: start_level must be an integer >= 0, got {start_level!r}")
+    n_w = seg.n
+    oc_seg = seg.segment_of(oc)
+    if oc_seg < 0:
+        raise ValueError(f"coll_paths: the OC {oc} is not in any segment")
+    t_direct, reach = direct_times(seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx)
+    goals = work.goals.astype(np.float64)
+    if n_c == 0:
+        t_refresh, deliveries = refresh_and_deliveries(t_direct, goals, t_mission, weighting)
+        return CollectorPlan(
+            0,
+            True,
+            "",
+            int(graph_levels(seg.adjacency, oc_seg).max()),
+            oc_seg,
+            np.full(n_w, OC, dtype=np.int64),
+            np.tile(np.asarray(oc, np.int64), (n_w, 1)),
+            reach,
+            t_direct,
+            goals,
+            np.zeros((0, 2), np.int64),
+            [],
+            np.zeros(0),
+            t_refresh,
+            deliveries,
+        )
+    levels = graph_levels(seg.adjacency, oc_seg)
+    kw = dict(
+        speed=speed,
+        d_com=d_com,
+        t_tx=t_tx,
+        t_mission=t_mission,
+        weighting=weighting,
+        step=step,
+        gamma=gamma,
+        max_iter=max_iter,
+    )
+    level = start_level
+    while level >= 0 and int((levels > level).sum()) < n_c:
+        level -= 1
+    if level < 0:
+        return infeasible_plan(seg, oc, n_c)
+    best: _Level | None = None
+    tried: list[tuple[int, float]] = []
+    iterations = 0
+    while level <= int(levels.max()) and int((levels > level).sum()) >= n_c:
+        cur = _level(free, oc, d_oc, seg, work, n_c, levels <= level, previous=best, **kw)
+        cur.level = level
+        iterations += cur.iterations
+        tried.append((level, cur.t_refresh))
+        if best is not None and not cur.t_refresh < best.t_refresh:
+            break
+        best = cur
+        level += 1
+    assert best is not None
+    return CollectorPlan(
+        n_c,
+        True,
+        "",
+        best.level,
+        oc_seg,
+        best.delivery,
+        best.meet,
+        best.t_reach,
+        best.t_cycle,
+        best.delivered,
+        best.x_col,
+        best.paths,
+        best.t_c,
+        best.t_refresh,
+        best.deliveries,
+        best.col_labels,
+        tried,
+        iterations,
+        best.x_far,
+    )

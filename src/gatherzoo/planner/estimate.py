@@ -1,0 +1,142 @@
+"""Working-time estimate of every worker segment (Sect. 5.1, Alg. 3 l.7 ``estim_work_time``).
+
+Goals are assumed uniform over the mission space, so segment ``i`` of area ``A_si`` expects
+``M_si = M * A_si / A`` of the ``M`` requests. The planner places that many pseudo-goals in
+the segment with PAP (Alg. 1-2 run on the segment alone, so they are spread evenly and
+respect the obstacles) and routes a worker from the segment centroid over them with NN+2O
+(Sect. 6.1, :func:`gatherzoo.planner.routing.best_route` with ``method="nn2opt"``). The
+working time is ``T_work,i = t(tour) + k_i * t_gather``.
+
+Choices the paper leaves open:
+
+* ``M_si`` is real; the number of pseudo-goals ``k_i`` is an integer apportionment of ``M``
+  by area (largest remainders, ties to the lower segment index), so ``sum(k_i) = M`` and
+  ``|k_i - M_si| < 1``. A segment with ``k_i = 0`` has ``T_work = 0``; ``k_i`` is capped at
+  the segment's cell count.
+* The "tour from the centroid" is an **open** route: centroid -> pseudo-goals, ending at the
+  last goal (the trip to the delivery point and back is added in Sect. 5.3, see
+  :mod:`gatherzoo.planner.collectors`).
+* Travel costs between the centroid and the pseudo-goals are FMM travel times computed
+  inside the segment (the worker's working area) on the segment's bounding box: one FMM per
+  pseudo-goal (the centroid's row is read from the goals' fields), and the matrix is made
+  symmetric with the smaller of the two directions (second-order FMM is not exactly
+  symmetric). Times are cells / ``speed``.
+* Pseudo-goals are placed by ``it_part`` from ``initialize_centroids`` on the segment alone
+  (plain grid, as PAP); ``gamma`` is the step decay (default 0.4).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gatherzoo import fmm
+from gatherzoo.planner.itpart import StepRule, initialize_centroids, it_part
+from gatherzoo.planner.regions import crop_box
+from gatherzoo.planner.routing import best_route
+from gatherzoo.planner.segmentation import Segmentation
+
+__all__ = ["WorkEstimate", "apportion", "estimate_work"]
+
+
+@dataclass(frozen=True, eq=False)
+class WorkEstimate:
+    """Per-segment working time (Sect. 5.1); arrays are indexed by segment."""
+
+    share: np.ndarray
+    """``M_si = M * A_si / A`` (float)."""
+    goals: np.ndarray
+    """``k_i``: pseudo-goals placed (int, sums to ``M``)."""
+    pseudo_goals: list[np.ndarray]
+    """Per segment, ``(k_i, 2)`` cells in visiting order."""
+    travel: np.ndarray
+    """Seconds of the NN+2O route centroid -> pseudo-goals."""
+    t_work: np.ndarray
+    """``T_work,i = travel_i + k_i * t_gather`` (s)."""
+
+
+def apportion(total: int, weights: np.ndarray) -> np.ndarray:
+    """Largest-remainder apportionment of ``total`` by ``weights`` (ties: lower index)."""
+    w = np.asarray(weights, dtype=np.float64)
+    if w.ndim != 1 or w.size == 0 or (w < 0).any() or w.sum() <= 0:
+        raise ValueError(f"apportion: weights must be non-negative with a positive sum, got {w}")
+    quota = total * w / w.sum()
+    base = np.floor(quota).astype(np.int64)
+    left = int(total - base.sum())
+    order = np.lexsort((np.arange(w.size), -(quota - base)))
+    base[order[:left]] += 1
+    return base
+
+
+def _segment_route(
+    mask: np.ndarray,
+    centroid: tuple[int, int],
+    k: int,
+    *,
+    step: StepRule,
+    gamma: float,
+    max_iter: int,
+) -> tuple[np.ndarray, float]:
+    """Pseudo-goals of one segment (visiting order, cells) and the route length (cells)."""
+    box = crop_box(mask, pad=0)
+    sub = np.ascontiguousarray(mask[box])
+    off = np.array([box[0].start, box[1].start], dtype=np.int64)
+    area = int(sub.sum())
+    k = min(k, area)
+    if k == 0:
+        return np.zeros((0, 2), dtype=np.int64), 0.0
+    if area == 1:
+        goals = np.argwhere(sub)
+        return goals + off, 0.0
+    init = initialize_centroids(sub, k)
+    goals = it_part(sub, init, None, step=step, gamma=gamma, max_iter=max_iter).centroids
+    nodes = np.vstack([np.asarray(centroid, dtype=np.int64) - off, goals])
+    # One FMM per pseudo-goal; the centroid's row follows by symmetry of travel times.
+    cost = np.zeros((len(nodes), len(nodes)))
+    for a, p in enumerate(goals, start=1):
+        t = fmm.travel_time(sub, [(int(p[0]), int(p[1]))])
+        cost[a] = t[nodes[:, 0], nodes[:, 1]]
+    cost[0] = cost[:, 0]
+    cost = np.minimum(cost, cost.T)  # symmetrise the FMM's small asymmetry
+    order, total = best_route(cost, "nn2opt", start=0)
+    visit = np.asarray(order[1:], dtype=np.int64) - 1
+    return goals[visit] + off, float(total)
+
+
+def estimate_work(
+    seg: Segmentation,
+    *,
+    n_goals: int,
+    speed: float,
+    t_gather: float,
+    step: StepRule = "geometric",
+    gamma: float = 0.4,
+    max_iter: int = 50,
+) -> WorkEstimate:
+    """``estim_work_time(S_w)`` of Alg. 3 l.7 for every segment of ``seg`` (Sect. 5.1)."""
+    if isinstance(n_goals, bool) or not isinstance(n_goals, int | np.integer) or n_goals < 0:
+        raise ValueError(f"estimate_work: n_goals must be an integer >= 0, got {n_goals!r}")
+    if not speed > 0:
+        raise ValueError(f"estimate_work: speed must be > 0, got {speed!r}")
+    if not t_gather >= 0:
+        raise ValueError(f"estimate_work: t_gather must be >= 0, got {t_gather!r}")
+    areas = seg.areas.astype(np.float64)
+    share = n_goals * areas / areas.sum()
+    goals = apportion(int(n_goals), areas) if n_goals > 0 else np.zeros(seg.n, np.int64)
+    placed: list[np.ndarray] = []
+    travel = np.zeros(seg.n)
+    for i in range(seg.n):
+        cells, length = _segment_route(
+            seg.labels == i,
+            tuple(seg.centroids[i]),
+            int(goals[i]),
+            step=step,
+            gamma=gamma,
+            max_iter=max_iter,
+        )
+        placed.append(cells)
+        travel[i] = length / speed
+    goals = np.array([len(p) for p in placed], dtype=np.int64)
+    t_work = travel + goals * float(t_gather)
+    return WorkEstimate(share, goals, placed, travel, t_work)

@@ -1,0 +1,168 @@
+"""Working-time estimate (Sect. 5.1) and collector paths / association (Sect. 5.3, eq. 2-3)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from gatherzoo import fmm
+from gatherzoo.planner.collectors import OC, coll_paths, direct_times
+from gatherzoo.planner.estimate import apportion, estimate_work
+from gatherzoo.planner.regions import graph_levels
+from gatherzoo.planner.segmentation import segment
+from gatherzoo.scenario import load_scenario
+
+
+def _setup(name: str, method: str, n_c: int, **over):
+    sc = load_scenario(name, n_collectors=None, **over)
+    free = sc.mission[0]
+    d_oc = fmm.travel_time(free, [sc.oc])
+    seg = segment(method, free, sc.n_agents - n_c, oc=sc.oc, d_oc=d_oc)
+    work = estimate_work(seg, n_goals=sc.n_goals, speed=sc.speed, t_gather=sc.t_gather)
+    col = coll_paths(
+        free,
+        sc.oc,
+        d_oc,
+        seg,
+        work,
+        n_c,
+        speed=sc.speed,
+        d_com=sc.d_com,
+        t_tx=sc.t_tx,
+        t_mission=sc.t_mission,
+    )
+    return sc, free, d_oc, seg, work, col
+
+
+def test_apportion_sums_and_stays_within_one_of_the_quota() -> None:
+    w = np.array([5.0, 3.0, 3.0, 1.0, 0.0])
+    k = apportion(10, w)
+    assert k.sum() == 10 and (np.abs(k - 10 * w / w.sum()) < 1).all()
+    assert apportion(2, np.array([1.0, 1.0, 1.0])).tolist() == [1, 1, 0]  # ties: lower index
+    with pytest.raises(ValueError, match="weights"):
+        apportion(3, np.array([0.0, 0.0]))
+
+
+@pytest.mark.parametrize("method", ["BAP", "PAP", "RAP"])
+def test_work_estimate_places_goals_inside_segments_and_adds_gather_time(method: str) -> None:
+    sc, _, _, seg, work, _ = _setup("small-rooms", method, 1)
+    assert work.goals.sum() == sc.n_goals
+    assert np.allclose(work.share.sum(), sc.n_goals)
+    assert (np.abs(work.goals - work.share) < 1).all()
+    for i, goals in enumerate(work.pseudo_goals):
+        assert goals.shape == (work.goals[i], 2)
+        assert (seg.labels[goals[:, 0], goals[:, 1]] == i).all()
+        assert len({tuple(g) for g in goals.tolist()}) == len(goals)
+        # The route from the centroid through the goals in the stored order (inside the
+        # segment) is the estimate's travel time.
+        mask = seg.labels == i
+        nodes = np.vstack([seg.centroids[i][None], goals])
+        length = 0.0
+        for k, (a, b) in enumerate(itertools.pairwise(nodes)):
+            t_b = fmm.travel_time(mask, [tuple(b)])[tuple(a)]
+            # The centroid's leg is read from the goal's field; goal-goal legs take the
+            # smaller of the two FMM directions (the estimate symmetrises the matrix).
+            length += t_b if k == 0 else min(t_b, fmm.travel_time(mask, [tuple(a)])[tuple(b)])
+        assert work.travel[i] == pytest.approx(length / sc.speed, rel=1e-9, abs=1e-9)
+    assert np.allclose(work.t_work, work.travel + work.goals * sc.t_gather)
+
+
+def test_without_collectors_every_worker_goes_to_the_oc() -> None:
+    sc, _, d_oc, seg, work, col = _setup("small-halls", "PAP", 0)
+    assert col.feasible and (col.delivery == OC).all() and col.paths == []
+    t_i, reach = direct_times(seg, work, d_oc, speed=sc.speed, d_com=sc.d_com, t_tx=sc.t_tx)
+    d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
+    assert np.allclose(reach, np.maximum(0, d - sc.d_com) / sc.speed)
+    assert np.allclose(t_i, 2 * reach + work.t_work + sc.t_tx * work.goals)
+    assert col.t_refresh == pytest.approx(t_i.mean())
+    assert col.deliveries == pytest.approx(sc.t_mission * (work.goals / t_i).sum())
+
+
+@pytest.mark.parametrize(
+    ("name", "method", "n_c"),
+    [
+        ("small-rooms", "BAP", 1),
+        ("small-rooms", "PAP", 2),
+        ("small-halls", "RAP", 2),
+        ("paper-d", "PAP", 2),
+    ],
+)
+def test_collector_paths_association_and_eq3(name: str, method: str, n_c: int) -> None:
+    sc, free, d_oc, seg, work, col = _setup(name, method, n_c)
+    assert col.feasible
+    oc = np.asarray(sc.oc)
+    levels = graph_levels(seg.adjacency, seg.segment_of(sc.oc))
+    # The OC's segment and every segment up to the direct level upload to the OC.
+    assert (col.delivery[levels <= col.direct_level] == OC).all()
+    assert col.direct_level >= 0
+    for j, path in enumerate(col.paths):
+        assert (path[0] == oc).all() and (path[-1] == col.x_col[j]).all()
+        steps = np.abs(np.diff(path, axis=0))
+        assert (steps.max(axis=1) == 1).all(), "a path must move one cell at a time"
+        assert free[path[:, 0], path[:, 1]].all()
+        assert col.t_c[j] == pytest.approx(2 * fmm.path_length(path) / sc.speed)
+        members = np.flatnonzero(col.delivery == j)
+        assert members.size >= 1  # the segment holding x_col always belongs to j
+        cells = {tuple(c) for c in path.tolist()}
+        assert all(tuple(col.meet[i]) in cells for i in members)
+        ok = col.t_c[j] >= col.t_cycle[members] - 1e-9
+        # eq. (3): each worker's time fits the collector's period, or it delivers only the
+        # share of its goals that fits (and then the path was kept whole).
+        assert np.allclose(col.delivered[members][ok], work.goals[members][ok])
+        assert (col.delivered[members] <= work.goals[members] + 1e-12).all()
+        if not ok.all():
+            full = fmm.descend(d_oc, tuple(col.x_col[j]))[::-1]
+            assert np.array_equal(full, path)
+    # T_refresh and M_d from the uploaders, as documented.
+    used = [j for j in range(n_c) if (col.delivery == j).any()]
+    direct = col.delivery == OC
+    periods = np.concatenate([col.t_c[used], col.t_cycle[direct]])
+    assert col.t_refresh == pytest.approx(periods.mean())
+    rate = sum(col.delivered[col.delivery == j].sum() / col.t_c[j] for j in used)
+    rate += (work.goals[direct] / col.t_cycle[direct]).sum()
+    assert col.deliveries == pytest.approx(sc.t_mission * rate)
+    assert col.levels[0][0] in (0, 1)
+
+
+def test_contraction_on_a_corridor_matches_eq3_by_hand() -> None:
+    # A 1-cell corridor of 200 cells, the OC at its west end; BAP gives the OC's half and
+    # the far half, served by one collector running along the corridor.
+    free = np.zeros((3, 202), dtype=bool)
+    free[1, 1:201] = True
+    oc = (1, 1)
+    speed, d_com, t_tx = 2.0, 5.0, 1.0
+    d_oc = fmm.travel_time(free, [oc])
+    seg = segment("BAP", free, 2, oc=oc, d_oc=d_oc)
+    work = estimate_work(seg, n_goals=4, speed=speed, t_gather=2.0)
+    col = coll_paths(
+        free, oc, d_oc, seg, work, 1, speed=speed, d_com=d_com, t_tx=t_tx, t_mission=1000.0
+    )
+    assert col.feasible and col.direct_level == 0  # level 1 would leave nobody to serve
+    far = seg.segment_of(oc) ^ 1
+    assert col.delivery[far] == 0 and col.delivery[1 - far] == OC
+    (path,) = col.paths
+    # The full path runs from the OC to x_far along the corridor; the centroid of the far
+    # segment lies on it at arc length s_l (cells).
+    full = fmm.descend(d_oc, tuple(col.x_far[0]))[::-1]
+    assert np.array_equal(path, full[: len(path)])
+    s_l = float(seg.centroids[far][1] - oc[1])
+    fixed = work.t_work[far] + t_tx * work.goals[far]
+    # eq. (3) at prefix end s: 2 s / v >= 2 max(0, s_l - s - d) / v + fixed; smallest such s.
+    arc = np.arange(len(full), dtype=float)
+    need = 2 * np.maximum(0.0, np.maximum(0.0, s_l - arc) - d_com) / speed + fixed
+    e = int(np.argmax(2 * arc / speed >= need))
+    assert len(path) == e + 1
+    assert col.t_c[0] == pytest.approx(2 * e / speed)
+    assert col.t_c[0] >= col.t_cycle[far]
+    assert 2 * (e - 1) / speed < need[e - 1]  # one cell shorter violates eq. (3)
+    assert col.delivered[far] == work.goals[far]
+    assert tuple(col.meet[far]) == tuple(path[min(e, int(s_l))])
+
+
+def test_too_many_collectors_is_infeasible() -> None:
+    *_, col = _setup("small-rooms", "BAP", 3)  # N_w = 3: at most 2 beyond the OC
+    assert not col.feasible and np.isnan(col.t_refresh) and "N_c" in col.reason
+    with pytest.raises(ValueError, match="n_c"):
+        _setup("small-rooms", "BAP", -1)

@@ -1,0 +1,62 @@
+"""The parallel helper: a local process pool and Ray tasks, same results in input order."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from gatherzoo.parallel import parallel_map
+
+
+def test_local_pool_keeps_input_order() -> None:
+    items = [12, 3, 9, 0, 7, 5, 1]
+    assert parallel_map(math.factorial, items, processes=2, progress=False) == [
+        math.factorial(x) for x in items
+    ]
+
+
+def test_one_process_runs_in_process_with_any_callable() -> None:
+    seen: list[int] = []
+
+    def record(x: int) -> int:  # a closure: not picklable, fine without a pool
+        seen.append(x)
+        return -x
+
+    assert parallel_map(record, [1, 2, 3], processes=1, desc="test", progress=False) == [-1, -2, -3]
+    assert seen == [1, 2, 3]
+    assert parallel_map(abs, [], processes=2, progress=False) == []
+
+
+def test_errors_propagate_and_bad_arguments_are_named() -> None:
+    with pytest.raises(ValueError, match="factorial"):
+        parallel_map(math.factorial, [3, -1, 4], processes=2, progress=False)
+    with pytest.raises(ValueError, match="processes"):
+        parallel_map(abs, [1], processes=0)
+    with pytest.raises(ValueError, match="backend"):
+        parallel_map(abs, [1], backend="dask")  # type: ignore[arg-type]
+
+
+def test_ray_backend_on_a_local_two_cpu_ray() -> None:
+    ray = pytest.importorskip("ray")
+    started = not ray.is_initialized()
+    if started:
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        items = [5, 0, 8, 2]
+        assert parallel_map(math.factorial, items, backend="ray", processes=2, progress=False) == [
+            math.factorial(x) for x in items
+        ]
+        with pytest.raises(ValueError, match="factorial"):
+            parallel_map(math.factorial, [1, -2], backend="ray", progress=False)
+        # The planner runs its configurations as Ray tasks with the same result.
+        from gatherzoo.planner.alg3 import run_alg3
+        from gatherzoo.scenario import load_scenario
+
+        sc = load_scenario("tiny")
+        by_ray = run_alg3(sc, backend="ray", progress=False).plan
+        local = run_alg3(sc, processes=1, progress=False).plan
+        assert by_ray == local
+    finally:
+        if started:
+            ray.shutdown()
