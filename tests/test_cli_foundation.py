@@ -88,7 +88,20 @@ def test_map_show_writes_a_png(tmp_path, capsys):
 
 
 def test_demo_writes_its_figure_and_summary(tmp_path, capsys):
-    assert cli.main(["demo", "--out", str(tmp_path), "--set", "n_agents=5"]) == 0
+    argv = [
+        "demo",
+        "--scenario",
+        "tiny",
+        "--out",
+        str(tmp_path),
+        "--set",
+        "n_agents=5",
+        "--set",
+        "t_mission=40",
+        "--processes",
+        "1",
+    ]
+    assert cli.main(argv) == 0
     text = capsys.readouterr().out
     assert "scenario tiny" in text and "mission space 606" in text
     with Image.open(tmp_path / "map.png") as img:

@@ -1,0 +1,246 @@
+"""Seeded evaluation of a policy over K episodes, in parallel processes or Ray tasks (Sect. 7).
+
+The paper evaluates a plan's execution "based on 20 trials of randomly generated goals, in a
+1000 seconds mission". :func:`evaluate` runs ``episodes`` such trials of one policy on one
+scenario and :func:`write_outputs` writes ``DIR/episodes.csv`` (one row per episode) and
+``DIR/summary.json`` (:func:`summarise`).
+
+Choices:
+
+* Episode ``k`` uses reset seed ``seed + k`` (the env draws its request stream, "the random
+  goals", from it), so a run of K episodes is a prefix of a run of more, and two policies
+  evaluated with the same seed face the same request streams as long as their deliveries
+  coincide (requests are re-issued on delivery, so the streams diverge afterwards).
+* Plan-based policies (``expert``, ``direct``) are planned ONCE here (Alg. 3, with the
+  requested processes/backend) and the :class:`~gatherzoo.planner.plan.Plan` travels with
+  each task; a process keeps one policy per plan so that its distance fields are built once.
+* Episodes are independent tasks for :func:`gatherzoo.parallel.parallel_map` (``local``
+  processes or ``ray`` tasks, same code); results come back in episode order, so the output
+  does not depend on the backend or the number of processes.
+* ``t_refresh`` is the mean over episodes of each episode's mean refresh time ``tau``
+  (episodes without a delivery are left out of it and counted in ``episodes_without_delivery``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gatherzoo.parallel import Backend, parallel_map
+from gatherzoo.scenario import Scenario
+
+__all__ = [
+    "CSV_FIELDS",
+    "PLAN_POLICIES",
+    "EpisodeTask",
+    "Evaluation",
+    "evaluate",
+    "run_task",
+    "summarise",
+    "write_outputs",
+]
+
+#: Policies whose episodes execute a plan of Alg. 3.
+PLAN_POLICIES = ("expert", "direct")
+CSV_FIELDS = (
+    "episode",
+    "seed",
+    "policy",
+    "partition",
+    "n_collectors",
+    "deliveries",
+    "mean_refresh",
+    "max_refresh",
+    "return",
+    "relayed",
+    "held_at_end",
+    "open_at_end",
+    "seconds",
+)
+
+
+@dataclass(frozen=True)
+class EpisodeTask:
+    """One episode to run: picklable, so it can go to a process or a Ray task."""
+
+    scenario: Scenario
+    policy: str
+    seed: int
+    episode: int = 0
+    plan: Any = None
+    """A :class:`~gatherzoo.planner.plan.Plan` for plan-based policies."""
+    options: dict[str, Any] | None = None
+    """Extra env reset options (e.g. ``faults``)."""
+
+
+_POLICIES: dict[tuple[Any, ...], Any] = {}
+
+
+def _policy(task: EpisodeTask) -> Any:
+    import gatherzoo.policies.expert  # noqa: F401  (registers expert and direct)
+    from gatherzoo.policies import make_policy
+
+    if task.plan is None:
+        return make_policy(task.policy)
+    p = task.plan
+    key = (
+        task.policy,
+        json.dumps(p.scenario, sort_keys=True, default=str),
+        p.partition,
+        p.n_collectors,
+        p.t_refresh,
+    )
+    pol = _POLICIES.get(key)
+    if pol is None:
+        if len(_POLICIES) > 4:
+            _POLICIES.clear()
+        pol = make_policy(task.policy, plan=p)
+        _POLICIES[key] = pol
+    return pol
+
+
+def run_task(task: EpisodeTask) -> dict[str, Any]:
+    """Run one episode; the row of ``episodes.csv`` plus the env's full summary."""
+    from gatherzoo.env.data_gathering import DataGatheringEnv
+    from gatherzoo.policies import run_episode
+
+    t0 = time.perf_counter()
+    env = DataGatheringEnv(task.scenario)
+    pol = _policy(task)
+    s = run_episode(env, pol, seed=task.seed, options=task.options)
+    plan = getattr(pol, "plan", None)
+    return {
+        "episode": task.episode,
+        "seed": task.seed,
+        "policy": task.policy,
+        "partition": plan.partition if plan is not None else "",
+        "n_collectors": s["n_collectors"],
+        "deliveries": s["deliveries"],
+        "mean_refresh": s["mean_refresh"],
+        "max_refresh": s["max_refresh"],
+        "return": s["return"],
+        "relayed": s["relayed"],
+        "held_at_end": s["held_at_end"],
+        "open_at_end": s["open_at_end"],
+        "seconds": round(time.perf_counter() - t0, 3),
+    }
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    rows: list[dict[str, Any]]
+    summary: dict[str, Any]
+
+
+def _stats(values: Sequence[float]) -> dict[str, float | None]:
+    v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
+    if not v:
+        return {"mean": None, "min": None, "max": None, "std": None}
+    a = np.asarray(v)
+    return {
+        "mean": float(a.mean()),
+        "min": float(a.min()),
+        "max": float(a.max()),
+        "std": float(a.std()),
+    }
+
+
+def summarise(
+    rows: Sequence[dict[str, Any]], *, scenario: Scenario, policy: str, plan: Any = None
+) -> dict[str, Any]:
+    """The summary of ``summary.json`` (means, with min/max/std) of episode rows."""
+    d = _stats([r["deliveries"] for r in rows])
+    t = _stats([r["mean_refresh"] for r in rows])
+    g = _stats([r["return"] for r in rows])
+    out: dict[str, Any] = {
+        "scenario": scenario.name,
+        "policy": policy,
+        "episodes": len(rows),
+        "seeds": [r["seed"] for r in rows],
+        "deliveries": d["mean"],
+        "t_refresh": t["mean"],
+        "return": g["mean"],
+        "deliveries_stats": d,
+        "t_refresh_stats": t,
+        "return_stats": g,
+        "episodes_without_delivery": sum(1 for r in rows if r["mean_refresh"] is None),
+        "t_mission": scenario.t_mission,
+    }
+    if plan is not None:
+        out.update(
+            {
+                "estimated_t_refresh": float(plan.t_refresh),
+                "estimated_deliveries": float(plan.deliveries),
+                "partition": plan.partition,
+                "n_collectors": int(plan.n_collectors),
+                "estimated_utility": float(plan.utility),
+            }
+        )
+    return out
+
+
+def evaluate(
+    scenario: Scenario,
+    policy: str,
+    *,
+    episodes: int = 20,
+    seed: int = 0,
+    processes: int | None = None,
+    backend: Backend = "local",
+    progress: bool = True,
+    plan: Any = None,
+) -> Evaluation:
+    """Run ``episodes`` seeded episodes of ``policy`` on ``scenario`` (see the module docstring)."""
+    import gatherzoo.policies.expert  # noqa: F401  (registers expert and direct)
+    from gatherzoo.policies import policy_names
+
+    if policy not in policy_names():
+        raise ValueError(f"policy {policy!r}: expected one of {policy_names()}")
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes {episodes!r}: expected an integer >= 1")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed {seed!r}: expected an integer >= 0")
+    t0 = time.perf_counter()
+    if plan is None and policy in PLAN_POLICIES:
+        from gatherzoo.policies.expert import plan_for
+
+        plan = plan_for(scenario, direct=policy == "direct", processes=processes)
+    tasks = [
+        EpisodeTask(scenario, policy, seed + k, k, plan if policy in PLAN_POLICIES else None)
+        for k in range(episodes)
+    ]
+    rows = parallel_map(
+        run_task,
+        tasks,
+        processes=processes,
+        backend=backend,
+        desc=f"{policy} episodes",
+        progress=progress,
+    )
+    summary = summarise(rows, scenario=scenario, policy=policy, plan=plan)
+    summary["seconds"] = round(time.perf_counter() - t0, 3)
+    summary["backend"] = backend
+    return Evaluation(rows, summary)
+
+
+def write_outputs(ev: Evaluation, out: str | Path) -> tuple[Path, Path]:
+    """Write ``episodes.csv`` and ``summary.json`` into ``out`` (created)."""
+    d = Path(out)
+    d.mkdir(parents=True, exist_ok=True)
+    csv_path = d / "episodes.csv"
+    with csv_path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(CSV_FIELDS), extrasaction="ignore")
+        w.writeheader()
+        for r in ev.rows:
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in CSV_FIELDS})
+    js = d / "summary.json"
+    js.write_text(json.dumps(ev.summary, indent=2) + "\n")
+    return csv_path, js

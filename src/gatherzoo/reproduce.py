@@ -1,0 +1,267 @@
+"""The paper's experiment (Sect. 7, Fig. 6 and 7): planned against executed, per configuration.
+
+For a scenario (``paper-a`` or ``paper-d``: N = 20, M = 100, ``d_com`` = 10, 2 cells/s,
+``t_gather`` 5 s, ``t_tx`` 1 s, a 1000 s mission) :func:`reproduce` runs Alg. 3 once, builds
+the :class:`~gatherzoo.planner.plan.Plan` of EVERY feasible row (BAP, PAP, RAP x ``N_c = 0 ..
+N/2``, :func:`gatherzoo.planner.alg3.build_plan`) and executes each with the expert policy in
+``trials`` episodes of random goals (reset seeds ``0 .. trials-1``; the same seeds for every
+configuration). Per configuration it reports the planner's estimates (``T_refresh``,
+``M_d``) and the executed values (mean, min and max over the trials of each episode's mean
+refresh time and deliveries), and eq. (5) utilities: the estimated ones of Alg. 3's table
+and the executed ones, eq. (5) over the executed means of all configurations
+(:func:`gatherzoo.env.reward.eq5_utilities`).
+
+Outputs (:func:`write_outputs`): ``results.json`` (everything), ``episodes.csv`` (one row
+per episode), ``table.md`` (the Markdown table), ``fig6.png`` (estimated squares, executed
+circles with min-max bands, as the paper's Fig. 6) and ``fig7.png`` (utilities, Fig. 7).
+
+Choices: the scenario's ``n_collectors`` pin is ignored (the grid covers every ``N_c``);
+infeasible rows are listed with no values; episodes are tasks of
+:func:`gatherzoo.parallel.parallel_map` (``local`` or ``ray``); the overall best is the
+row with the highest utility.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gatherzoo.evaluation import CSV_FIELDS, EpisodeTask, run_task
+from gatherzoo.parallel import Backend, parallel_map
+from gatherzoo.scenario import Scenario
+
+__all__ = ["PAPER_FINDINGS", "reproduce", "table_markdown", "write_outputs"]
+
+#: The paper's findings (Sect. 7) that ``docs/reproduction.md`` compares with.
+PAPER_FINDINGS = {
+    "paper-a": "best BAP with 2 collectors (1-3 similar); executed best BAP with 1",
+    "paper-d": "best PAP with 2 collectors; executed matches the estimate",
+    "gap": "executed worse than estimated on average by about 9 s of T_refresh, 10 goals",
+}
+
+
+def _mean(v: list[float]) -> float | None:
+    v = [x for x in v if x is not None and math.isfinite(x)]
+    return float(np.mean(v)) if v else None
+
+
+def reproduce(
+    scenario: Scenario,
+    *,
+    trials: int = 20,
+    processes: int | None = None,
+    backend: Backend = "local",
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run the experiment grid; returns the ``results.json`` dictionary."""
+    from gatherzoo.env.reward import eq5_utilities
+    from gatherzoo.planner.alg3 import build_plan, run_alg3
+
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
+        raise ValueError(f"trials {trials!r}: expected an integer >= 1")
+    t0 = time.perf_counter()
+    sc = scenario.replace(n_collectors=None)
+    res = run_alg3(sc, processes=processes, backend=backend, progress=progress)
+    t_plan = time.perf_counter() - t0
+    rows_cfg: list[dict[str, Any]] = []
+    tasks: list[EpisodeTask] = []
+    for idx, c in enumerate(res.configurations):
+        row = {
+            "index": idx,
+            "partition": c.partition,
+            "n_collectors": c.n_collectors,
+            "feasible": bool(c.feasible and np.isfinite(res.utilities[idx])),
+        }
+        rows_cfg.append(row)
+        if not row["feasible"]:
+            continue
+        plan = build_plan(sc, res.configurations, res.utilities, idx)
+        row.update(
+            estimated_t_refresh=float(plan.t_refresh),
+            estimated_deliveries=float(plan.deliveries),
+            estimated_utility=float(plan.utility),
+        )
+        tasks += [EpisodeTask(sc, "expert", k, k, plan) for k in range(trials)]
+    t1 = time.perf_counter()
+    episodes = parallel_map(
+        run_task,
+        tasks,
+        processes=processes,
+        backend=backend,
+        desc="episodes",
+        progress=progress,
+    )
+    t_exec = time.perf_counter() - t1
+    by_cfg: dict[tuple[str, int], list[dict[str, Any]]] = {}
+    for e in episodes:
+        by_cfg.setdefault((e["partition"], e["n_collectors"]), []).append(e)
+    feas = [r for r in rows_cfg if r["feasible"]]
+    for r in feas:
+        eps = by_cfg.get((r["partition"], r["n_collectors"]), [])
+        t = [e["mean_refresh"] for e in eps if e["mean_refresh"] is not None]
+        m = [float(e["deliveries"]) for e in eps]
+        r.update(
+            trials=len(eps),
+            t_refresh=_mean(t),
+            t_refresh_min=min(t) if t else None,
+            t_refresh_max=max(t) if t else None,
+            deliveries=_mean(m),
+            deliveries_min=min(m) if m else None,
+            deliveries_max=max(m) if m else None,
+            return_mean=_mean([e["return"] for e in eps]),
+        )
+    ok = [r for r in feas if r.get("t_refresh") is not None]
+    if ok:
+        u = eq5_utilities(
+            [r["t_refresh"] for r in ok], [r["deliveries"] for r in ok], sc.alpha, sc.beta
+        )
+        for r, x in zip(ok, u):
+            r["executed_utility"] = float(x)
+    gaps_t = [r["t_refresh"] - r["estimated_t_refresh"] for r in ok]
+    gaps_m = [r["estimated_deliveries"] - r["deliveries"] for r in ok]
+    best_est = max(feas, key=lambda r: r["estimated_utility"]) if feas else None
+    best_exe = max(ok, key=lambda r: r["executed_utility"]) if ok else None
+
+    def name(r: dict[str, Any] | None) -> str | None:
+        return None if r is None else f"{r['partition']} N_c={r['n_collectors']}"
+
+    return {
+        "scenario": sc.name,
+        "fields": sc.to_dict(),
+        "trials": trials,
+        "seeds": list(range(trials)),
+        "configurations": rows_cfg,
+        "best_estimated": name(best_est),
+        "best_executed": name(best_exe),
+        "mean_gap_t_refresh": _mean(gaps_t),
+        "mean_abs_gap_t_refresh": _mean([abs(x) for x in gaps_t]),
+        "mean_gap_deliveries": _mean(gaps_m),
+        "mean_abs_gap_deliveries": _mean([abs(x) for x in gaps_m]),
+        "seconds_planning": round(t_plan, 1),
+        "seconds_episodes": round(t_exec, 1),
+        "episodes_run": len(episodes),
+        "processes": processes,
+        "backend": backend,
+        "_episodes": episodes,
+    }
+
+
+def _f(x: float | None, nd: int = 1) -> str:
+    return "-" if x is None else f"{x:.{nd}f}"
+
+
+def table_markdown(results: dict[str, Any]) -> str:
+    """The Markdown table: estimated vs executed ``T_refresh``, ``M_d`` and utilities."""
+    lines = [
+        f"Scenario `{results['scenario']}`, {results['trials']} trials per configuration "
+        f"(seeds 0..{results['trials'] - 1}). Executed: mean [min, max] over the trials.",
+        "",
+        "| partition | N_c | T_refresh est. (s) | T_refresh exec. (s) | M_d est. | M_d exec. "
+        "| U est. | U exec. |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results["configurations"]:
+        if not r["feasible"]:
+            lines.append(f"| {r['partition']} | {r['n_collectors']} | infeasible | | | | | |")
+            continue
+        lines.append(
+            f"| {r['partition']} | {r['n_collectors']} | {_f(r['estimated_t_refresh'])} | "
+            f"{_f(r.get('t_refresh'))} [{_f(r.get('t_refresh_min'))}, "
+            f"{_f(r.get('t_refresh_max'))}] | {_f(r['estimated_deliveries'])} | "
+            f"{_f(r.get('deliveries'))} [{_f(r.get('deliveries_min'), 0)}, "
+            f"{_f(r.get('deliveries_max'), 0)}] | {_f(r['estimated_utility'], 3)} | "
+            f"{_f(r.get('executed_utility'), 3)} |"
+        )
+    lines += [
+        "",
+        f"Best by eq. (5): estimated **{results['best_estimated']}**, executed "
+        f"**{results['best_executed']}**. Mean gap executed - estimated: T_refresh "
+        f"{_f(results['mean_gap_t_refresh'])} s (mean |gap| "
+        f"{_f(results['mean_abs_gap_t_refresh'])} s); estimated - executed M_d "
+        f"{_f(results['mean_gap_deliveries'])} (mean |gap| "
+        f"{_f(results['mean_abs_gap_deliveries'])}).",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+_COLORS = {"BAP": "tab:blue", "PAP": "tab:orange", "RAP": "tab:green"}
+
+
+def _figures(results: dict[str, Any], out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in results["configurations"] if r["feasible"] and r.get("t_refresh")]
+    paths = []
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for part, col in _COLORS.items():
+        rs = [r for r in rows if r["partition"] == part]
+        if not rs:
+            continue
+        nc = [r["n_collectors"] for r in rs]
+        for ax, key in zip(axes, ("t_refresh", "deliveries")):
+            est = [r[f"estimated_{key}"] for r in rs]
+            exe = [r[key] for r in rs]
+            lo = [r[f"{key}_min"] for r in rs]
+            hi = [r[f"{key}_max"] for r in rs]
+            ax.plot(nc, est, "s--", color=col, label=f"{part[0]}_E (estimated)")
+            ax.plot(nc, exe, "o-", color=col, label=f"{part[0]}_R (executed)")
+            ax.fill_between(nc, lo, hi, color=col, alpha=0.15)
+    axes[0].set_ylabel("T_refresh (s)")
+    axes[1].set_ylabel("M_d (packages delivered)")
+    for ax in axes:
+        ax.set_xlabel("N_c (collectors)")
+        ax.grid(alpha=0.3)
+    axes[1].legend(fontsize=7, ncol=2)
+    fig.suptitle(
+        f"{results['scenario']}: estimated vs executed ({results['trials']} trials, bands: min-max)"
+    )
+    fig.tight_layout()
+    p6 = out / "fig6.png"
+    fig.savefig(p6, dpi=110)
+    plt.close(fig)
+    paths.append(p6)
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    for part, col in _COLORS.items():
+        rs = [r for r in rows if r["partition"] == part]
+        if not rs:
+            continue
+        nc = [r["n_collectors"] for r in rs]
+        ax.plot(nc, [r["estimated_utility"] for r in rs], "s--", color=col, label=f"{part} est.")
+        ax.plot(nc, [r["executed_utility"] for r in rs], "o-", color=col, label=f"{part} exec.")
+    ax.set_xlabel("N_c (collectors)")
+    ax.set_ylabel("U, eq. (5)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    ax.set_title(f"{results['scenario']}: utilities (eq. 5)")
+    fig.tight_layout()
+    p7 = out / "fig7.png"
+    fig.savefig(p7, dpi=110)
+    plt.close(fig)
+    paths.append(p7)
+    return paths
+
+
+def write_outputs(results: dict[str, Any], out: str | Path) -> list[Path]:
+    """Write ``results.json``, ``episodes.csv``, ``table.md``, ``fig6.png``, ``fig7.png``."""
+    d = Path(out)
+    d.mkdir(parents=True, exist_ok=True)
+    episodes = results.get("_episodes", [])
+    clean = {k: v for k, v in results.items() if not k.startswith("_")}
+    paths = [d / "results.json", d / "episodes.csv", d / "table.md"]
+    paths[0].write_text(json.dumps(clean, indent=1) + "\n")
+    with paths[1].open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(CSV_FIELDS), extrasaction="ignore")
+        w.writeheader()
+        for r in episodes:
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in CSV_FIELDS})
+    paths[2].write_text(table_markdown(results))
+    return paths + _figures(results, d)

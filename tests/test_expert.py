@@ -1,0 +1,235 @@
+"""The expert policy (issue 5): golden values, comparisons, invariants, faults, synchronisation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from gatherzoo.env.data_gathering import DataGatheringEnv
+from gatherzoo.maps import from_ascii, save_map
+from gatherzoo.planner.plan import Plan
+from gatherzoo.policies import make_policy, run_episode
+from gatherzoo.policies.expert import DirectPolicy, ExpertPolicy, plan_for
+from gatherzoo.policies.sync import CollectorTrack, SyncMode, choose_mode
+from gatherzoo.scenario import list_scenarios, load_scenario
+
+
+@pytest.fixture(scope="module")
+def tiny_plan() -> Plan:
+    return plan_for(load_scenario("tiny"))
+
+
+# ----------------------------------------------------------------------- golden values
+def test_golden_values_on_tiny(tiny_plan):
+    env = DataGatheringEnv("tiny")
+    pol = ExpertPolicy(tiny_plan)
+    s = run_episode(env, pol, seed=0)
+    assert (tiny_plan.partition, tiny_plan.n_collectors) == ("PAP", 1)
+    assert s["deliveries"] == 26
+    assert s["mean_refresh"] == pytest.approx(30.9808, abs=1e-3)
+    assert s["relayed"] == 24
+    again = run_episode(env, ExpertPolicy(tiny_plan), seed=0)
+    assert again["deliveries"] == s["deliveries"] and again["return"] == s["return"]
+
+
+def test_plan_is_cached_per_scenario(tiny_plan):
+    sc = load_scenario("tiny")
+    assert plan_for(sc) is tiny_plan
+    pol = ExpertPolicy()
+    assert pol.plan_for(sc) is tiny_plan
+    assert pol.reset_options(sc) == {"roles": ["worker"] * 3 + ["collector"]}
+    direct = DirectPolicy()
+    assert direct.plan_for(sc).n_collectors == 0
+    assert direct.reset_options(sc) == {"roles": ["worker"] * 4}
+
+
+def test_bad_arguments_are_named():
+    with pytest.raises(ValueError, match="switch"):
+        ExpertPolicy(switch=-1)
+    with pytest.raises(TypeError, match="plan"):
+        ExpertPolicy(plan="tiny")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="n_agents"):
+        ExpertPolicy(plan_for(load_scenario("tiny"))).reset_options(
+            load_scenario("tiny", n_agents=5)
+        )
+    with pytest.raises(RuntimeError, match="before reset"):
+        ExpertPolicy().act({}, {})
+
+
+# ---------------------------------------------------------------------- comparisons
+def _mean_return(sc, name, seeds, plan=None, max_steps=None):
+    env = DataGatheringEnv(sc)
+    pol = make_policy(name, plan=plan) if plan is not None else make_policy(name)
+    runs = [run_episode(env, pol, seed=k, max_steps=max_steps)["return"] for k in seeds]
+    return float(np.mean(runs))
+
+
+@pytest.mark.parametrize("name", list_scenarios())
+def test_expert_beats_random_on_every_scenario(name):
+    sc = load_scenario(name)
+    steps = 1000 if sc.n_agents > 10 else None  # the first 500 s of the paper's missions
+    plan = plan_for(sc, processes=2)
+    expert = _mean_return(sc, "expert", [0], plan, steps)
+    rnd = _mean_return(sc, "random", [0], None, steps)
+    assert expert > rnd + 0.1, (name, expert, rnd)
+
+
+def test_expert_beats_greedy_on_the_paper_scenario_a():
+    # The paper's setting (N = 20, M = 100, 1000 s): the plan's segments and collectors pay.
+    # On the small maps of envs/ greedy wins (see docs/reproduction.md); not asserted there.
+    sc = load_scenario("paper-a")
+    plan = plan_for(sc, processes=2)
+    expert = _mean_return(sc, "expert", [0], plan)
+    greedy = _mean_return(sc, "greedy", [0])
+    assert expert > greedy, (expert, greedy)
+
+
+@pytest.mark.parametrize("name", ["tiny", "small-rooms"])
+def test_invariants_hold_during_expert_rollouts(name):
+    sc = load_scenario(name, t_mission=120.0)
+    env = DataGatheringEnv(sc)
+    for pol in (ExpertPolicy(plan_for(sc)), DirectPolicy(plan_for(sc, direct=True))):
+        s = run_episode(env, pol, seed=3, check_invariants=True)
+        assert s["deliveries"] > 0
+        assert pol.stats["masked"] == 0
+
+
+# ----------------------------------------------------------------------------- faults
+def test_a_failed_collector_is_searched_along_its_path_and_nothing_is_lost(tiny_plan):
+    sc = load_scenario("tiny", t_mission=200.0)
+    collector = tiny_plan.n_workers  # agent_3
+    mine = set(tiny_plan.workers_of(0))
+    assert mine, "the tiny plan pairs some worker with its collector"
+    t_fault = 20.0
+    env = DataGatheringEnv(sc)
+    pol = ExpertPolicy(tiny_plan)
+    held_by_collector: list[int] = []
+
+    def watch(e):
+        if e.world.t > t_fault:
+            held_by_collector.append(int(e.world.held[collector]))
+
+    s = run_episode(
+        env,
+        pol,
+        seed=1,
+        options={"faults": {f"agent_{collector}": t_fault}},
+        on_step=watch,
+        check_invariants=True,
+    )
+    assert s["disabled"] == (collector,)
+    # the disabled collector never receives again: its count only stays
+    assert len(set(held_by_collector)) == 1
+    led = env.world.ledger
+    after = [
+        (snd, hops)
+        for snd, hops, td in zip(led["sender"], led["hops"], led["t_delivered"])
+        if td > t_fault + 1.0 and snd in mine
+    ]
+    assert after and all(h == 0 for _, h in after)  # its workers upload to the OC directly
+    searched = [e for e in pol.events if e.searched and e.worker in mine]
+    assert searched and any(e.via_oc for e in searched)
+    assert pol.stats["lost"] >= 1
+    # no package lost: what the workers gathered is delivered or still carried by a worker
+    world = env.world
+    gathered = sum(s["gathered_by_agent"][i] for i in mine)
+    delivered = sum(1 for g in led["gatherer"] if g in mine)
+    carried_by_collector = held_by_collector[0] if held_by_collector else 0
+    in_workers = int(sum(world.held[i] for i in mine))
+    assert gathered <= delivered + in_workers + carried_by_collector
+    assert in_workers <= 2 * len(mine) + 4
+
+
+# -------------------------------------------------------------------- synchronisation
+CORRIDOR = "\n".join(["#" * 42] + ["#" + "." * 40 + "#"] * 7 + ["#" * 42])
+
+
+def _corridor(tmp_path, t_tx: float):
+    path = save_map(from_ascii(CORRIDOR, name="corridor"), tmp_path / "corridor.map")
+    sc = load_scenario(
+        "tiny",
+        map=str(path),
+        oc=(4, 1),
+        n_agents=2,
+        n_goals=2,
+        n_collectors=1,
+        d_com=3.0,
+        speed=2.0,
+        t_gather=1.0,
+        t_tx=t_tx,
+        t_mission=60.0,
+    )
+    mission = sc.mission[0]
+    cpath = np.array([(4, c) for c in range(1, 39)], dtype=np.int64)
+    meet = (4, 25)
+    plan = Plan(
+        scenario=sc.to_dict(),
+        oc=(4, 1),
+        partition="BAP",
+        n_collectors=1,
+        labels=np.where(mission, 0, -1).astype(np.int64),
+        centroids=np.array([[2, 25]]),
+        edges=[],
+        delivery=np.array([0]),
+        delivery_cell=np.array([meet]),
+        goals=np.array([2]),
+        goal_share=np.array([2.0]),
+        t_work=np.array([4.0]),
+        t_cycle=np.array([37.0]),
+        t_reach=np.array([0.0]),
+        delivered=np.array([2.0]),
+        collector_paths=[cpath],
+        x_col=np.array([cpath[-1]]),
+        t_c=np.array([37.0]),
+        direct_level=0,
+        t_refresh=37.0,
+        deliveries=3.0,
+        utility=1.0,
+        configurations=[],
+        chosen=0,
+    )
+    return sc, plan
+
+
+@pytest.mark.parametrize(
+    ("t_tx", "mode"),
+    [(0.5, SyncMode.INTERCEPT), (1.0, SyncMode.WAIT), (3.0, SyncMode.FOLLOW)],
+)
+def test_sync_modes_with_a_hand_placed_worker_and_collector(tmp_path, t_tx, mode):
+    sc, plan = _corridor(tmp_path, t_tx)
+    env = DataGatheringEnv(sc)
+    pol = ExpertPolicy(plan)
+    s = run_episode(
+        env,
+        pol,
+        seed=0,
+        check_invariants=True,
+        options={"positions": [(3, 24), (4, 1)], "requests": [(2, 24), (2, 26)]},
+    )
+    first = pol.events[0]
+    assert first.packages == 2 and first.mode is mode
+    assert first.t_linked is not None and first.t_done is not None
+    assert not first.searched
+    # both packages went worker -> collector -> OC
+    led = env.world.ledger
+    assert sorted(led["id"][:2]) == [0, 1] and led["hops"][:2] == [1, 1]
+    assert s["deliveries"] >= 2
+    if mode is SyncMode.FOLLOW:  # the transmission outlasts the window at the meeting cell
+        _enter, exit_ = first.window
+        assert first.t_done > exit_
+
+
+def test_collector_track_and_mode_rule():
+    path = np.array([(0, c) for c in range(6)])
+    tr = CollectorTrack(path, speed=2.0)
+    assert tr.period == pytest.approx(5.0)
+    assert tr.position(0.0) == (0, 0) and tr.position(2.5) == (0, 5) and tr.position(3.0) == (0, 4)
+    free = np.ones((3, 8), dtype=bool)
+    wins = tr.windows(tr.in_range(free, (0, 5), 1.0))
+    assert wins == [(pytest.approx(2.0), pytest.approx(3.5))]
+    assert tr.upcoming(wins, 4.0, 5.0)[0] == (pytest.approx(7.0), pytest.approx(8.5))
+    assert choose_mode(1.0, 4.0) is SyncMode.INTERCEPT
+    assert choose_mode(3.0, 4.0) is SyncMode.WAIT
+    assert choose_mode(5.0, 4.0) is SyncMode.FOLLOW
+    with pytest.raises(ValueError, match="8-neighbours"):
+        CollectorTrack(np.array([(0, 0), (0, 2)]), 2.0)
