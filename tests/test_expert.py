@@ -20,8 +20,11 @@ def tiny_plan() -> Plan:
 
 
 # ----------------------------------------------------------------------- golden values
-def test_golden_values_on_tiny(tiny_plan):
-    env = DataGatheringEnv("tiny")
+def test_golden_values_on_tiny():
+    # Pinned to tiny with M = 6 (the values were computed on it), independent of envs/tiny.toml.
+    sc = load_scenario("tiny", n_goals=6)
+    tiny_plan = plan_for(sc)
+    env = DataGatheringEnv(sc)
     pol = ExpertPolicy(tiny_plan)
     s = run_episode(env, pol, seed=0)
     assert (tiny_plan.partition, tiny_plan.n_collectors) == ("PAP", 1)
@@ -65,23 +68,17 @@ def _mean_return(sc, name, seeds, plan=None, max_steps=None):
 
 
 @pytest.mark.parametrize("name", list_scenarios())
-def test_expert_beats_random_on_every_scenario(name):
+def test_expert_beats_greedy_and_random_on_every_scenario(name):
+    # Whole missions, the same seeds for every policy; the small scenarios keep the paper's
+    # ratio M = 5 N, under which the plan's segments pay (see docs/reproduction.md).
     sc = load_scenario(name)
-    steps = 1000 if sc.n_agents > 10 else None  # the first 500 s of the paper's missions
+    seeds = [0] if sc.n_agents > 10 else [0, 1]
     plan = plan_for(sc, processes=2)
-    expert = _mean_return(sc, "expert", [0], plan, steps)
-    rnd = _mean_return(sc, "random", [0], None, steps)
+    expert = _mean_return(sc, "expert", seeds, plan)
+    greedy = _mean_return(sc, "greedy", seeds)
+    rnd = _mean_return(sc, "random", seeds)
+    assert expert > greedy, (name, expert, greedy)
     assert expert > rnd + 0.1, (name, expert, rnd)
-
-
-def test_expert_beats_greedy_on_the_paper_scenario_a():
-    # The paper's setting (N = 20, M = 100, 1000 s): the plan's segments and collectors pay.
-    # On the small maps of envs/ greedy wins (see docs/reproduction.md); not asserted there.
-    sc = load_scenario("paper-a")
-    plan = plan_for(sc, processes=2)
-    expert = _mean_return(sc, "expert", [0], plan)
-    greedy = _mean_return(sc, "greedy", [0])
-    assert expert > greedy, (expert, greedy)
 
 
 @pytest.mark.parametrize("name", ["tiny", "small-rooms"])

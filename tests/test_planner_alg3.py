@@ -35,7 +35,10 @@ GOLDEN_CHOSEN = ("PAP", 1)
 
 @pytest.fixture(scope="module")
 def small_rooms():
-    return run_alg3(load_scenario("small-rooms", n_collectors=None), processes=1, progress=False)
+    # Pinned to the scenario as it was when the golden table was computed (M = 12), so that a
+    # change of envs/small-rooms.toml does not silently move the golden values.
+    sc = load_scenario("small-rooms", n_collectors=None, n_goals=12)
+    return run_alg3(sc, processes=1, progress=False)
 
 
 def test_eq5_normalises_over_the_feasible_table() -> None:

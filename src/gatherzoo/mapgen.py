@@ -18,6 +18,7 @@ Same arguments and seed, same map: all randomness comes from one ``numpy`` Gener
 
 from __future__ import annotations
 
+import itertools
 from typing import Literal
 
 import numpy as np
@@ -51,6 +52,13 @@ def _largest_region(free: np.ndarray) -> np.ndarray:
     return labels == (np.argmax(np.bincount(labels.ravel())[1:]) + 1)
 
 
+def _door_spans(lo: int, hi: int, every: int | None) -> list[tuple[int, int]]:
+    """The stretches of a wall ``[lo, hi)`` that get one door each."""
+    k = 1 if every is None else max(1, (hi - lo) // every)
+    cuts = [lo + (hi - lo) * i // k for i in range(k + 1)]
+    return list(itertools.pairwise(cuts))
+
+
 def rooms(
     rows: int,
     cols: int,
@@ -59,18 +67,23 @@ def rooms(
     min_room: int = 12,
     wall: int = 1,
     door: int = 3,
+    door_every: int | None = None,
     boxes_per_room: float = 1.5,
     box: int = 3,
 ) -> GridMap:
     """Rooms by recursive division, one door per wall, and small box obstacles.
 
     A region is split while both halves can be at least ``min_room`` cells across; walls are
-    ``wall`` cells thick with one ``door``-wide gap; each room gets Poisson(``boxes_per_room``)
+    ``wall`` cells thick with one ``door``-wide gap (or, with ``door_every``, one gap in each
+    ``door_every``-cell stretch of the wall, so long walls get several doors and the map is no
+    maze); each room gets Poisson(``boxes_per_room``)
     square boxes of side ``box``, kept 3 cells clear of its walls so no door is blocked.
     """
     _check_param("wall", wall, 1)
     _check_param("min_room", min_room, 4)
     _check_param("door", door, 1)
+    if door_every is not None:
+        _check_param("door_every", door_every, door + 1)
     _check_param("box", box, 1)
     _check_param("boxes_per_room", boxes_per_room, 0)
     if door > min_room:
@@ -92,15 +105,17 @@ def rooms(
         if horizontal:
             cut = int(rng.integers(r0 + min_room, r1 - min_room - wall + 1))
             free[cut : cut + wall, c0:c1] = False
-            d = int(rng.integers(c0, max(c0 + 1, c1 - door + 1)))
-            free[cut : cut + wall, d : min(c1, d + door)] = True
+            for d0, d1 in _door_spans(c0, c1, door_every):
+                d = int(rng.integers(d0, max(d0 + 1, d1 - door + 1)))
+                free[cut : cut + wall, d : min(d1, d + door)] = True
             divide(r0, c0, cut, c1)
             divide(cut + wall, c0, r1, c1)
         else:
             cut = int(rng.integers(c0 + min_room, c1 - min_room - wall + 1))
             free[r0:r1, cut : cut + wall] = False
-            d = int(rng.integers(r0, max(r0 + 1, r1 - door + 1)))
-            free[d : min(r1, d + door), cut : cut + wall] = True
+            for d0, d1 in _door_spans(r0, r1, door_every):
+                d = int(rng.integers(d0, max(d0 + 1, d1 - door + 1)))
+                free[d : min(d1, d + door), cut : cut + wall] = True
             divide(r0, c0, r1, cut)
             divide(r0, cut + wall, r1, c1)
 
@@ -184,7 +199,13 @@ def generate(kind: MapKind, rows: int, cols: int, seed: int = 0, **kw: object) -
 #: How each map in ``maps/`` was made: name -> (kind, rows, cols, seed, parameters).
 #: ``python -m gatherzoo.mapgen`` writes them again; a test checks they match the files.
 PROJECT_MAPS: dict[str, tuple[MapKind, int, int, int, dict[str, float]]] = {
-    "paper-a": ("rooms", 220, 300, 7, {"min_room": 22, "door": 4, "boxes_per_room": 2.0, "box": 4}),
+    "paper-a": (
+        "rooms",
+        220,
+        300,
+        7,
+        {"min_room": 22, "door": 4, "door_every": 35, "boxes_per_room": 2.0, "box": 4},
+    ),
     "paper-d": ("halls", 250, 350, 3, {"n_halls": 7, "corridor": 3, "pillars_per_hall": 0.6}),
     "tiny": ("rooms", 24, 32, 1, {"min_room": 10, "door": 3, "boxes_per_room": 0.5, "box": 2}),
     "small-rooms": (
