@@ -30,6 +30,7 @@ bench: $(STAMP)
 	$(BIN)/gatherzoo bench fmm
 	$(BIN)/gatherzoo bench env
 	$(BIN)/gatherzoo bench plan
+	$(BIN)/gatherzoo bench expert
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -210,7 +210,7 @@ def evaluate(
         raise ValueError(f"seed {seed!r}: expected an integer >= 0")
     t0 = time.perf_counter()
     if plan is None and policy in PLAN_POLICIES:
-        from gatherzoo.policies.expert import plan_for
+        from gatherzoo.planner.cache import plan_for
 
         plan = plan_for(scenario, direct=policy == "direct", processes=processes)
     tasks = [

@@ -76,7 +76,6 @@ Choices the paper leaves open
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Mapping
@@ -88,16 +87,22 @@ import numpy as np
 
 from gatherzoo.env.world import Role, steps_for
 from gatherzoo.fmm import MOVES
+from gatherzoo.planner.cache import alg3_for, plan_for, scenario_key
 from gatherzoo.planner.plan import Plan
 from gatherzoo.planner.routing import DEFAULT_SWITCH, route, route_tw
 from gatherzoo.policies import register_policy
 from gatherzoo.policies.base import Observations, Policy
 from gatherzoo.policies.navigation import FullField, WorkArea, greedy_step
-from gatherzoo.policies.sync import CollectorTrack, SyncMode, choose_mode, contact_time
+from gatherzoo.policies.sync import (
+    CollectorTrack,
+    SyncEvent,
+    SyncMode,
+    choose_mode,
+    contact_time,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.env.data_gathering import DataGatheringEnv
-    from gatherzoo.planner.alg3 import Alg3Result
     from gatherzoo.scenario import Scenario
 
 __all__ = ["DirectPolicy", "ExpertPolicy", "Phase", "SyncEvent", "alg3_for", "plan_for"]
@@ -115,24 +120,6 @@ class Phase(str, Enum):
     DELIVER = "deliver"
     SEARCH = "search"
     """Following the collector's theoretical path to the OC (a missed or failed collector)."""
-
-
-@dataclass
-class SyncEvent:
-    """One delivery attempt of a collector worker (for tests and reports)."""
-
-    worker: int
-    collector: int
-    mode: SyncMode
-    window: tuple[float, float]
-    packages: int
-    t_planned: float
-    t_linked: float | None = None
-    t_done: float | None = None
-    searched: bool = False
-    """The worker fell back to following the collector's path (Sect. 6.2 faults)."""
-    via_oc: bool = False
-    """The packages ended at the OC directly (collector not found)."""
 
 
 @dataclass
@@ -163,43 +150,6 @@ class _Worker:
     seen_requests: frozenset[int] = frozenset()
     track_version: int = 0
     strikes: int = 0
-
-
-# ---------------------------------------------------------------------- plans per scenario
-_ALG3: dict[str, Alg3Result] = {}
-
-
-def _key(scenario: Scenario) -> str:
-    return json.dumps(scenario.to_dict(), sort_keys=True, default=str)
-
-
-def alg3_for(scenario: Scenario, *, processes: int | None = 1) -> Alg3Result:
-    """Alg. 3 on ``scenario``, cached per scenario in this process."""
-    from gatherzoo.planner.alg3 import run_alg3
-
-    k = _key(scenario)
-    if k not in _ALG3:
-        if len(_ALG3) >= 8:
-            _ALG3.pop(next(iter(_ALG3)))
-        _ALG3[k] = run_alg3(scenario, processes=processes, progress=False)
-    return _ALG3[k]
-
-
-def plan_for(scenario: Scenario, *, direct: bool = False, processes: int | None = 1) -> Plan:
-    """The chosen plan of Alg. 3, or with ``direct`` the best row with ``N_c = 0``."""
-    res = alg3_for(scenario, processes=processes)
-    if not direct:
-        return res.plan
-    from gatherzoo.planner.alg3 import build_plan
-
-    u = np.asarray(res.utilities, dtype=np.float64)
-    rows = [
-        i for i, c in enumerate(res.configurations) if c.n_collectors == 0 and np.isfinite(u[i])
-    ]
-    if not rows:
-        raise ValueError(f"scenario {scenario.name!r}: Alg. 3 has no feasible row with N_c = 0")
-    best = max(rows, key=lambda i: (u[i], -i))
-    return build_plan(scenario, res.configurations, res.utilities, best)
 
 
 # ---------------------------------------------------------------------------- the policy
@@ -264,7 +214,7 @@ class ExpertPolicy(Policy):
         """The plan this policy executes on ``scenario`` (computed and cached if not given)."""
         if self._given is not None:
             return self._given
-        k = _key(scenario)
+        k = scenario_key(scenario)
         if self.plan is None or self._plan_key != k:
             self.plan = plan_for(scenario, direct=self.direct, processes=self.processes)
             self._plan_key = k

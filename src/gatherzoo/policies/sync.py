@@ -37,6 +37,7 @@ Choices the paper leaves open, made here:
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
@@ -191,3 +192,21 @@ class CollectorTrack:
                 if b + off > t_from and a + off < t_from + horizon:
                     out.append((a + off, b + off))
         return sorted(out)
+
+
+@dataclass
+class SyncEvent:
+    """One delivery attempt of a collector worker (for tests and reports)."""
+
+    worker: int
+    collector: int
+    mode: SyncMode
+    window: tuple[float, float]
+    packages: int
+    t_planned: float
+    t_linked: float | None = None
+    t_done: float | None = None
+    searched: bool = False
+    """The worker fell back to following the collector's path (Sect. 6.2 faults)."""
+    via_oc: bool = False
+    """The packages ended at the OC directly (collector not found)."""
