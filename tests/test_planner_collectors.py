@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 
 from gatherzoo import fmm
-from gatherzoo.planner.collectors import OC, coll_paths, direct_times
+from gatherzoo.planner.collectors import (
+    OC,
+    _first_handover,
+    coll_paths,
+    direct_times,
+    mission_deliveries,
+)
 from gatherzoo.planner.estimate import apportion, estimate_work
 from gatherzoo.planner.regions import graph_levels
 from gatherzoo.planner.segmentation import segment
@@ -77,7 +83,24 @@ def test_without_collectors_every_worker_goes_to_the_oc() -> None:
     assert np.allclose(reach, np.maximum(0, d - sc.d_com) / sc.speed)
     assert np.allclose(t_i, 2 * reach + work.t_work + sc.t_tx * work.goals)
     assert col.t_refresh == pytest.approx(t_i.mean())
-    assert col.deliveries == pytest.approx(sc.t_mission * (work.goals / t_i).sum())
+    # M_d: whole cycles after the first upload (deploy from the OC, work, back, transmit).
+    first = d / sc.speed + work.t_work + reach + sc.t_tx * work.goals
+    cycles = np.where(first <= sc.t_mission, np.floor((sc.t_mission - first) / t_i) + 1, 0)
+    assert col.deliveries == pytest.approx((work.goals * cycles).sum())
+    assert col.deliveries < sc.t_mission * (work.goals / t_i).sum()  # below the steady state
+
+
+def test_mission_deliveries_count_whole_cycles_after_the_first() -> None:
+    # 3 packages at 25, 35, 45 (T = 50); a stream that starts after the mission gives nothing.
+    got = mission_deliveries(
+        np.array([10.0, 10.0]), np.array([3.0, 5.0]), np.array([25.0, 60.0]), 50.0
+    )
+    assert got == 9.0
+    # A collector of period 100 passes a cell 20 s from the OC at 20 (out) and 80 (back) s.
+    ready = np.array([10.0, 85.0, 150.0, 190.0])
+    np.testing.assert_allclose(
+        _first_handover(ready, np.full(4, 40.0), 100.0, 2.0), [100.0, 200.0, 200.0, 300.0]
+    )
 
 
 @pytest.mark.parametrize(
@@ -120,9 +143,25 @@ def test_collector_paths_association_and_eq3(name: str, method: str, n_c: int) -
     direct = col.delivery == OC
     periods = np.concatenate([col.t_c[used], col.t_cycle[direct]])
     assert col.t_refresh == pytest.approx(periods.mean())
-    rate = sum(col.delivered[col.delivery == j].sum() / col.t_c[j] for j in used)
-    rate += (work.goals[direct] / col.t_cycle[direct]).sum()
-    assert col.deliveries == pytest.approx(sc.t_mission * rate)
+    c = seg.centroids
+    d_c = d_oc[c[:, 0], c[:, 1]]
+    total = 0.0
+    for i in range(seg.n):
+        j = int(col.delivery[i])
+        if j == OC:
+            period, p = col.t_cycle[i], work.goals[i]
+            lead = d_c[i] / sc.speed + work.t_work[i] + col.t_reach[i] + sc.t_tx * work.goals[i]
+        else:
+            period, p = col.t_c[j], col.delivered[i]
+            ready = d_c[i] / sc.speed + work.t_work[i] + col.t_reach[i] + sc.t_tx * work.goals[i]
+            path = col.paths[j]
+            at = int(np.flatnonzero((path == col.meet[i]).all(axis=1))[0])
+            s_meet = fmm.path_length(path[: at + 1])
+            k = np.floor(ready / period)
+            lead = period * (k + 1 + (ready - k * period > period - s_meet / sc.speed))
+        if lead <= sc.t_mission:
+            total += p * (np.floor((sc.t_mission - lead) / period + 1e-9) + 1)
+    assert col.deliveries == pytest.approx(total)
     assert col.levels[0][0] in (0, 1)
 
 

@@ -44,9 +44,16 @@ worker ``i``, ``T_work,i`` of Sect. 5.1, ``s(l)`` = arc length of the path up to
   least one worker (``T_c``) and every direct worker (``T_i``). ``weighting="uploaders"``
   (default, the paper's "mean time of the collectors T_c and of the workers that transmit
   directly") weighs each uploader once; ``"packages"`` weighs each by its packages per cycle.
-* ``M_d = T_mission * (sum_j sum_{i->j} m_i / T_c,j + sum_{i direct} k_i / T_i)``: packages
-  delivered at the OC over the mission at the steady-state rates (fractional cycles count;
-  the initial deployment is not modelled).
+* ``M_d``: the packages the OC receives within ``T_mission``, counting whole cycles and the
+  initial deployment from the OC (every robot starts there). A stream of ``p`` packages whose
+  first delivery comes at ``L`` and then every ``T`` delivers ``p (floor((T_mission - L) / T)
+  + 1)`` when ``L <= T_mission``. Direct worker ``i``: ``p = k_i``, ``T = T_i``,
+  ``L = D_OC(c_i) / v + T_work,i + reach_i + t_tx k_i`` (deploy, work, come back, transmit).
+  Collector worker ``i`` of ``j``: ``p = m_i``, ``T = T_c,j``; it is ready to hand over at
+  ``r_i = D_OC(c_i) / v + T_work,i + reach_i + t_tx k_i`` (deploy, work, reach the path,
+  transmit), the collector takes the packages at its first pass of the delivery cell after
+  ``r_i`` (outbound at ``s / v``, inbound at ``T_c - s / v`` into each period, ``s`` the cell's
+  arc length) and brings them to the OC at the end of that period: ``L`` = that period's end.
 
 Other choices: degree ties go to the centroid farther from the OC, then the lower index;
 non-direct segments that no collector segment reaches (another component of the non-direct
@@ -75,7 +82,8 @@ __all__ = [
     "coll_paths",
     "direct_times",
     "infeasible_plan",
-    "refresh_and_deliveries",
+    "mission_deliveries",
+    "refresh_time",
 ]
 
 Weighting = Literal["uploaders", "packages"]
@@ -137,20 +145,49 @@ def direct_times(
     return 2 * reach + work.t_work + t_tx * work.goals, reach
 
 
-def refresh_and_deliveries(
-    periods: np.ndarray, packages: np.ndarray, t_mission: float, weighting: Weighting
-) -> tuple[float, float]:
-    """``(T_refresh, M_d)`` from the uploaders' periods and packages per cycle."""
+def refresh_time(periods: np.ndarray, packages: np.ndarray, weighting: Weighting) -> float:
+    """``T_refresh`` from the uploaders' periods and packages per cycle."""
     periods = np.asarray(periods, dtype=np.float64)
     packages = np.asarray(packages, dtype=np.float64)
     if periods.size == 0:
-        return float("inf"), 0.0
+        return float("inf")
     if weighting == "packages" and packages.sum() > 0:
-        t_refresh = float((periods * packages).sum() / packages.sum())
-    else:
-        t_refresh = float(periods.mean())
-    rate = np.divide(packages, periods, out=np.zeros_like(packages), where=periods > 0)
-    return t_refresh, float(t_mission * rate.sum())
+        return float((periods * packages).sum() / packages.sum())
+    return float(periods.mean())
+
+
+def direct_leads(
+    seg: Segmentation,
+    work: WorkEstimate,
+    d_oc: np.ndarray,
+    reach: np.ndarray,
+    *,
+    speed: float,
+    t_tx: float,
+) -> np.ndarray:
+    """First upload of each worker if direct: deploy from the OC, work, come back, transmit."""
+    d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
+    return d / speed + work.t_work + reach + t_tx * work.goals
+
+
+def mission_deliveries(
+    periods: np.ndarray, packages: np.ndarray, leads: np.ndarray, t_mission: float
+) -> float:
+    """``M_d``: stream ``u`` delivers ``packages[u]`` at ``leads[u] + k periods[u]``, k >= 0."""
+    periods = np.asarray(periods, dtype=np.float64)
+    packages = np.asarray(packages, dtype=np.float64)
+    leads = np.asarray(leads, dtype=np.float64)
+    ok = (leads <= t_mission) & (periods > 0) & np.isfinite(leads)
+    cycles = np.zeros_like(periods)
+    cycles[ok] = np.floor((t_mission - leads[ok]) / periods[ok] + 1e-9) + 1
+    return float((packages * cycles).sum())
+
+
+def _first_handover(ready: np.ndarray, s_meet: np.ndarray, t_c: float, speed: float) -> np.ndarray:
+    """End of the first collector period whose pass of the delivery cell comes after ``ready``."""
+    k = np.floor(ready / t_c)
+    late = ready - k * t_c > t_c - s_meet / speed  # after the inbound pass of this period
+    return t_c * (k + 1 + late)
 
 
 def _arc(path: np.ndarray) -> np.ndarray:
@@ -309,6 +346,12 @@ def _level(
     x_col = np.zeros((n_c, 2), dtype=np.int64)
     periods: list[float] = [float(t) for t in t_direct[delivery == OC]]
     packages: list[float] = [float(k) for k in work.goals[delivery == OC]]
+    # M_d streams (period, packages, first delivery): direct workers first.
+    first = direct_leads(seg, work, d_oc, reach_direct, speed=speed, t_tx=t_tx)
+    mine = delivery == OC
+    streams: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = [
+        (t_direct[mine], work.goals[mine], first[mine])
+    ]
     fulls = [fmm.descend(d_oc, tuple(x_far[j]))[::-1].copy() for j in range(n_c)]
     dist_all, near_all = _path_distances(free, fulls, delivery, seg.centroids)
     for j in range(n_c):
@@ -342,8 +385,14 @@ def _level(
         delivered[members] = work.goals[members] * np.clip(frac, 0.0, 1.0)
         periods.append(float(t_c[j]))
         packages.append(float(delivered[members].sum()))
-    t_refresh, deliveries = refresh_and_deliveries(
-        np.array(periods), np.array(packages), t_mission, weighting
+        c = seg.centroids[members]
+        ready = d_oc[c[:, 0], c[:, 1]] / speed + fixed + reach[:, e]
+        s_meet = arc[np.minimum(near, e)]
+        lead = _first_handover(ready, s_meet, float(t_c[j]), speed)
+        streams.append((np.full(members.size, t_c[j]), delivered[members], lead))
+    t_refresh = refresh_time(np.array(periods), np.array(packages), weighting)
+    deliveries = mission_deliveries(
+        *(np.concatenate(parts) for parts in zip(*streams)), t_mission=t_mission
     )
     return _Level(
         -1,
@@ -418,7 +467,9 @@ def coll_paths(
     t_direct, reach = direct_times(seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx)
     goals = work.goals.astype(np.float64)
     if n_c == 0:
-        t_refresh, deliveries = refresh_and_deliveries(t_direct, goals, t_mission, weighting)
+        t_refresh = refresh_time(t_direct, goals, weighting)
+        first = direct_leads(seg, work, d_oc, reach, speed=speed, t_tx=t_tx)
+        deliveries = mission_deliveries(t_direct, goals, first, t_mission)
         return CollectorPlan(
             0,
             True,
