@@ -17,8 +17,6 @@ def test_reproduce_smoke_on_tiny(tmp_path, capsys):
         "tiny",
         "--trials",
         "1",
-        "--set",
-        "t_mission=60",
         "--processes",
         "1",
         "--out",
