@@ -37,6 +37,30 @@ def parse_cell(text: str, what: str = "--oc") -> tuple[int, int]:
     return r, c
 
 
+def int_at_least(lo: int) -> Any:
+    """An argparse ``type`` accepting integers >= ``lo`` (the error names what was expected)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            v = lo - 1
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= {lo}")
+        return v
+
+    return parse
+
+
+positive_int = int_at_least(1)
+non_negative_int = int_at_least(0)
+
+
+def fmt(x: float | None, digits: int = 1) -> str:
+    """A number for a table cell, ``-`` when missing."""
+    return "-" if x is None else f"{x:.{digits}f}"
+
+
 def print_json(obj: Any) -> None:
     json.dump(obj, sys.stdout, indent=2, sort_keys=False, default=_default)
     sys.stdout.write("\n")

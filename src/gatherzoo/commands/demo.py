@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from gatherzoo import fmm
-from gatherzoo.commands.common import add_scenario_args, scenario_from_args
+from gatherzoo.commands.common import add_scenario_args, fmt, scenario_from_args
 from gatherzoo.commands.map import map_summary
 from gatherzoo.scenario import Scenario
 
@@ -139,14 +139,11 @@ def run(args: argparse.Namespace) -> int:
     write_gif(frames, out / "episode.gif", fps=10)
     written.append(out / "episode.gif")
 
-    def f(x: float | None, nd: int = 1) -> str:
-        return "-" if x is None else f"{x:.{nd}f}"
-
     print(f"episode (seed {args.seed}, {scenario.t_mission:g} s, {t_run:.1f} s wall):")
     print(f"  {'':<22} {'estimated':>10} {'executed':>10}")
-    print(f"  {'T_refresh (s)':<22} {f(plan.t_refresh):>10} {f(ep['mean_refresh']):>10}")
-    print(f"  {'M_d (deliveries)':<22} {f(plan.deliveries):>10} {ep['deliveries']:>10}")
-    print(f"  {'return (env reward)':<22} {'':>10} {f(ep['return'], 3):>10}")
+    print(f"  {'T_refresh (s)':<22} {fmt(plan.t_refresh):>10} {fmt(ep['mean_refresh']):>10}")
+    print(f"  {'M_d (deliveries)':<22} {fmt(plan.deliveries):>10} {ep['deliveries']:>10}")
+    print(f"  {'return (env reward)':<22} {'':>10} {fmt(ep['return'], 3):>10}")
     print(f"  relayed by collectors {ep['relayed']}, held at the end {ep['held_at_end']}")
     summary["plan"] = {
         "partition": plan.partition,

@@ -13,38 +13,25 @@ from __future__ import annotations
 
 import argparse
 
-from gatherzoo.commands.common import add_scenario_args, print_json, scenario_from_args
+from gatherzoo.commands.common import (
+    add_scenario_args,
+    fmt,
+    non_negative_int,
+    positive_int,
+    print_json,
+    scenario_from_args,
+)
 from gatherzoo.parallel import BACKENDS
 
 POLICY_CHOICES = ("expert", "direct", "greedy", "random")
 
 
-def _positive(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = 0
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
-    return v
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        v = -1
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 0")
-    return v
-
-
 def configure(parser: argparse.ArgumentParser) -> None:
     add_scenario_args(parser)
     parser.add_argument("--policy", required=True, choices=POLICY_CHOICES, help="policy")
-    parser.add_argument("--episodes", type=_positive, default=20, help="episodes (20)")
-    parser.add_argument("--seed", type=_seed, default=0, help="first episode seed (0)")
-    parser.add_argument("--processes", type=_positive, default=None, help="processes (CPUs)")
+    parser.add_argument("--episodes", type=positive_int, default=20, help="episodes (20)")
+    parser.add_argument("--seed", type=non_negative_int, default=0, help="first episode seed (0)")
+    parser.add_argument("--processes", type=positive_int, default=None, help="processes (CPUs)")
     parser.add_argument("--backend", choices=BACKENDS, default="local", help="local or ray")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
@@ -69,13 +56,12 @@ def run(args: argparse.Namespace) -> int:
         print_json(s)
         return 0
 
-    def f(x: float | None, nd: int = 1) -> str:
-        return "-" if x is None else f"{x:.{nd}f}"
-
     print(f"{args.policy} on {scenario.name}: {s['episodes']} episodes (seeds {args.seed}..)")
     print(f"{'':<14} {'executed':>10} {'estimated':>10}")
-    print(f"{'deliveries':<14} {f(s['deliveries']):>10} {f(s.get('estimated_deliveries')):>10}")
-    print(f"{'t_refresh (s)':<14} {f(s['t_refresh']):>10} {f(s.get('estimated_t_refresh')):>10}")
-    print(f"{'return':<14} {f(s['return'], 3):>10}")
+    print(f"{'deliveries':<14} {fmt(s['deliveries']):>10} {fmt(s.get('estimated_deliveries')):>10}")
+    print(
+        f"{'t_refresh (s)':<14} {fmt(s['t_refresh']):>10} {fmt(s.get('estimated_t_refresh')):>10}"
+    )
+    print(f"{'return':<14} {fmt(s['return'], 3):>10}")
     print(f"wrote {csv_path} and {js}")
     return 0

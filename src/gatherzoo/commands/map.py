@@ -23,7 +23,7 @@ import numpy as np
 from scipy import ndimage
 
 from gatherzoo import fmm
-from gatherzoo.commands.common import parse_cell, print_json
+from gatherzoo.commands.common import parse_cell, positive_int, print_json
 from gatherzoo.maps import GridMap, load_map, mission_space, resolve_map_path
 
 __all__ = ["configure", "load_for_command", "map_summary", "run"]
@@ -31,16 +31,6 @@ __all__ = ["configure", "load_for_command", "map_summary", "run"]
 
 def _cell(text: str) -> tuple[int, int]:
     return parse_cell(text, "--oc")
-
-
-def _factor(text: str) -> int:
-    try:
-        f = int(text)
-    except ValueError:
-        f = 0
-    if f < 1:
-        raise argparse.ArgumentTypeError(f"--downsample {text!r}: expected an integer >= 1")
-    return f
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -53,7 +43,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
             "--oc", type=_cell, default=None, metavar="ROW,COL", help="operation centre cell"
         )
         p.add_argument(
-            "--downsample", type=_factor, default=1, metavar="F", help="coarsen by F first"
+            "--downsample", type=positive_int, default=1, metavar="F", help="coarsen by F first"
         )
     info.add_argument("--json", action="store_true", help="print one JSON object")
     show.add_argument("--out", required=True, metavar="FILE.png", help="image to write")

@@ -13,15 +13,14 @@ from __future__ import annotations
 
 import argparse
 
-from gatherzoo.commands.common import add_scenario_args, scenario_from_args
-from gatherzoo.commands.evaluate import _positive
+from gatherzoo.commands.common import add_scenario_args, positive_int, scenario_from_args
 from gatherzoo.parallel import BACKENDS
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     add_scenario_args(parser, default="paper-a")
-    parser.add_argument("--trials", type=_positive, default=20, help="trials per config (20)")
-    parser.add_argument("--processes", type=_positive, default=None, help="processes (CPUs)")
+    parser.add_argument("--trials", type=positive_int, default=20, help="trials per config (20)")
+    parser.add_argument("--processes", type=positive_int, default=None, help="processes (CPUs)")
     parser.add_argument("--backend", choices=BACKENDS, default="local", help="local or ray")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
 
