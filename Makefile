@@ -11,7 +11,7 @@ DEMO_OUT ?= out/demo
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[train,ray,video,human,dev]"
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[train,ray,clients,video,human,dev]"
 	touch $(STAMP)
 
 venv: $(STAMP)

@@ -7,16 +7,16 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.env.data_gathering import DataGatheringEnv
-from gatherzoo.env.observation import (
+from gatherzoo.fmm import line_of_sight
+from gatherzoo.maps import from_ascii, save_map
+from gatherzoo.mission.data_gathering import DataGatheringEnv
+from gatherzoo.mission.observation import (
     BASE_FEATURES,
     CHANNELS,
     COLLECTOR_FEATURES,
     REQUEST_FEATURES,
 )
-from gatherzoo.env.world import OC, Role
-from gatherzoo.fmm import line_of_sight
-from gatherzoo.maps import from_ascii, save_map
+from gatherzoo.mission.world import OC, Role
 from gatherzoo.policies.base import Policy
 from gatherzoo.scenario import Scenario
 

@@ -12,8 +12,8 @@ from pettingzoo.test import api_test, parallel_api_test
 
 import gatherzoo
 from env_helpers import masked_random, reference_observation
-from gatherzoo.env.data_gathering import DataGatheringEnv
-from gatherzoo.env.observation import CHANNELS, ObservationSpec
+from gatherzoo.mission.data_gathering import DataGatheringEnv
+from gatherzoo.mission.observation import CHANNELS, ObservationSpec
 from gatherzoo.scenario import list_scenarios
 
 SCENARIOS = list_scenarios()
@@ -124,7 +124,7 @@ def test_state_vector():
 
 
 def test_registration_and_overrides():
-    from gatherzoo.env import ENV_ID, register
+    from gatherzoo.mission import ENV_ID, register
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")

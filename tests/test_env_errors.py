@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from env_helpers import OPEN, ascii_scenario, masked_random
-from gatherzoo.env.data_gathering import DataGatheringEnv
-from gatherzoo.env.errors import ActionError, EpisodeEndedError, OptionError
-from gatherzoo.env.world import Action
+from gatherzoo.mission.data_gathering import DataGatheringEnv
+from gatherzoo.mission.errors import ActionError, EpisodeEndedError, OptionError
+from gatherzoo.mission.world import Action
 from gatherzoo.scenario import ScenarioError
 
 

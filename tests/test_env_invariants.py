@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from env_helpers import SHARED_MAPS, ChaosPolicy, masked_random
-from gatherzoo.env.data_gathering import DataGatheringEnv
 from gatherzoo.mapgen import halls, rooms
 from gatherzoo.maps import load_map, mission_space, save_map
+from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.policies import GreedyPolicy, run_episode
 from gatherzoo.scenario import Scenario
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from env_helpers import OPEN, ascii_scenario
-from gatherzoo.env.data_gathering import DataGatheringEnv
-from gatherzoo.env.render import COLORS, frame_scale, rgb_frame
+from gatherzoo.mission.data_gathering import DataGatheringEnv
+from gatherzoo.mission.render import COLORS, frame_scale, rgb_frame
 
 
 def pixel(frame: np.ndarray, cell: tuple[int, int], s: int) -> tuple[int, ...]:

@@ -1,4 +1,4 @@
-"""Hand-placed scenarios, one per rule of the env (docstring of gatherzoo.env.data_gathering).
+"""Hand-placed scenarios, one per rule of the env (docstring of gatherzoo.mission.data_gathering).
 
 Maps are tiny ASCII grids; with speed 1 cell/s the step is dt = 1 s, so times are step counts.
 """
@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from env_helpers import OPEN, TWO_ROOMS, actions, ascii_scenario, masked_random
-from gatherzoo.env.data_gathering import DataGatheringEnv
-from gatherzoo.env.reward import delivery_reward
-from gatherzoo.env.world import OC, Action, RequestState
 from gatherzoo.fmm import MOVE_LENGTHS, line_of_sight
+from gatherzoo.mission.data_gathering import DataGatheringEnv
+from gatherzoo.mission.reward import delivery_reward
+from gatherzoo.mission.world import OC, Action, RequestState
 
 
 def make(tmp_path, text=OPEN, oc=(3, 1), **fields) -> DataGatheringEnv:

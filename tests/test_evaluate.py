@@ -1,4 +1,4 @@
-"""``gatherzoo evaluate`` and :mod:`gatherzoo.evaluation` (issue 5): files, JSON, backends."""
+"""``gatherzoo evaluate`` and :mod:`gatherzoo.experiments.evaluation` : files, JSON, backends."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import json
 import pytest
 
 from gatherzoo import cli
-from gatherzoo.evaluation import evaluate
+from gatherzoo.experiments.evaluation import evaluate
 from gatherzoo.scenario import load_scenario
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gatherzoo.env.data_gathering import DataGatheringEnv
 from gatherzoo.maps import from_ascii, save_map
+from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.planner.plan import Plan
 from gatherzoo.policies import make_policy, run_episode
 from gatherzoo.policies.expert import DirectPolicy, ExpertPolicy, plan_for

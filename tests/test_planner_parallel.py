@@ -50,12 +50,12 @@ def test_ray_backend_on_a_local_two_cpu_ray() -> None:
         with pytest.raises(ValueError, match="factorial"):
             parallel_map(math.factorial, [1, -2], backend="ray", progress=False)
         # The planner runs its configurations as Ray tasks with the same result.
-        from gatherzoo.planner.alg3 import run_alg3
+        from gatherzoo.planner.configurations import search_configurations
         from gatherzoo.scenario import load_scenario
 
         sc = load_scenario("tiny")
-        by_ray = run_alg3(sc, backend="ray", progress=False).plan
-        local = run_alg3(sc, processes=1, progress=False).plan
+        by_ray = search_configurations(sc, backend="ray", progress=False).plan
+        local = search_configurations(sc, processes=1, progress=False).plan
         assert by_ray == local
     finally:
         if started:

@@ -7,7 +7,7 @@ import pytest
 
 from gatherzoo import fmm
 from gatherzoo.maps import from_ascii
-from gatherzoo.planner.itpart import initialize_centroids, it_part
+from gatherzoo.planner.iterative_partition import initialize_centroids, it_part
 from gatherzoo.planner.regions import adjacency, enforce_connectivity, frontier, graph_levels
 from gatherzoo.planner.segmentation import PARTITIONS, bap, pap, rap, segment
 from planner_helpers import check_segmentation, mission_of, planner_maps

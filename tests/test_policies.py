@@ -7,8 +7,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from gatherzoo.env.data_gathering import DataGatheringEnv
-from gatherzoo.env.world import Role
+from gatherzoo.mission.data_gathering import DataGatheringEnv
+from gatherzoo.mission.world import Role
 from gatherzoo.policies import (
     POLICIES,
     GreedyPolicy,

@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("sb3_contrib")
 
-from gatherzoo.env.data_gathering import DataGatheringEnv
+from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.policies import run_episode
 from gatherzoo.sb3 import ModelPolicy, ParallelVecEnv
 

@@ -3,7 +3,8 @@
 A PettingZoo environment of the mission of Marchukov and Montano (PAAMS 2019), the paper's
 planner, and the planner as an expert policy. See the README for the two commands.
 
-Importing the package registers ``gatherzoo/DataGathering-v0`` with PettingZoo::
+Importing the package registers ``gatherzoo/DataGathering-v0`` with PettingZoo; the env's
+published module is :mod:`gatherzoo.data_gathering_v0` (``env``, ``parallel_env``, ``raw_env``)::
 
     env = gatherzoo.parallel_env("paper-a", n_agents=12)      # any scenario field override
     env = pettingzoo.make("parallel", "gatherzoo/DataGathering-v0", scenario="tiny")
@@ -14,12 +15,12 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from gatherzoo.env import ENV_ID, register
 from gatherzoo.maps import GridMap, load_map
+from gatherzoo.mission import ENV_ID, register
 from gatherzoo.scenario import Scenario, ScenarioError, list_scenarios, load_scenario
 
 if TYPE_CHECKING:  # pragma: no cover
-    from gatherzoo.env.data_gathering import DataGatheringEnv
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
 
 __version__ = "0.1.0"
 
@@ -42,7 +43,7 @@ def parallel_env(
     """The ``DataGathering-v0`` ``ParallelEnv`` of a scenario; ``overrides`` are scenario
     fields (``map=``, ``oc=``, ``n_agents=`` ...) or env arguments (``masked_action=``,
     ``max_cycles=``)."""
-    from gatherzoo.env import parallel_env as _make
+    from gatherzoo.data_gathering_v0 import parallel_env as _make
 
     return _make(scenario=scenario, render_mode=render_mode, **overrides)
 
@@ -51,7 +52,7 @@ def env(
     scenario: Scenario | str | Path = "tiny", render_mode: str | None = None, **overrides: Any
 ) -> Any:
     """The AEC version of :func:`parallel_env`."""
-    from gatherzoo.env import env as _make
+    from gatherzoo.data_gathering_v0 import env as _make
 
     return _make(scenario=scenario, render_mode=render_mode, **overrides)
 

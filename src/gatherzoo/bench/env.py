@@ -22,7 +22,7 @@ CASES = (("paper-a", 20), ("tiny", 4))
 
 
 def measure(scenario: str, n_agents: int, seconds: float, warmup: int = 50) -> dict[str, Any]:
-    from gatherzoo.env.data_gathering import DataGatheringEnv
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
 
     env = DataGatheringEnv(scenario, n_agents=n_agents)
     obs, _ = env.reset(seed=0)
@@ -79,7 +79,7 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
         "results": rows,
     }
     if json_out:
-        from gatherzoo.commands.common import print_json
+        from gatherzoo.io import print_json
 
         print_json(result)
     else:

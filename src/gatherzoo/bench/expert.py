@@ -17,14 +17,14 @@ from typing import Any
 
 
 def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
-    from gatherzoo.env.data_gathering import DataGatheringEnv
-    from gatherzoo.planner.alg3 import run_alg3
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
+    from gatherzoo.planner.configurations import search_configurations
     from gatherzoo.policies.expert import ExpertPolicy
     from gatherzoo.scenario import load_scenario
 
     sc = load_scenario("tiny", t_mission=100.0) if quick else load_scenario("paper-a")
     t0 = time.perf_counter()
-    plan = run_alg3(sc, processes=None if not quick else 1, progress=False).plan
+    plan = search_configurations(sc, processes=None if not quick else 1, progress=False).plan
     t_plan = time.perf_counter() - t0
     env = DataGatheringEnv(sc)
     policy = ExpertPolicy(plan)
@@ -67,7 +67,7 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
         "route_plans": int(policy.stats["plans"]),
     }
     if json_out:
-        from gatherzoo.commands.common import print_json
+        from gatherzoo.io import print_json
 
         print_json(result)
     else:

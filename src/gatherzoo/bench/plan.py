@@ -1,10 +1,10 @@
 """``gatherzoo bench plan``: wall time of Alg. 3 and of the worker routing methods.
 
 * Alg. 3 on ``paper-a`` and ``paper-d`` (N = 20, M = 100; 3 x 11 configurations) with the
-  default process pool (one process per CPU): wall time of :func:`run_alg3` including the
-  pool start, the summed per-configuration wall (``compute``) and CPU (``cpu``) times, and
-  the chosen configuration. The issue's goal is at most 10 s wall on a 2-core machine (the
-  paper's C++: under a minute).
+  default process pool (one process per CPU): wall time of
+  :func:`search_configurations` including the pool start, the summed per-configuration wall
+  (``compute``) and CPU (``cpu``) times, and the chosen configuration. The goal is at
+  most 10 s wall on a 2-core machine (the paper's C++: under a minute).
 * The routing methods of Sect. 6.1 via :func:`gatherzoo.bench.routing.run` (BF at 8, 10, 12,
   14 goals; NN+2O at 20, 50, 100 with its gap to BF where BF runs; the TW variants).
 
@@ -27,12 +27,12 @@ __all__ = ["main"]
 
 
 def _alg3(name: str, processes: int | None) -> dict[str, Any]:
-    from gatherzoo.planner.alg3 import run_alg3
+    from gatherzoo.planner.configurations import search_configurations
     from gatherzoo.scenario import load_scenario
 
     sc = load_scenario(name, n_collectors=None)
     t0 = time.perf_counter()
-    result = run_alg3(sc, processes=processes, progress=False)
+    result = search_configurations(sc, processes=processes, progress=False)
     wall = time.perf_counter() - t0
     configs = result.configurations
     slowest = max(configs, key=lambda c: c.seconds)

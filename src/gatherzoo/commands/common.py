@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 from typing import Any
 
 from gatherzoo.scenario import Scenario, load_scenario, parse_override
@@ -59,20 +57,3 @@ non_negative_int = int_at_least(0)
 def fmt(x: float | None, digits: int = 1) -> str:
     """A number for a table cell, ``-`` when missing."""
     return "-" if x is None else f"{x:.{digits}f}"
-
-
-def print_json(obj: Any) -> None:
-    json.dump(obj, sys.stdout, indent=2, sort_keys=False, default=_default)
-    sys.stdout.write("\n")
-
-
-def _default(o: Any) -> Any:
-    import numpy as np
-
-    if isinstance(o, np.integer):
-        return int(o)
-    if isinstance(o, np.floating):
-        return float(o)
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    return str(o)

@@ -4,9 +4,10 @@ The main job (``make demo``) on the embedded default ``paper-a`` (the paper's ex
 Sect. 7): plan with Alg. 3, execute one episode with the expert policy, print the table of
 estimated against executed values, and write into ``DIR``:
 
-* ``map.png`` -- the map, the OC and the FMM travel time from the OC (:mod:`gatherzoo.figures_map`);
+* ``map.png`` -- the map, the OC and the FMM travel time from the OC
+  (:mod:`gatherzoo.figures.maps`);
 * ``collectors.png`` and ``utilities.png`` -- the plan (Fig. 4) and eq. (5) over Alg. 3's table
-  (Fig. 7), from :mod:`gatherzoo.planner.figures`;
+  (Fig. 7), from :mod:`gatherzoo.figures.plan`;
 * ``episode.gif`` -- the episode, one frame every ``--every`` steps (default: about 150 frames);
 * ``plan/`` (``plan.json``, ``segments.npy``) and ``summary.json`` (scenario, map, plan
   estimates, episode summary).
@@ -63,12 +64,12 @@ def scenario_summary(scenario: Scenario, times: np.ndarray) -> dict[str, Any]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gatherzoo.commands.record import write_gif
-    from gatherzoo.env.data_gathering import DataGatheringEnv
-    from gatherzoo.env.render import rgb_frame
-    from gatherzoo.figures_map import save_map_figure
-    from gatherzoo.planner import figures as plan_figures
-    from gatherzoo.planner.alg3 import run_alg3
+    from gatherzoo.figures import plan as plan_figures
+    from gatherzoo.figures.maps import save_map_figure
+    from gatherzoo.io import write_gif
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
+    from gatherzoo.mission.render import rgb_frame
+    from gatherzoo.planner.configurations import search_configurations
     from gatherzoo.policies import run_episode
     from gatherzoo.policies.expert import ExpertPolicy
 
@@ -104,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
         )
     ]
     t0 = time.perf_counter()
-    res = run_alg3(scenario, processes=args.processes, progress=True)
+    res = search_configurations(scenario, processes=args.processes, progress=True)
     plan = res.plan
     t_plan = time.perf_counter() - t0
     print(

@@ -3,9 +3,9 @@
 ``gatherzoo evaluate --scenario S --policy expert|direct|greedy|random [--episodes K]
 [--seed X] [--set FIELD=VALUE ...] [--processes P] [--backend local|ray] --out DIR [--json]``
 
-Writes ``DIR/episodes.csv`` and ``DIR/summary.json`` (:mod:`gatherzoo.evaluation`); prints a
-short table, or with ``--json`` the summary and nothing else on stdout (the progress bar goes
-to stderr). ``--backend ray`` runs the episodes as Ray tasks (the optional extra ``ray``):
+Writes ``DIR/episodes.csv`` and ``DIR/summary.json`` (:mod:`gatherzoo.experiments.evaluation`);
+prints a short table, or with ``--json`` the summary and nothing else on stdout (the progress
+bar goes to stderr). ``--backend ray`` runs the episodes as Ray tasks (the optional extra ``ray``):
 on the cluster named by ``RAY_ADDRESS`` when set, else on a local Ray.
 """
 
@@ -18,9 +18,9 @@ from gatherzoo.commands.common import (
     fmt,
     non_negative_int,
     positive_int,
-    print_json,
     scenario_from_args,
 )
+from gatherzoo.io import print_json
 from gatherzoo.parallel import BACKENDS
 
 POLICY_CHOICES = ("expert", "direct", "greedy", "random")
@@ -38,7 +38,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gatherzoo.evaluation import evaluate, write_outputs
+    from gatherzoo.experiments.evaluation import evaluate, write_outputs
 
     scenario = scenario_from_args(args)
     ev = evaluate(

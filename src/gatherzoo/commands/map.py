@@ -23,7 +23,8 @@ import numpy as np
 from scipy import ndimage
 
 from gatherzoo import fmm
-from gatherzoo.commands.common import parse_cell, positive_int, print_json
+from gatherzoo.commands.common import parse_cell, positive_int
+from gatherzoo.io import print_json
 from gatherzoo.maps import GridMap, load_map, mission_space, resolve_map_path
 
 __all__ = ["configure", "load_for_command", "map_summary", "run"]
@@ -91,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         else:
             _print_human(summary)
         return 0
-    from gatherzoo.figures_map import save_map_figure
+    from gatherzoo.figures.maps import save_map_figure
 
     mask, _ = mission_space(grid.free, args.oc)
     field = None if args.oc is None else fmm.travel_time(mask, args.oc)

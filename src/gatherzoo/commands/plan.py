@@ -23,7 +23,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from gatherzoo.commands.common import add_scenario_args, print_json, scenario_from_args
+from gatherzoo.commands.common import add_scenario_args, scenario_from_args
+from gatherzoo.io import print_json
 
 FIGURES = {
     "segmentations": "segmentations.png",
@@ -69,18 +70,18 @@ def table(rows: list[dict[str, Any]], chosen: int) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gatherzoo.planner.alg3 import run_alg3
-    from gatherzoo.planner.figures import (
+    from gatherzoo.figures.plan import (
         collectors_figure,
         segmentations_figure,
         utilities_figure,
     )
+    from gatherzoo.planner.configurations import search_configurations
     from gatherzoo.planner.plan import PLAN_FILE
 
     if args.processes is not None and args.processes < 1:
         raise ValueError(f"--processes {args.processes}: expected a positive integer")
     sc = scenario_from_args(args)
-    result = run_alg3(
+    result = search_configurations(
         sc, processes=args.processes, backend=args.backend, progress=not args.no_progress
     )
     plan = result.plan

@@ -6,7 +6,7 @@
 Runs Alg. 3 once, then every feasible configuration (BAP, PAP, RAP x N_c = 0 .. N/2) with the
 expert in ``trials`` episodes of random goals, and writes ``DIR/results.json``,
 ``DIR/episodes.csv``, ``DIR/table.md``, ``DIR/fig6.png`` and ``DIR/fig7.png``
-(:mod:`gatherzoo.reproduce`). Prints the Markdown table and the wall time.
+(:mod:`gatherzoo.experiments.reproduction`). Prints the Markdown table and the wall time.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import time
 
-    from gatherzoo.reproduce import reproduce, table_markdown, write_outputs
+    from gatherzoo.experiments.reproduction import reproduce, table_markdown, write_outputs
 
     t0 = time.perf_counter()
     results = reproduce(

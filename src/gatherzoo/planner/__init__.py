@@ -1,14 +1,15 @@
 """The paper's planner (Sect. 4-6).
 
 Modules, one per idea: :mod:`~gatherzoo.planner.segmentation` (BAP, PAP, RAP; Sect. 4),
-:mod:`~gatherzoo.planner.itpart` (Alg. 1 l.2 and Alg. 2), :mod:`~gatherzoo.planner.regions`
+:mod:`~gatherzoo.planner.iterative_partition` (Alg. 1 l.2 and Alg. 2),
+:mod:`~gatherzoo.planner.regions`
 (label-map utilities), :mod:`~gatherzoo.planner.estimate` (Sect. 5.1),
-:mod:`~gatherzoo.planner.collectors` (Sect. 5.3), :mod:`~gatherzoo.planner.alg3` (Alg. 3,
+:mod:`~gatherzoo.planner.collectors` (Sect. 5.3), :mod:`~gatherzoo.planner.configurations` (Alg. 3,
 eq. 5), :mod:`~gatherzoo.planner.plan` (the saved plan), :mod:`~gatherzoo.planner.routing`
-(Sect. 6.1) and :mod:`~gatherzoo.planner.figures` (Fig. 3, 4, 7).
+(Sect. 6.1) and :mod:`~gatherzoo.figures.plan` (Fig. 3, 4, 7).
 
 The main names are available lazily from the package (``from gatherzoo.planner import
-run_alg3, Plan``) without importing every module up front.
+search_configurations, Plan``) without importing every module up front.
 """
 
 from __future__ import annotations
@@ -17,15 +18,15 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "Alg3Result": "alg3",
-    "Configuration": "alg3",
-    "PlannerOptions": "alg3",
-    "run_alg3": "alg3",
-    "utilities": "alg3",
+    "ConfigurationSearch": "configurations",
+    "Configuration": "configurations",
+    "PlannerOptions": "configurations",
+    "search_configurations": "configurations",
+    "utilities": "configurations",
     "Plan": "plan",
     "Segmentation": "segmentation",
     "segment": "segmentation",
-    "it_part": "itpart",
+    "it_part": "iterative_partition",
     "estimate_work": "estimate",
     "coll_paths": "collectors",
     "best_route": "routing",

@@ -17,12 +17,12 @@ import numpy as np
 from gatherzoo.planner.plan import Plan
 
 if TYPE_CHECKING:  # pragma: no cover
-    from gatherzoo.planner.alg3 import Alg3Result
+    from gatherzoo.planner.configurations import ConfigurationSearch
     from gatherzoo.scenario import Scenario
 
-__all__ = ["alg3_for", "plan_for", "scenario_key"]
+__all__ = ["plan_for", "scenario_key", "search_for"]
 
-_ALG3: dict[str, Alg3Result] = {}
+_ALG3: dict[str, ConfigurationSearch] = {}
 
 
 def scenario_key(scenario: Scenario) -> str:
@@ -30,24 +30,24 @@ def scenario_key(scenario: Scenario) -> str:
     return json.dumps(scenario.to_dict(), sort_keys=True, default=str)
 
 
-def alg3_for(scenario: Scenario, *, processes: int | None = 1) -> Alg3Result:
+def search_for(scenario: Scenario, *, processes: int | None = 1) -> ConfigurationSearch:
     """Alg. 3 on ``scenario``, cached per scenario in this process."""
-    from gatherzoo.planner.alg3 import run_alg3
+    from gatherzoo.planner.configurations import search_configurations
 
     k = scenario_key(scenario)
     if k not in _ALG3:
         if len(_ALG3) >= 8:
             _ALG3.pop(next(iter(_ALG3)))
-        _ALG3[k] = run_alg3(scenario, processes=processes, progress=False)
+        _ALG3[k] = search_configurations(scenario, processes=processes, progress=False)
     return _ALG3[k]
 
 
 def plan_for(scenario: Scenario, *, direct: bool = False, processes: int | None = 1) -> Plan:
     """The chosen plan of Alg. 3, or with ``direct`` the best row with ``N_c = 0``."""
-    res = alg3_for(scenario, processes=processes)
+    res = search_for(scenario, processes=processes)
     if not direct:
         return res.plan
-    from gatherzoo.planner.alg3 import build_plan
+    from gatherzoo.planner.configurations import build_plan
 
     u = np.asarray(res.utilities, dtype=np.float64)
     rows = [

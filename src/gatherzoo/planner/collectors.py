@@ -71,7 +71,7 @@ import numpy as np
 
 from gatherzoo import fmm
 from gatherzoo.planner.estimate import WorkEstimate
-from gatherzoo.planner.itpart import StepRule, it_part
+from gatherzoo.planner.iterative_partition import StepRule, it_part
 from gatherzoo.planner.regions import frontier, graph_levels
 from gatherzoo.planner.segmentation import Segmentation
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gatherzoo import fmm
-from gatherzoo.planner.itpart import StepRule, initialize_centroids, it_part
+from gatherzoo.planner.iterative_partition import StepRule, initialize_centroids, it_part
 from gatherzoo.planner.regions import crop_box
 from gatherzoo.planner.routing import best_route
 from gatherzoo.planner.segmentation import Segmentation

@@ -29,7 +29,8 @@ area. Choices the paper leaves open:
 
 **PAP / RAP** (Alg. 1): centroids initialised at successive maxima of ``D_o`` (the obstacle
 field, :func:`gatherzoo.fmm.obstacle_distance` of the mission mask), then
-:func:`gatherzoo.planner.itpart.it_part` on the plain grid (PAP, F = 1) or on the speed map
+:func:`gatherzoo.planner.iterative_partition.it_part` on the plain grid (PAP, F = 1) or on the
+speed map
 ``F = D_o / max D_o`` (RAP, :func:`gatherzoo.fmm.speed_map`); the step rule, iteration bound
 and cycle test are those of ``it_part``. BAP's ``iterations`` counts its wavefront rounds and
 it is always ``converged``.
@@ -45,7 +46,7 @@ import numpy as np
 from scipy import ndimage
 
 from gatherzoo import fmm
-from gatherzoo.planner.itpart import StepRule, initialize_centroids, it_part
+from gatherzoo.planner.iterative_partition import StepRule, initialize_centroids, it_part
 from gatherzoo.planner.regions import (
     FOUR,
     adjacency,

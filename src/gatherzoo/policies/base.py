@@ -17,9 +17,9 @@ optional.
 What a policy may read
 ----------------------
 * **Observation** -- ``obs[agent]["observation"]`` and ``["action_mask"]``: each agent's own
-  local sensing (egocentric window and features, :mod:`gatherzoo.env.observation`). A
+  local sensing (egocentric window and features, :mod:`gatherzoo.mission.observation`). A
   decentralised learned policy reads only this.
-* **Broadcast and telemetry** -- :meth:`DataGatheringEnv.snapshot() <gatherzoo.env.
+* **Broadcast and telemetry** -- :meth:`DataGatheringEnv.snapshot() <gatherzoo.mission.
   data_gathering.DataGatheringEnv.snapshot>`: what the OC broadcasts (the M outstanding
   requests: cells, request times, ids, whether taken) and what the team reports (each
   agent's cell, role, enabled flag, in-transit flag, packages held, claimed request,
@@ -28,7 +28,7 @@ What a policy may read
   that the paper's planner also has. Scripted policies (greedy) and the paper's planner as
   an expert (which executes its plan: segments, collector paths, the requests in each
   segment) read these; nothing else of the env's internals.
-* **Infos** -- the team metrics (:mod:`gatherzoo.env.data_gathering`, "Metrics").
+* **Infos** -- the team metrics (:mod:`gatherzoo.mission.data_gathering`, "Metrics").
 
 A learned model fits the same interface through a small wrapper (for SB3 models:
 :class:`gatherzoo.sb3.ModelPolicy`).
@@ -43,7 +43,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from gatherzoo.env.data_gathering import DataGatheringEnv
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
     from gatherzoo.scenario import Scenario
 
 __all__ = ["Observations", "Policy", "run_episode"]

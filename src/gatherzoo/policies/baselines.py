@@ -12,7 +12,7 @@
   (greedy has no collector strategy; the paper's planner has).
 
 Both read only observations (masks) and the env's broadcast/telemetry
-(:meth:`~gatherzoo.env.data_gathering.DataGatheringEnv.snapshot`) plus the static layout.
+(:meth:`~gatherzoo.mission.data_gathering.DataGatheringEnv.snapshot`) plus the static layout.
 """
 
 from __future__ import annotations
@@ -23,14 +23,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from gatherzoo.env.layout import descent_actions
-from gatherzoo.env.world import Role
 from gatherzoo.fmm import travel_time
+from gatherzoo.mission.layout import descent_actions
+from gatherzoo.mission.world import Role
 from gatherzoo.policies.base import Observations, Policy
 
 if TYPE_CHECKING:  # pragma: no cover
-    from gatherzoo.env.data_gathering import DataGatheringEnv
-    from gatherzoo.env.world import Snapshot
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
+    from gatherzoo.mission.world import Snapshot
     from gatherzoo.scenario import Scenario
 
 __all__ = ["GreedyPolicy", "RandomPolicy"]

@@ -34,7 +34,7 @@ What the expert reads (nothing a real team could not know)
   the plan and the clock (:class:`~gatherzoo.policies.sync.CollectorTrack`). It never reads a
   collector's actual position during the episode (only once at reset, to place a
   hand-placed collector on its cycle).
-* From :meth:`~gatherzoo.env.data_gathering.DataGatheringEnv.snapshot`: the OC's *broadcast*
+* From :meth:`~gatherzoo.mission.data_gathering.DataGatheringEnv.snapshot`: the OC's *broadcast*
   (``request_ids``, ``request_cells``, ``request_taken``: the open requests the OC announces;
   ``request_claimed_by``: a request another robot is gathering is not re-targeted) and, for
   each agent, only **its own** telemetry: ``positions[i]``, ``enabled[i]``,
@@ -85,9 +85,9 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from gatherzoo.env.world import Role, steps_for
 from gatherzoo.fmm import MOVES
-from gatherzoo.planner.cache import alg3_for, plan_for, scenario_key
+from gatherzoo.mission.world import Role, steps_for
+from gatherzoo.planner.cache import plan_for, scenario_key, search_for
 from gatherzoo.planner.plan import Plan
 from gatherzoo.planner.routing import DEFAULT_SWITCH, route, route_tw
 from gatherzoo.policies import register_policy
@@ -102,10 +102,10 @@ from gatherzoo.policies.sync import (
 )
 
 if TYPE_CHECKING:  # pragma: no cover
-    from gatherzoo.env.data_gathering import DataGatheringEnv
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
     from gatherzoo.scenario import Scenario
 
-__all__ = ["DirectPolicy", "ExpertPolicy", "Phase", "SyncEvent", "alg3_for", "plan_for"]
+__all__ = ["DirectPolicy", "ExpertPolicy", "Phase", "SyncEvent", "plan_for", "search_for"]
 
 Cell = tuple[int, int]
 _ACTION_OF = {(int(dr), int(dc)): k + 1 for k, (dr, dc) in enumerate(MOVES)}

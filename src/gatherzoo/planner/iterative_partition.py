@@ -22,10 +22,11 @@ largest travel time ``x_pf`` (l.3), descends the field from ``x_pf`` back to the
   iteration ``k`` (0-based) it moves ``round(eta * gamma**k * L)`` path cells, ``L`` the
   length of its descent path in cells (defaults ``eta = 0.5``, ``gamma = 0.6``; the planner
   uses 0.6 for the segmentation and 0.4 for the pseudo-goals and collector segments, see
-  :class:`gatherzoo.planner.alg3.PlannerOptions`). Early iterations make large moves, later
-  ones ever smaller, so the positions repeat after about ten FMM passes on the 220 x 300
-  paper-a map (20 segments: 10 passes, largest segment radius 81 cells; ``gamma = 0.7``: 13
-  passes, 76 cells). ``"unit"``: one path cell per iteration (the most literal reading); on
+  :class:`gatherzoo.planner.configurations.PlannerOptions`). Early iterations make large
+  moves, later ones ever smaller, so the positions repeat after about ten FMM passes on the
+  220 x 300 paper-a map (20 segments: 10 passes, largest segment radius 81 cells;
+  ``gamma = 0.7``: 13 passes, 76 cells). ``"unit"``: one path cell per iteration (the most
+  literal reading); on
   paper-a it takes 150-200 passes to cycle (period 2) for a largest radius of 76-80 cells.
 * Termination (``repeated_positions`` of l.1): the joint centroid positions are hashed after
   every move; stop as soon as a position vector repeats (a fixed point is a cycle of length

@@ -15,7 +15,7 @@ configurations of the table, as in the paper. Choices:
   (:func:`gatherzoo.parallel.parallel_map`; scikit-fmm holds the GIL), heaviest first; the
   table is always in the order BAP, PAP, RAP x ``N_c`` ascending. Each process computes
   ``D_OC`` once per scenario. Worker processes are spawned, so a script calling
-  :func:`run_alg3` with more than one process needs the ``if __name__ == "__main__":``
+  :func:`search_configurations` with more than one process needs the ``if __name__ == "__main__":``
   guard; ``processes=1`` runs in-process.
 * Infeasible configurations (see :mod:`gatherzoo.planner.collectors`) stay in the table with
   ``utility`` None and are never chosen. Ties in ``U`` go to the first row of the table.
@@ -44,20 +44,20 @@ from gatherzoo.planner.collectors import (
     infeasible_plan,
 )
 from gatherzoo.planner.estimate import WorkEstimate, estimate_work
-from gatherzoo.planner.itpart import STEP_RULES, StepRule
+from gatherzoo.planner.iterative_partition import STEP_RULES, StepRule
 from gatherzoo.planner.plan import Plan
 from gatherzoo.planner.segmentation import PARTITIONS, Partition, Segmentation, segment
 from gatherzoo.scenario import Scenario
 
 __all__ = [
-    "Alg3Result",
     "Configuration",
+    "ConfigurationSearch",
     "PlannerOptions",
     "choose",
     "collector_counts",
     "evaluate",
     "plan",
-    "run_alg3",
+    "search_configurations",
     "utilities",
 ]
 
@@ -67,7 +67,7 @@ class PlannerOptions:
     """The planner's own knobs (choices the paper leaves open; see ``docs/planner.md``)."""
 
     step: StepRule = "geometric"
-    """``it_part`` step rule (:mod:`gatherzoo.planner.itpart`)."""
+    """``it_part`` step rule (:mod:`gatherzoo.planner.iterative_partition`)."""
     eta: float = 0.5
     gamma: float = 0.6
     """Step decay of ``it_part`` in the segmentation (PAP, RAP)."""
@@ -137,7 +137,7 @@ class Configuration:
 
 
 @dataclass(frozen=True, eq=False)
-class Alg3Result:
+class ConfigurationSearch:
     """Every configuration, their utilities, and the chosen plan."""
 
     scenario: Scenario
@@ -339,7 +339,7 @@ def build_plan(
     )
 
 
-def run_alg3(
+def search_configurations(
     scenario: Scenario,
     *,
     options: PlannerOptions | None = None,
@@ -347,7 +347,7 @@ def run_alg3(
     backend: Backend = "local",
     progress: bool = True,
     partitions: tuple[Partition, ...] = PARTITIONS,
-) -> Alg3Result:
+) -> ConfigurationSearch:
     """Alg. 3 on ``scenario``: every configuration, eq. (5), the chosen :class:`Plan`."""
     opt = options or PlannerOptions()
     for p in partitions:
@@ -374,9 +374,9 @@ def run_alg3(
     u = utilities(t, m, scenario.alpha, scenario.beta)
     chosen = choose(u, [c.n_collectors for c in configs], scenario.n_collectors)
     result_plan = build_plan(scenario, configs, u, chosen)
-    return Alg3Result(scenario, configs, u, chosen, result_plan, time.perf_counter() - t0)
+    return ConfigurationSearch(scenario, configs, u, chosen, result_plan, time.perf_counter() - t0)
 
 
 def plan(scenario: Scenario, **kwargs: Any) -> Plan:
-    """The plan chosen by Alg. 3 (see :func:`run_alg3` for the keyword arguments)."""
-    return run_alg3(scenario, **kwargs).plan
+    """The plan chosen by Alg. 3 (see :func:`search_configurations` for the keyword arguments)."""
+    return search_configurations(scenario, **kwargs).plan

@@ -86,12 +86,12 @@ tau / T_ref))``; ``T_ref`` is the scenario field ``t_ref`` (default twice the la
 travel time from the OC). The episode return is ``beta * M_d / M + alpha * (M_d / M) * (1 -
 mean tau / T_ref)`` whenever no ``tau`` exceeds ``T_ref``. Eq. (5) normalises ``T_c`` and
 ``M_d`` by their maxima over the *compared plans*; we use the fixed ``T_ref`` and ``M``
-instead so that an episode has a return of its own; :func:`gatherzoo.env.reward.eq5_utilities`
-recomputes eq. (5) over a set of episode summaries (:mod:`gatherzoo.env.reward`).
+instead so that an episode has a return of its own; :func:`gatherzoo.mission.reward.eq5_utilities`
+recomputes eq. (5) over a set of episode summaries (:mod:`gatherzoo.mission.reward`).
 
 Observations, state, actions
 ----------------------------
-See :mod:`gatherzoo.env.observation` for every channel and feature (an egocentric window of
+See :mod:`gatherzoo.mission.observation` for every channel and feature (an egocentric window of
 radius ``r`` = ``obs_radius`` or ``ceil(d_com)`` with planes blocked / open requests / other
 workers / other collectors / OC, then role, disabled, in transit, packages held, gathering and
 transmission progress, links, time left, own position, direction and FMM travel time to the
@@ -135,13 +135,13 @@ Every step each agent's info holds the team metrics: ``t``, ``step``, ``deliveri
 ``mean_refresh`` (None before the first), ``open_requests`` (not yet gathered),
 ``open_age_mean``, ``outstanding_age_mean`` (all M undelivered requests), ``held`` (a tuple,
 per agent), ``held_total``, ``in_flight``. At the final step they also hold ``summary``: the
-episode summary of :meth:`gatherzoo.env.world.World.summary` (deliveries, mean and max
+episode summary of :meth:`gatherzoo.mission.world.World.summary` (deliveries, mean and max
 refresh time, return and its two terms, relayed packages, per-agent gathering counts, packages
 left). (Not ``episode``: that key means Monitor statistics to SB3 and Gymnasium.)
 
 What policies may read besides observations
 -------------------------------------------
-:meth:`DataGatheringEnv.snapshot` returns a read-only :class:`~gatherzoo.env.world.Snapshot`:
+:meth:`DataGatheringEnv.snapshot` returns a read-only :class:`~gatherzoo.mission.world.Snapshot`:
 the OC's *broadcast* (the M outstanding requests: cell, request time, id, whether already
 taken) and the team's *telemetry* (each agent's cell, role, enabled flag, in-transit flag,
 packages held, claimed request, transmission target). :attr:`DataGatheringEnv.layout` holds
@@ -173,22 +173,22 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from gatherzoo.env.errors import ActionError, EpisodeEndedError, OptionError
-from gatherzoo.env.layout import Layout, get_layout
-from gatherzoo.env.observation import (
+from gatherzoo.mission import ENV_ID
+from gatherzoo.mission.errors import ActionError, EpisodeEndedError, OptionError
+from gatherzoo.mission.layout import Layout, get_layout
+from gatherzoo.mission.observation import (
     ObservationSpec,
     build_observations,
     build_state,
     observation_space,
     state_space,
 )
-from gatherzoo.env.reward import default_t_ref
-from gatherzoo.env.world import Action, Role, Snapshot, World
+from gatherzoo.mission.reward import default_t_ref
+from gatherzoo.mission.world import Action, Role, Snapshot, World
 from gatherzoo.scenario import Scenario, load_scenario
 
 __all__ = ["ENV_ID", "DataGatheringEnv", "env", "parallel_env"]
 
-ENV_ID = "gatherzoo/DataGathering-v0"
 RenderMode = Literal["human", "rgb_array", "ansi"]
 MaskedAction = Literal["raise", "stay"]
 OPTION_KEYS = ("roles", "n_collectors", "positions", "requests", "faults")
@@ -538,7 +538,7 @@ class DataGatheringEnv(ParallelEnv):
             return None
         if not self._started:
             raise EpisodeEndedError("render() called before reset()")
-        from gatherzoo.env import render as _render
+        from gatherzoo.mission import render as _render
 
         if self.render_mode == "ansi":
             return _render.ansi(self.world)

@@ -16,8 +16,8 @@ import functools
 
 import numpy as np
 
-from gatherzoo.env.layout import Layout
-from gatherzoo.env.world import OC, RequestState, Role, World
+from gatherzoo.mission.layout import Layout
+from gatherzoo.mission.world import OC, RequestState, Role, World
 
 __all__ = ["COLORS", "HumanWindow", "ansi", "frame_scale", "rgb_frame"]
 

@@ -1,6 +1,6 @@
 """The mission's rules as numba kernels (paper Sect. 3.1 and 6.2), one per rule.
 
-Called by :meth:`gatherzoo.env.world.World.step` in this order, over the world's arrays
+Called by :meth:`gatherzoo.mission.world.World.step` in this order, over the world's arrays
 (agents ``i`` in 0..N-1, request slots ``s`` in 0..M-1; roles 0 worker / 1 collector; slot
 states 0 open / 1 held / 2 delivered, the last only until the world refills the slot):
 
@@ -18,7 +18,7 @@ states 0 open / 1 held / 2 delivered, the last only until the world refills the 
    nearest linked collector.
 
 The rules themselves, and the choices the paper leaves open, are documented on the env's page
-(:mod:`gatherzoo.env.data_gathering`).
+(:mod:`gatherzoo.mission.data_gathering`).
 """
 
 from __future__ import annotations

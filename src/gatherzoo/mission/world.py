@@ -2,8 +2,8 @@
 
 :class:`World` holds the agents, the M request slots and the delivery ledger as plain numpy
 arrays (structure of arrays) and advances them one step of ``dt`` seconds. The rules are
-documented, with the choices the paper leaves open, in :mod:`gatherzoo.env.data_gathering`
-(the env's documentation page); :mod:`gatherzoo.env.rules` implements them as numba kernels,
+documented, with the choices the paper leaves open, in :mod:`gatherzoo.mission.data_gathering`
+(the env's documentation page); :mod:`gatherzoo.mission.rules` implements them as numba kernels,
 one per rule, called in this order every step:
 
 1. ``motion`` -- moves take ``length / speed`` seconds (a diagonal is sqrt(2) times an
@@ -31,11 +31,11 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.env import rules
-from gatherzoo.env.layout import Layout
-from gatherzoo.env.reward import delivery_reward
-from gatherzoo.env.rules import EPS, NOBODY, OC
 from gatherzoo.fmm import MOVE_LENGTHS, MOVES, line_of_sight_many
+from gatherzoo.mission import rules
+from gatherzoo.mission.layout import Layout
+from gatherzoo.mission.reward import delivery_reward
+from gatherzoo.mission.rules import EPS, NOBODY, OC
 from gatherzoo.scenario import Scenario
 
 __all__ = ["OC", "Action", "RequestState", "Role", "Snapshot", "World", "steps_for"]

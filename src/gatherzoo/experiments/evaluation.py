@@ -109,7 +109,7 @@ def _policy(task: EpisodeTask) -> Any:
 
 def run_task(task: EpisodeTask) -> dict[str, Any]:
     """Run one episode; the row of ``episodes.csv`` plus the env's full summary."""
-    from gatherzoo.env.data_gathering import DataGatheringEnv
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
     from gatherzoo.policies import run_episode
 
     t0 = time.perf_counter()

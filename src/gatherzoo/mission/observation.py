@@ -32,8 +32,8 @@ import numba
 import numpy as np
 from gymnasium import spaces
 
-from gatherzoo.env.layout import Layout
-from gatherzoo.env.world import OC, RequestState, World
+from gatherzoo.mission.layout import Layout
+from gatherzoo.mission.world import OC, RequestState, World
 
 __all__ = [
     "BASE_FEATURES",

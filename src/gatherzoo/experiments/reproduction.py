@@ -3,13 +3,14 @@
 For a scenario (``paper-a`` or ``paper-d``: N = 20, M = 100, ``d_com`` = 10, 2 cells/s,
 ``t_gather`` 5 s, ``t_tx`` 1 s, a 1000 s mission) :func:`reproduce` runs Alg. 3 once, builds
 the :class:`~gatherzoo.planner.plan.Plan` of EVERY feasible row (BAP, PAP, RAP x ``N_c = 0 ..
-N/2``, :func:`gatherzoo.planner.alg3.build_plan`) and executes each with the expert policy in
+N/2``, :func:`gatherzoo.planner.configurations.build_plan`) and executes each with the expert
+policy in
 ``trials`` episodes of random goals (reset seeds ``0 .. trials-1``; the same seeds for every
 configuration). Per configuration it reports the planner's estimates (``T_refresh``,
 ``M_d``) and the executed values (mean, min and max over the trials of each episode's mean
 refresh time and deliveries), and eq. (5) utilities: the estimated ones of Alg. 3's table
 and the executed ones, eq. (5) over the executed means of all configurations
-(:func:`gatherzoo.env.reward.eq5_utilities`).
+(:func:`gatherzoo.mission.reward.eq5_utilities`).
 
 Outputs (:func:`write_outputs`): ``results.json`` (everything), ``episodes.csv`` (one row
 per episode), ``table.md`` (the Markdown table), ``fig6.png`` (estimated squares, executed
@@ -32,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.evaluation import CSV_FIELDS, EpisodeTask, run_task
+from gatherzoo.experiments.evaluation import CSV_FIELDS, EpisodeTask, run_task
 from gatherzoo.parallel import Backend, parallel_map
 from gatherzoo.scenario import Scenario
 
@@ -60,14 +61,14 @@ def reproduce(
     progress: bool = True,
 ) -> dict[str, Any]:
     """Run the experiment grid; returns the ``results.json`` dictionary."""
-    from gatherzoo.env.reward import eq5_utilities
-    from gatherzoo.planner.alg3 import build_plan, run_alg3
+    from gatherzoo.mission.reward import eq5_utilities
+    from gatherzoo.planner.configurations import build_plan, search_configurations
 
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ValueError(f"trials {trials!r}: expected an integer >= 1")
     t0 = time.perf_counter()
     sc = scenario.replace(n_collectors=None)
-    res = run_alg3(sc, processes=processes, backend=backend, progress=progress)
+    res = search_configurations(sc, processes=processes, backend=backend, progress=progress)
     t_plan = time.perf_counter() - t0
     rows_cfg: list[dict[str, Any]] = []
     tasks: list[EpisodeTask] = []

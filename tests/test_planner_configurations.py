@@ -10,7 +10,12 @@ import numpy as np
 import pytest
 
 from gatherzoo.cli import main as cli_main
-from gatherzoo.planner.alg3 import choose, collector_counts, run_alg3, utilities
+from gatherzoo.planner.configurations import (
+    choose,
+    collector_counts,
+    search_configurations,
+    utilities,
+)
 from gatherzoo.planner.plan import PLAN_FILE, SEGMENTS_FILE, Plan
 from gatherzoo.scenario import load_scenario
 
@@ -38,7 +43,7 @@ def small_rooms():
     # Pinned to the scenario as it was when the golden table was computed (M = 12), so that a
     # change of envs/small-rooms.toml does not silently move the golden values.
     sc = load_scenario("small-rooms", n_collectors=None, n_goals=12)
-    return run_alg3(sc, processes=1, progress=False)
+    return search_configurations(sc, processes=1, progress=False)
 
 
 def test_eq5_normalises_over_the_feasible_table() -> None:
@@ -95,13 +100,13 @@ def test_chosen_is_the_argmax_of_eq5_over_the_table(small_rooms) -> None:
 
 def test_pinned_collectors_restrict_the_choice() -> None:
     sc = load_scenario("small-rooms")  # the file pins n_collectors = 1
-    plan = run_alg3(sc, processes=1, progress=False).plan
+    plan = search_configurations(sc, processes=1, progress=False).plan
     assert plan.n_collectors == 1
     assert len(plan.configurations) == 12
 
 
 def test_plan_is_deterministic_across_processes(small_rooms) -> None:
-    again = run_alg3(small_rooms.scenario, processes=2, progress=False).plan
+    again = search_configurations(small_rooms.scenario, processes=2, progress=False).plan
     assert again == small_rooms.plan
 
 

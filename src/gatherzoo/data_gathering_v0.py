@@ -1,0 +1,15 @@
+"""``gatherzoo/DataGathering-v0``, published the PettingZoo way (like ``pistonball_v6``).
+
+``from gatherzoo import data_gathering_v0`` then ``data_gathering_v0.parallel_env(...)``,
+``data_gathering_v0.env(...)`` (AEC) or ``data_gathering_v0.raw_env`` (the ``ParallelEnv``
+class). The documentation page is :mod:`gatherzoo.mission.data_gathering`, whose docstring
+this module shares.
+"""
+
+from gatherzoo.mission import data_gathering as _page
+from gatherzoo.mission.data_gathering import DataGatheringEnv, env, parallel_env
+
+raw_env = DataGatheringEnv
+
+__all__ = ["DataGatheringEnv", "env", "parallel_env", "raw_env"]
+__doc__ = f"{__doc__}\n{_page.__doc__}"

@@ -1,0 +1,1 @@
+"""Figures, one module per subject: maps, plan (Fig. 3, 4, 7)."""
