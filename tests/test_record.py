@@ -19,7 +19,7 @@ def test_record_gif_of_greedy_on_tiny(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert summary["frames"] == 21 and summary["policy"] == "greedy" and summary["steps"] == 40
     with Image.open(out) as gif:
-        assert gif.size == (32 * 18, 24 * 18) and gif.n_frames > 1
+        assert gif.size == (640, 564) and gif.n_frames > 1  # heads-up line, 20 px cells, legend
         gif.seek(gif.n_frames - 1)
         rgb = gif.convert("RGB")
     colors = {c for _, c in rgb.getcolors(maxcolors=4096)}

@@ -126,7 +126,9 @@ Arguments
 ---------
 ``scenario`` (a :class:`~gatherzoo.scenario.Scenario`, a name in ``envs/`` or a TOML path;
 default ``"tiny"``), ``render_mode`` (``None``, ``"rgb_array"``, ``"ansi"``, ``"human"``),
-``masked_action`` (``"raise"`` or ``"stay"``), ``max_cycles`` (optional step cap), and any
+``masked_action`` (``"raise"`` or ``"stay"``), ``max_cycles`` (optional step cap),
+``render_scale`` (pixels per cell of the frames, :mod:`gatherzoo.mission.render`; an optional
+plan overlay with :meth:`DataGatheringEnv.set_overlay`, kept across resets), and any
 scenario field as a keyword override (``map=``, ``oc=``, ``n_agents=`` ...).
 
 Metrics (``infos``)
@@ -183,6 +185,7 @@ from gatherzoo.mission.observation import (
     observation_space,
     state_space,
 )
+from gatherzoo.mission.overlay import Overlay, check_overlay
 from gatherzoo.mission.reward import default_t_ref
 from gatherzoo.mission.world import Action, Role, Snapshot, World
 from gatherzoo.scenario import Scenario, load_scenario
@@ -215,6 +218,7 @@ class DataGatheringEnv(ParallelEnv):
         *,
         masked_action: MaskedAction = "raise",
         max_cycles: int | None = None,
+        render_scale: int | None = None,
         **overrides: Any,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -228,6 +232,10 @@ class DataGatheringEnv(ParallelEnv):
             isinstance(max_cycles, bool) or not isinstance(max_cycles, int) or max_cycles < 1
         ):
             raise ValueError(f"max_cycles {max_cycles!r}: expected None or an integer >= 1")
+        if render_scale is not None and (
+            isinstance(render_scale, bool) or not isinstance(render_scale, int) or render_scale < 1
+        ):
+            raise ValueError(f"render_scale {render_scale!r}: expected None or an integer >= 1")
         sc = load_scenario(scenario, **overrides)
         self.scenario: Scenario = sc
         self.render_mode = render_mode
@@ -252,6 +260,8 @@ class DataGatheringEnv(ParallelEnv):
         self._started = False
         self._masks = np.zeros((n, 9), dtype=np.int8)
         self._renderer: Any = None
+        self.render_scale = render_scale
+        self._overlay: Overlay | None = None
 
     # ------------------------------------------------------------------------------ spaces
     def observation_space(self, agent: str) -> spaces.Dict:
@@ -542,13 +552,17 @@ class DataGatheringEnv(ParallelEnv):
 
         if self.render_mode == "ansi":
             return _render.ansi(self.world)
-        frame = _render.rgb_frame(self.world)
+        frame = _render.rgb_frame(self.world, self.render_scale, self._overlay)
         if self.render_mode == "rgb_array":
             return frame
         if self._renderer is None:
             self._renderer = _render.HumanWindow(self.metadata["render_fps"])
         self._renderer.show(frame)
         return None
+
+    def set_overlay(self, overlay: Overlay | None) -> None:
+        """Plan layers (:class:`gatherzoo.mission.overlay.Overlay`) for the frames; None: off."""
+        self._overlay = check_overlay(overlay, self.layout)
 
     def close(self) -> None:
         if self._renderer is not None:
