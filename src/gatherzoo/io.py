@@ -1,13 +1,14 @@
 """Output helpers shared by the commands, the benchmarks and the experiments.
 
-JSON on standard output (numpy scalars and arrays converted), and episode frames to GIF
-(Pillow, quantised to the renderer's fixed palette so colours do not flicker) or MP4 (imageio
-with its ffmpeg plugin, extra ``video``).
+Numbers for table cells, JSON on standard output (numpy scalars and arrays converted), and
+episode frames to GIF (Pillow, quantised to the renderer's fixed palette so colours do not
+flicker) or MP4 (imageio with its ffmpeg plugin, extra ``video``).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,6 +20,11 @@ if TYPE_CHECKING:  # pragma: no cover
     from PIL import Image
 
 VIDEO_FORMATS = (".gif", ".mp4")
+
+
+def fmt(x: float | None, digits: int = 1) -> str:
+    """A number for a table cell, ``-`` when missing (None or NaN)."""
+    return "-" if x is None or math.isnan(x) else f"{x:.{digits}f}"
 
 
 def to_jsonable(o: Any) -> Any:
@@ -74,7 +80,7 @@ def write_mp4(frames: Sequence[np.ndarray], out: Path, fps: float) -> None:
     pad = ((0, h % 2), (0, w % 2), (0, 0))  # H.264 wants even sizes
     with imageio.get_writer(out, fps=fps, macro_block_size=1) as writer:
         for f in frames:
-            writer.append_data(np.pad(f, pad, mode="edge"))
+            writer.append_data(np.pad(f, pad, mode="edge"))  # type: ignore[attr-defined]
 
 
 def write_video(frames: Sequence[np.ndarray], out: Path, fps: float) -> None:

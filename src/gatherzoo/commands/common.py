@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from gatherzoo.io import fmt  # noqa: F401 - the commands' table formatter lives in io
 from gatherzoo.scenario import Scenario, load_scenario, parse_override
 
 
@@ -52,8 +53,3 @@ def int_at_least(lo: int) -> Any:
 
 positive_int = int_at_least(1)
 non_negative_int = int_at_least(0)
-
-
-def fmt(x: float | None, digits: int = 1) -> str:
-    """A number for a table cell, ``-`` when missing."""
-    return "-" if x is None else f"{x:.{digits}f}"

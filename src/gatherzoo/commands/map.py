@@ -19,13 +19,10 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-from scipy import ndimage
-
 from gatherzoo import fmm
 from gatherzoo.commands.common import parse_cell, positive_int
 from gatherzoo.io import print_json
-from gatherzoo.maps import GridMap, load_map, mission_space, resolve_map_path
+from gatherzoo.maps import GridMap, load_map, map_summary, mission_space, resolve_map_path
 
 __all__ = ["configure", "load_for_command", "map_summary", "run"]
 
@@ -53,28 +50,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def load_for_command(path: str, downsample: int = 1) -> GridMap:
     """The map at ``path`` (or named in ``maps/``), coarsened by ``downsample``."""
     return load_map(resolve_map_path(path)).downsample(downsample)
-
-
-def map_summary(grid: GridMap, oc: tuple[int, int] | None = None) -> dict[str, Any]:
-    """The figures of ``map info`` for ``grid`` (and its mission space from ``oc``)."""
-    _, regions = ndimage.label(grid.free)  # default structure: 4-connectivity
-    mask, dropped = mission_space(grid.free, oc)
-    out: dict[str, Any] = {
-        "name": grid.name,
-        "path": None if grid.source is None else str(grid.source),
-        "rows": grid.rows,
-        "cols": grid.cols,
-        "resolution": grid.resolution,
-        "free_cells": grid.free_cells,
-        "regions": int(regions),
-        "oc": None if oc is None else [int(oc[0]), int(oc[1])],
-        "mission_cells": int(mask.sum()),
-        "dropped_cells": int(dropped),
-    }
-    if oc is not None:
-        t = fmm.travel_time(mask, oc)
-        out["max_distance"] = round(float(t[np.isfinite(t)].max()), 3)
-    return out
 
 
 def _print_human(summary: dict[str, Any]) -> None:
