@@ -1,19 +1,20 @@
-"""``gatherzoo record``: run one episode of a policy and save its ``rgb_array`` frames.
+"""``gatherzoo record``: run one episode of a policy and save its ``env.render()`` frames.
 
-``gatherzoo record --scenario S --policy random|greedy|... [--seed X] [--set F=V ...]
---out FILE.gif|.mp4 [--fps 10] [--every 1] [--max-steps N] [--scale PX]``
+``gatherzoo record --scenario S --policy random|greedy|expert|... [--seed X] [--set F=V ...]
+--out FILE.gif|.mp4 [--fps 10] [--every 1] [--max-steps N] [--scale PX] [--no-overlay]``
 
-GIF is written with Pillow (frames quantised to the renderer's fixed palette, so colours do
-not flicker); MP4 with imageio and its ffmpeg plugin (extra ``video``). Policies are resolved
-by name through :func:`gatherzoo.policies.make_policy`. Prints the episode summary as JSON.
+Frames are the env's ``rgb_array`` frames (heads-up line, map, legend; ``--scale`` is the
+env's ``render_scale``); a policy that executes a plan (``expert``, ``direct``) draws its plan
+overlay unless ``--no-overlay`` (:func:`gatherzoo.experiments.recording.record_episode`). GIF
+is written with Pillow (quantised to the renderer's fixed palette, so colours do not flicker);
+MP4 with imageio and its ffmpeg plugin (extra ``video``). Policies are resolved by name
+through :func:`gatherzoo.policies.make_policy`. Prints the episode summary as JSON.
 """
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
-
-import numpy as np
 
 from gatherzoo.commands.common import add_scenario_args, scenario_from_args
 from gatherzoo.io import VIDEO_FORMATS, print_json, write_video
@@ -29,41 +30,48 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=None, help="episode seed (default: scenario)")
     parser.add_argument("--out", required=True, help="output file, .gif or .mp4")
     parser.add_argument("--fps", type=float, default=10.0, help="frames per second (10)")
-    parser.add_argument("--every", type=int, default=1, help="keep one frame in EVERY (1)")
+    parser.add_argument("--every", type=int, default=1, help="keep one frame in EVERY steps (1)")
     parser.add_argument("--max-steps", type=int, default=None, help="stop after N steps")
-    parser.add_argument("--scale", type=int, default=None, help="pixels per cell (auto)")
+    parser.add_argument(
+        "--scale", type=int, default=None, help="pixels per cell (auto: ~900 px wide)"
+    )
+    parser.add_argument(
+        "--no-overlay", action="store_true", help="no plan overlay for plan-based policies"
+    )
 
 
 def run(args: argparse.Namespace) -> int:
+    from gatherzoo.experiments.recording import record_episode
     from gatherzoo.mission.data_gathering import DataGatheringEnv
-    from gatherzoo.mission.render import rgb_frame
-    from gatherzoo.policies import make_policy, run_episode
+    from gatherzoo.policies import make_policy
 
     out = Path(args.out)
     if out.suffix.lower() not in VIDEO_FORMATS:
         raise ValueError(
             f"--out {args.out!r}: expected a file ending in {' or '.join(VIDEO_FORMATS)}"
         )
-    if args.every < 1:
-        raise ValueError(f"--every {args.every}: expected an integer >= 1")
     if args.fps <= 0:
         raise ValueError(f"--fps {args.fps}: expected a number > 0")
-    if args.max_steps is not None and args.max_steps < 1:
-        raise ValueError(f"--max-steps {args.max_steps}: expected an integer >= 1")
+    for flag, value in (("--every", args.every), ("--max-steps", args.max_steps)):
+        if value is not None and value < 1:
+            raise ValueError(f"{flag} {value}: expected an integer >= 1")
     if args.scale is not None and args.scale < 1:
         raise ValueError(f"--scale {args.scale}: expected an integer >= 1")
-    env = DataGatheringEnv(scenario_from_args(args), render_mode="rgb_array")
-    frames: list[np.ndarray] = []
-
-    def grab(e: DataGatheringEnv) -> None:
-        if e.world.k % args.every == 0 or not e.agents:
-            frames.append(rgb_frame(e.world, args.scale))
-
-    summary = run_episode(
-        env, make_policy(args.policy), seed=args.seed, max_steps=args.max_steps, on_step=grab
+    env = DataGatheringEnv(
+        scenario_from_args(args), render_mode="rgb_array", render_scale=args.scale
     )
-    write_video(frames, out, args.fps)
-    summary["frames"] = len(frames)
+    rec = record_episode(
+        env,
+        make_policy(args.policy),
+        seed=args.seed,
+        every=args.every,
+        max_steps=args.max_steps,
+        overlay=not args.no_overlay,
+    )
+    write_video(rec.frames, out, args.fps)
+    summary = dict(rec.summary)
+    summary["frames"] = len(rec.frames)
+    summary["overlay"] = rec.overlay
     summary["out"] = str(out)
     print_json(summary)
     return 0

@@ -1,0 +1,180 @@
+"""The main job (``gatherzoo demo``, ``make demo``): the paper's pipeline end to end (Sect. 7).
+
+:func:`run_demo` plans a scenario with Alg. 3 (the embedded default ``paper-a``), executes one
+episode with the expert policy on that plan, compares the plan's estimates with the executed
+refresh time and deliveries, and writes into ``out``:
+
+* ``map.png`` -- the map, the OC and the FMM travel time from the OC
+  (:mod:`gatherzoo.figures.maps`);
+* ``collectors.png`` and ``utilities.png`` -- the plan (Fig. 4) and eq. (5) over Alg. 3's table
+  (Fig. 7), from :mod:`gatherzoo.figures.plan`;
+* ``episode.gif`` -- the episode's ``env.render()`` frames with the plan overlay
+  (:func:`gatherzoo.experiments.recording.record_episode`), one every ``every`` steps
+  (default: about 150 frames);
+* ``plan/`` (``plan.json``, ``segments.npy``) and ``summary.json`` (scenario, map, plan
+  estimates, episode summary).
+
+Its report lines (the scenario, the plan, the table of estimated against executed values, the
+files written) go to ``log`` as each stage ends; the command prints them.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gatherzoo import fmm
+from gatherzoo.io import fmt
+from gatherzoo.maps import map_summary
+from gatherzoo.planner.plan import Plan
+from gatherzoo.scenario import Scenario
+
+__all__ = ["DemoResult", "run_demo", "scenario_summary"]
+
+
+def scenario_summary(scenario: Scenario, times: np.ndarray) -> dict[str, Any]:
+    """The scenario's fields, its map's figures and the OC travel times (s) of ``times``."""
+    finite = times[np.isfinite(times)]
+    return {
+        "scenario": scenario.name,
+        "map": map_summary(scenario.grid, scenario.oc),
+        "n_agents": scenario.n_agents,
+        "n_goals": scenario.n_goals,
+        "speed": scenario.speed,
+        "step_seconds": scenario.step_seconds,
+        "oc_travel_time_s": {
+            "mean": round(float(finite.mean()), 3),
+            "max": round(float(finite.max()), 3),
+        },
+        "fields": scenario.to_dict(),
+    }
+
+
+@dataclass
+class DemoResult:
+    """What :func:`run_demo` computed and wrote."""
+
+    scenario: Scenario
+    plan: Plan
+    episode: dict[str, Any]
+    """The episode summary (:func:`gatherzoo.policies.run_episode`)."""
+    summary: dict[str, Any]
+    """What ``summary.json`` holds."""
+    frames: int
+    written: list[Path]
+    plan_seconds: float
+    episode_seconds: float
+
+
+def run_demo(
+    scenario: Scenario,
+    out: Path,
+    *,
+    seed: int = 0,
+    every: int | None = None,
+    processes: int | None = None,
+    progress: bool = True,
+    log: Callable[[str], None] | None = None,
+) -> DemoResult:
+    """Plan ``scenario``, run the expert on the plan, write the figures, GIF and summaries."""
+    from gatherzoo.experiments.recording import record_episode
+    from gatherzoo.figures import plan as plan_figures
+    from gatherzoo.figures.maps import save_map_figure
+    from gatherzoo.io import write_gif
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
+    from gatherzoo.planner.configurations import search_configurations
+    from gatherzoo.policies.expert import ExpertPolicy
+
+    if every is not None and (isinstance(every, bool) or not isinstance(every, int) or every < 1):
+        raise ValueError(f"every {every!r}: expected None or an integer >= 1")
+    say = log or (lambda _line: None)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    mask, _ = scenario.mission
+    times = fmm.travel_time(mask, scenario.oc, scenario.speed)
+    summary = scenario_summary(scenario, times)
+    m = summary["map"]
+    tt = summary["oc_travel_time_s"]
+    say(f"scenario {scenario.name}: map {m['name']} {m['rows']}x{m['cols']} cells")
+    say(
+        f"  free {m['free_cells']} cells, mission space {m['mission_cells']} "
+        f"(dropped {m['dropped_cells']}), OC {scenario.oc}"
+    )
+    say(
+        f"  {scenario.n_agents} agents, {scenario.n_goals} goals, speed {scenario.speed:g} "
+        f"cells/s: travel time from the OC mean {tt['mean']:.1f} s, max {tt['max']:.1f} s"
+    )
+    written = [
+        save_map_figure(
+            out / "map.png",
+            scenario.grid,
+            oc=scenario.oc,
+            field=times,
+            mission=mask,
+            field_label=f"FMM travel time from the OC (s at {scenario.speed:g} cells/s)",
+            title=f"scenario {scenario.name}: {scenario.grid.name} ({scenario.grid.rows}x"
+            f"{scenario.grid.cols}), OC {scenario.oc}",
+        )
+    ]
+    t0 = time.perf_counter()
+    res = search_configurations(scenario, processes=processes, progress=progress)
+    plan = res.plan
+    t_plan = time.perf_counter() - t0
+    say(
+        f"plan (Alg. 3, {len(res.configurations)} configurations, {t_plan:.1f} s): "
+        f"{plan.partition} with N_c = {plan.n_collectors}, U = {plan.utility:.3f}"
+    )
+    plan.save(out / "plan")
+    written.append(plan_figures.collectors_figure(plan, out / "collectors.png"))
+    written.append(
+        plan_figures.utilities_figure(
+            plan.configurations,
+            out / "utilities.png",
+            chosen=plan.chosen,
+            title=f"{scenario.name}: eq. (5) over Alg. 3's table",
+        )
+    )
+    env = DataGatheringEnv(scenario, render_mode="rgb_array")
+    every = every or max(1, env.world.n_steps // 150)
+    t1 = time.perf_counter()
+    rec = record_episode(env, ExpertPolicy(plan), seed=seed, every=every)
+    t_run = time.perf_counter() - t1
+    ep = rec.summary
+    write_gif(rec.frames, out / "episode.gif", fps=10)
+    written.append(out / "episode.gif")
+
+    say(f"episode (seed {seed}, {scenario.t_mission:g} s, {t_run:.1f} s wall):")
+    say(f"  {'':<22} {'estimated':>10} {'executed':>10}")
+    say(f"  {'T_refresh (s)':<22} {fmt(plan.t_refresh):>10} {fmt(ep['mean_refresh']):>10}")
+    say(f"  {'M_d (deliveries)':<22} {fmt(plan.deliveries):>10} {ep['deliveries']:>10}")
+    say(f"  {'return (env reward)':<22} {'':>10} {fmt(ep['return'], 3):>10}")
+    say(f"  relayed by collectors {ep['relayed']}, held at the end {ep['held_at_end']}")
+    summary["plan"] = {
+        "partition": plan.partition,
+        "n_collectors": plan.n_collectors,
+        "estimated_t_refresh": plan.t_refresh,
+        "estimated_deliveries": plan.deliveries,
+        "utility": plan.utility,
+        "seconds": round(t_plan, 2),
+    }
+    summary["episode"] = {k: v for k, v in ep.items() if not isinstance(v, tuple)}
+    summary["episode"]["seconds"] = round(t_run, 2)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    written.append(out / "summary.json")
+    say("  wrote " + ", ".join(str(p) for p in written))
+    return DemoResult(
+        scenario=scenario,
+        plan=plan,
+        episode=ep,
+        summary=summary,
+        frames=len(rec.frames),
+        written=written,
+        plan_seconds=t_plan,
+        episode_seconds=t_run,
+    )
