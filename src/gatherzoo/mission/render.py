@@ -69,6 +69,7 @@ __all__ = [
     "frame_scale",
     "hud",
     "hud_items",
+    "legend_entries",
     "overlay_from_plan",
     "rgb_frame",
 ]
