@@ -203,7 +203,28 @@ def test_links_are_drawn_while_a_transmission_runs(tmp_path):
     env.step(actions(env, agent_1=Action.E))
     env.step(actions(env, agent_1=Action.E))  # 4 cells apart: the link breaks
     assert env.world.tx_slot[0] == -1
-    assert COLORS["link"] not in colors(rgb_frame(env.world, panels=False))
+    apart = rgb_frame(env.world, panels=False)
+    assert COLORS["link"] not in colors(apart) and COLORS["text"] not in colors(apart)
+
+
+def test_a_link_within_one_cell_is_a_circle_and_shared_cells_are_counted(tmp_path):
+    sc = ascii_scenario(tmp_path, OPEN, (3, 1), n_agents=3, n_goals=1, d_com=3.0, t_gather=1.0,
+                        t_tx=3.0)  # fmt: skip
+    env = DataGatheringEnv(sc, render_mode="rgb_array")
+    env.reset(
+        seed=0,
+        options={"roles": ["worker", "worker", "collector"],
+                 "positions": [(3, 10), (3, 10), (3, 10)], "requests": [(3, 10)]},
+    )  # fmt: skip
+    s = frame_scale(7, 16)
+    before = rgb_frame(env.world, panels=False)
+    assert COLORS["link"] not in colors(before)
+    x0, y0 = 10 * s + s // 2, 3 * s + s // 2
+    badge = before[y0 - 2 * s : y0, x0 : x0 + 2 * s]  # up and right of the disc
+    assert COLORS["text"] in colors(badge)  # "3"
+    env.step(actions(env))  # gathered on the collector's cell; sending to it
+    assert env.world.tx_to[0] == 2 or env.world.tx_to[1] == 2
+    assert COLORS["link"] in colors(rgb_frame(env.world, panels=False))
 
 
 def test_ansi_text():

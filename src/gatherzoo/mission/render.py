@@ -18,8 +18,10 @@ A frame has three bands (:func:`rgb_frame`):
   with line of sight) pale amber, the OC a black square; open requests red squares (orange
   while being gathered); workers blue discs, collectors green discs with their ``d_com``
   ring, disabled agents grey; a gold centre marks an agent holding packages; magenta lines
-  are transmissions in progress (sender to receiver). Markers have a minimum size in pixels
-  (an agent is at least 11 px across), so they read on maps drawn at 1-3 px per cell.
+  are transmissions in progress (sender to receiver; a magenta circle when both share a
+  cell); a number beside a disc counts the agents sharing its cell. Markers have a minimum
+  size in pixels (an agent is at least 11 px across), so they read on maps drawn at 1-3 px
+  per cell.
 * **legend** at the bottom, one entry per marker, flowed into rows that fit the width.
 
 Optional **plan overlay** (:class:`~gatherzoo.mission.overlay.Overlay`, off by default; set
@@ -198,7 +200,8 @@ def _diamond(draw: ImageDraw.ImageDraw, xy: tuple[int, int], h: int, color: Rgb)
 
 
 def _draw_world(draw: ImageDraw.ImageDraw, world: World, s: int) -> None:
-    """The moving parts, bottom to top: rings, links, OC, requests, agents, held marks."""
+    """The moving parts, bottom to top: rings, links, OC, requests, agents, held marks, then a
+    link circle where sender and receiver share a cell and the count of agents sharing one."""
     lay = world.layout
     sz = _Sizes(s)
     en = world.enabled
@@ -208,10 +211,14 @@ def _draw_world(draw: ImageDraw.ImageDraw, world: World, s: int) -> None:
     for p in world.pos[col & en]:
         x, y = _xy(p, s)
         draw.ellipse((x - ring, y - ring, x + ring, y + ring), outline=_rgb("ring"), width=ring_w)
+    same_cell: list[tuple[int, int]] = []  # a link of length 0 has no line to draw
     for i in np.flatnonzero(world.tx_slot >= 0):
         j = int(world.tx_to[i])
-        dest = lay.oc if j == OC else world.pos[j]
-        draw.line([_xy(world.pos[i], s), _xy(dest, s)], fill=_rgb("link"), width=sz.line)
+        a, b = _xy(world.pos[i], s), _xy(lay.oc if j == OC else world.pos[j], s)
+        if a == b:
+            same_cell.append(a)
+        else:
+            draw.line([a, b], fill=_rgb("link"), width=sz.line)
     _square(draw, _xy(lay.oc, s), sz.oc, _rgb("oc"))
     open_ = world.slot_state == RequestState.OPEN
     claimed = world.slot_claim >= 0
@@ -223,6 +230,13 @@ def _draw_world(draw: ImageDraw.ImageDraw, world: World, s: int) -> None:
         _disc(draw, _xy(world.pos[a], s), sz.agent, _rgb(name))
     for i in np.flatnonzero(world.held > 0):
         _disc(draw, _xy(world.pos[i], s), sz.held, _rgb("held"))
+    r = sz.agent + 3
+    for x, y in same_cell:
+        draw.ellipse((x - r, y - r, x + r, y + r), outline=_rgb("link"), width=2)
+    cells, counts = np.unique(world.pos, axis=0, return_counts=True)
+    for cell, k in zip(cells[counts > 1], counts[counts > 1]):
+        x, y = _xy(cell, s)
+        draw.text((x + r, y - r - _LINE // 2), str(k), fill=_rgb("text"), font=_font())
 
 
 # ---------------------------------------------------------------------------- the panels
@@ -416,7 +430,9 @@ def rgb_frame(
     if overlay is not None:
         check_overlay(overlay, lay)
     img = _map_background(lay, s, overlay).copy()
-    _draw_world(ImageDraw.Draw(img), world, s)
+    draw = ImageDraw.Draw(img)
+    draw.fontmode = "1"  # no antialiasing: text pixels stay in the palette
+    _draw_world(draw, world, s)
     if not panels:
         return np.array(img)
     layers = overlay.layers if overlay is not None else ()
