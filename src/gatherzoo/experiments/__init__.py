@@ -1,1 +1,2 @@
-"""Experiments (Sect. 7): seeded evaluation episodes and the paper's reproduction grid."""
+"""Experiments (Sect. 7): seeded evaluation episodes, the paper's reproduction grid, recorded
+episodes and the demo pipeline."""
