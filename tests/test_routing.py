@@ -256,7 +256,7 @@ def test_tw_line():
         # already holding 2 packages costs 1 s more of transmission
         assert R.best_route_tw(c, 0, 4, 8.5, 0.5, 1.0, method, held=2)[0] == [0, 1, 2, 4]
         assert R.best_route_tw(c, 0, 4, 9.5, 0.5, 1.0, method, t_elapsed=1.0)[0] == full
-    assert R.eq6_slack(c, full, 8.5, 0.5, 1.0) == [3.0, 1.5, 0.0]
+    assert R.window_slack(c, full, 8.5, 0.5, 1.0) == [3.0, 1.5, 0.0]
     assert R.route_tw(c, 0, 4, 8.5, 0.5, 1.0) == (full, 7.0)
 
 
@@ -312,7 +312,7 @@ def test_tw_properties(kind):
             assert same(total, R.path_cost(c, order) + gather * (len(order) - 2))
             assert all(
                 s >= 0
-                for s in R.eq6_slack(c, order, t_cycle, t_tx, gather, held=held, t_elapsed=t_el)
+                for s in R.window_slack(c, order, t_cycle, t_tx, gather, held=held, t_elapsed=t_el)
             )
         assert len(bf) >= len(nn)
         if len(bf) == len(nn):
@@ -365,7 +365,7 @@ ERRORS = [
     (lambda: R.route_tw(np.ones((3, 2)), 0, 1, 10, 1), "cost"),
     (lambda: R.best_route_tw(GOOD, 0, 1, 10, 1, method="x"), "method"),
     (lambda: R.best_route_tw(np.ones((22, 22)), 0, 1, 10, 1), "max_nodes"),
-    (lambda: R.eq6_slack(GOOD, [0], 10, 1), "order"),
+    (lambda: R.window_slack(GOOD, [0], 10, 1), "order"),
 ]
 
 
