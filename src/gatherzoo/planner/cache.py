@@ -1,16 +1,35 @@
-"""Alg. 3 results cached per scenario (in this process), and the ``direct`` plan.
+"""Process-wide caches of planning results, each owned by one bounded :class:`LRUCache`.
 
-Policies that plan at reset (:mod:`gatherzoo.policies.expert`) and the evaluation commands
-share these, so repeated episodes of one scenario run Alg. 3 once. The cache holds the last 8
-scenarios; its key is the scenario's fields. ``plan_for(scenario, direct=True)`` is the plan of
-the best row of Alg. 3's table with ``N_c = 0`` (every worker uploads to the OC), by eq. (5)
-over the whole table.
+Alg. 3 (Sect. 5.2) draws no random numbers, so its result for a scenario can be kept and
+shared: policies that plan at reset (:mod:`gatherzoo.policies.expert`), the evaluation of
+plan-based policies and the commands read plans through :func:`plan_for`, and repeated
+episodes of one scenario run Alg. 3 once per process. ``plan_for(scenario, direct=True)`` is
+the plan of the best row of Alg. 3's table with ``N_c = 0`` (every worker uploads to the OC),
+by eq. (5) over the whole table.
+
+The caches of the package, their owners and sizes (entries; least recently used evicted):
+
+* :data:`SEARCHES` (here) -- Alg. 3 searches per scenario, keyed by the scenario's fields
+  (:func:`scenario_key`), :data:`SEARCH_CACHE_SIZE` = 8. A search holds every configuration
+  of its table (33 on the paper's setting: segment labels, estimates, collector paths):
+  about 5 MB for ``paper-a`` (its pickle), so 8 stay well under 100 MB.
+* ``gatherzoo.planner.configurations`` -- the FMM distance ``D_OC`` from the OC per map and
+  OC, :data:`~gatherzoo.planner.configurations.OC_FIELD_CACHE_SIZE` = 4 (one float64 array
+  of the map: 0.5 MB for ``paper-a``). Alg. 3's worker processes each fill their own.
+* ``gatherzoo.policies.planned`` -- plan-based policies per plan for the evaluation tasks of
+  a process, :data:`~gatherzoo.policies.planned.POLICY_CACHE_SIZE` = 4 (a policy keeps the
+  distance fields of its workers, tens of MB on ``paper-a``).
+
+Nothing is cleared by a count of its own: each cache evicts its least recently used entry
+when a new one would exceed its size. ``clear()`` empties one (tests use it).
 """
 
 from __future__ import annotations
 
 import json
-from typing import TYPE_CHECKING
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
+from typing import TYPE_CHECKING, Generic, TypeVar
 
 import numpy as np
 
@@ -20,9 +39,72 @@ if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.planner.configurations import ConfigurationSearch
     from gatherzoo.scenario import Scenario
 
-__all__ = ["plan_for", "scenario_key", "search_for"]
+__all__ = [
+    "SEARCHES",
+    "SEARCH_CACHE_SIZE",
+    "LRUCache",
+    "plan_for",
+    "scenario_key",
+    "search_for",
+]
 
-_ALG3: dict[str, ConfigurationSearch] = {}
+K = TypeVar("K", bound=Hashable)
+V = TypeVar("V")
+
+
+class LRUCache(Generic[K, V]):
+    """At most ``maxsize`` values by key; a new entry evicts the least recently used one.
+
+    ``name`` says what the cache holds (in errors and ``repr``). Not thread-safe: each process
+    owns its own caches.
+    """
+
+    def __init__(self, maxsize: int, name: str) -> None:
+        if isinstance(maxsize, bool) or not isinstance(maxsize, int) or maxsize < 1:
+            raise ValueError(f"LRUCache {name!r} maxsize {maxsize!r}: expected an integer >= 1")
+        self.maxsize = maxsize
+        self.name = name
+        self._entries: OrderedDict[K, V] = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._entries
+
+    def __repr__(self) -> str:
+        return f"LRUCache({self.name!r}, {len(self)}/{self.maxsize})"
+
+    def get(self, key: K) -> V | None:
+        """The value of ``key`` (now the most recently used), or None."""
+        if key not in self._entries:
+            return None
+        self._entries.move_to_end(key)
+        return self._entries[key]
+
+    def put(self, key: K, value: V) -> None:
+        """Store ``value`` under ``key``, evicting the least recently used entry if full."""
+        self._entries[key] = value
+        self._entries.move_to_end(key)
+        while len(self._entries) > self.maxsize:
+            self._entries.popitem(last=False)
+
+    def get_or_compute(self, key: K, compute: Callable[[], V]) -> V:
+        """The value of ``key``, computed by ``compute()`` and stored when absent."""
+        if key in self._entries:
+            self._entries.move_to_end(key)
+            return self._entries[key]
+        value = compute()
+        self.put(key, value)
+        return value
+
+    def clear(self) -> None:
+        self._entries.clear()
+
+
+#: Alg. 3 searches kept per process (see the module docstring for the memory they take).
+SEARCH_CACHE_SIZE = 8
+SEARCHES: LRUCache[str, ConfigurationSearch] = LRUCache(SEARCH_CACHE_SIZE, "Alg. 3 searches")
 
 
 def scenario_key(scenario: Scenario) -> str:
@@ -31,15 +113,13 @@ def scenario_key(scenario: Scenario) -> str:
 
 
 def search_for(scenario: Scenario, *, processes: int | None = 1) -> ConfigurationSearch:
-    """Alg. 3 on ``scenario``, cached per scenario in this process."""
+    """Alg. 3 on ``scenario``, cached per scenario in this process (:data:`SEARCHES`)."""
     from gatherzoo.planner.configurations import search_configurations
 
-    k = scenario_key(scenario)
-    if k not in _ALG3:
-        if len(_ALG3) >= 8:
-            _ALG3.pop(next(iter(_ALG3)))
-        _ALG3[k] = search_configurations(scenario, processes=processes, progress=False)
-    return _ALG3[k]
+    return SEARCHES.get_or_compute(
+        scenario_key(scenario),
+        lambda: search_configurations(scenario, processes=processes, progress=False),
+    )
 
 
 def plan_for(scenario: Scenario, *, direct: bool = False, processes: int | None = 1) -> Plan:

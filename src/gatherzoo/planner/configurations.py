@@ -14,7 +14,8 @@ configurations of the table, as in the paper. Choices:
 * Configurations are independent, so they run in parallel processes
   (:func:`gatherzoo.parallel.parallel_map`; scikit-fmm holds the GIL), heaviest first; the
   table is always in the order BAP, PAP, RAP x ``N_c`` ascending. Each process computes
-  ``D_OC`` once per scenario. Worker processes are spawned, so a script calling
+  ``D_OC`` once per map and OC (a cache of :data:`OC_FIELD_CACHE_SIZE` fields). Worker
+  processes are spawned, so a script calling
   :func:`search_configurations` with more than one process needs the ``if __name__ == "__main__":``
   guard; ``processes=1`` runs in-process.
 * Infeasible configurations (see :mod:`gatherzoo.planner.collectors`) stay in the table with
@@ -35,7 +36,9 @@ from typing import Any
 import numpy as np
 
 from gatherzoo import fmm
+from gatherzoo.maps import GridMap
 from gatherzoo.parallel import Backend, parallel_map
+from gatherzoo.planner.cache import LRUCache
 from gatherzoo.planner.collectors import (
     WEIGHTINGS,
     CollectorPlan,
@@ -193,15 +196,19 @@ def choose(utility: np.ndarray, n_collectors: list[int], pinned: int | None = No
     return int(np.flatnonzero(ok)[np.argmax(u[ok])])
 
 
-_D_OC: dict[tuple[Any, ...], np.ndarray] = {}
+#: ``D_OC`` fields kept per process, by map and OC (one float64 array of the map each).
+OC_FIELD_CACHE_SIZE = 4
+_OC_FIELDS: LRUCache[tuple[GridMap, tuple[int, int]], np.ndarray] = LRUCache(
+    OC_FIELD_CACHE_SIZE, "D_OC fields"
+)
 
 
 def _d_oc(scenario: Scenario) -> np.ndarray:
-    key = (str(scenario.map_path), scenario.downsample, scenario.oc)
-    if key not in _D_OC:
-        _D_OC.clear()
-        _D_OC[key] = fmm.travel_time(scenario.mission[0], [scenario.oc])
-    return _D_OC[key]
+    """``D_OC``: the FMM distance from the OC over the mission space (computed once per map)."""
+    oc = (int(scenario.oc[0]), int(scenario.oc[1]))
+    return _OC_FIELDS.get_or_compute(
+        (scenario.grid, oc), lambda: fmm.travel_time(scenario.mission[0], [scenario.oc])
+    )
 
 
 def evaluate(
