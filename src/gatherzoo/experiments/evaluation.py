@@ -11,9 +11,11 @@ Choices:
   goals", from it), so a run of K episodes is a prefix of a run of more, and two policies
   evaluated with the same seed face the same request streams as long as their deliveries
   coincide (requests are re-issued on delivery, so the streams diverge afterwards).
-* Plan-based policies (``expert``, ``direct``) are planned ONCE here (Alg. 3, with the
-  requested processes/backend) and the :class:`~gatherzoo.planner.plan.Plan` travels with
-  each task; a process keeps one policy per plan so that its distance fields are built once.
+* Plan-based policies (:class:`~gatherzoo.policies.planned.PlanPolicy`: ``expert``,
+  ``direct``) are planned ONCE here (Alg. 3, with the requested processes) and the
+  :class:`~gatherzoo.planner.plan.Plan` travels with each task; a process keeps one policy
+  per plan (:func:`~gatherzoo.policies.planned.policy_for_plan`) so that its distance fields
+  are built once.
 * Episodes are independent tasks for :func:`gatherzoo.parallel.parallel_map` (``local``
   processes or ``ray`` tasks, same code); results come back in episode order, so the output
   does not depend on the backend or the number of processes.
@@ -39,7 +41,6 @@ from gatherzoo.scenario import Scenario
 
 __all__ = [
     "CSV_FIELDS",
-    "PLAN_POLICIES",
     "EpisodeTask",
     "Evaluation",
     "evaluate",
@@ -48,8 +49,6 @@ __all__ = [
     "write_outputs",
 ]
 
-#: Policies whose episodes execute a plan of Alg. 3.
-PLAN_POLICIES = ("expert", "direct")
 CSV_FIELDS = (
     "episode",
     "seed",
@@ -81,30 +80,13 @@ class EpisodeTask:
     """Extra env reset options (e.g. ``faults``)."""
 
 
-_POLICIES: dict[tuple[Any, ...], Any] = {}
-
-
 def _policy(task: EpisodeTask) -> Any:
-    import gatherzoo.policies.expert  # noqa: F401  (registers expert and direct)
     from gatherzoo.policies import make_policy
+    from gatherzoo.policies.planned import policy_for_plan
 
     if task.plan is None:
         return make_policy(task.policy)
-    p = task.plan
-    key = (
-        task.policy,
-        json.dumps(p.scenario, sort_keys=True, default=str),
-        p.partition,
-        p.n_collectors,
-        p.t_refresh,
-    )
-    pol = _POLICIES.get(key)
-    if pol is None:
-        if len(_POLICIES) > 4:
-            _POLICIES.clear()
-        pol = make_policy(task.policy, plan=p)
-        _POLICIES[key] = pol
-    return pol
+    return policy_for_plan(task.policy, task.plan)
 
 
 def run_task(task: EpisodeTask) -> dict[str, Any]:
@@ -199,22 +181,18 @@ def evaluate(
     plan: Any = None,
 ) -> Evaluation:
     """Run ``episodes`` seeded episodes of ``policy`` on ``scenario`` (see the module docstring)."""
-    import gatherzoo.policies.expert  # noqa: F401  (registers expert and direct)
-    from gatherzoo.policies import policy_names
+    from gatherzoo.policies.planned import planned_policy
 
-    if policy not in policy_names():
-        raise ValueError(f"policy {policy!r}: expected one of {policy_names()}")
+    planned = planned_policy(policy)  # an unknown name is an error that lists the names
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes {episodes!r}: expected an integer >= 1")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed {seed!r}: expected an integer >= 0")
     t0 = time.perf_counter()
-    if plan is None and policy in PLAN_POLICIES:
-        from gatherzoo.planner.cache import plan_for
-
-        plan = plan_for(scenario, direct=policy == "direct", processes=processes)
+    if plan is None and planned is not None:
+        plan = planned.scenario_plan(scenario, processes=processes)
     tasks = [
-        EpisodeTask(scenario, policy, seed + k, k, plan if policy in PLAN_POLICIES else None)
+        EpisodeTask(scenario, policy, seed + k, k, plan if planned is not None else None)
         for k in range(episodes)
     ]
     rows = parallel_map(
