@@ -18,25 +18,43 @@ completed items:
   ``processes``, when given, caps the tasks in flight. ``ray`` is an optional dependency
   (``pip install gatherzoo[ray]``), imported only here.
 
-The first exception raised by ``fn`` propagates (remaining local work is cancelled).
+The first exception raised by ``fn`` propagates (remaining local work is cancelled and the
+local workers are stopped).
+
+Local workers end with the parent:
+
+* while a local pool runs in the main thread, a SIGTERM handler stops the workers, then lets
+  the signal do what it did before (by default: end the process with SIGTERM);
+* every worker watches its parent (:func:`os.getppid` changes when the parent dies and the
+  worker is re-parented) and exits within :data:`PARENT_POLL_SECONDS` (plus the rest of a
+  call into C code that holds the GIL), so even a parent killed by SIGKILL leaves no worker
+  behind (POSIX).
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Callable, Iterable
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import contextmanager
+from types import FrameType
 from typing import Any, Literal, TypeVar
 
 from tqdm import tqdm
 
-__all__ = ["BACKENDS", "Backend", "parallel_map"]
+__all__ = ["BACKENDS", "PARENT_POLL_SECONDS", "Backend", "StartMethod", "parallel_map"]
 
 T = TypeVar("T")
 R = TypeVar("R")
 Backend = Literal["local", "ray"]
 BACKENDS: tuple[Backend, ...] = ("local", "ray")
+StartMethod = Literal["spawn", "forkserver", "fork"]
+#: How often a local worker checks that its parent is alive (seconds).
+PARENT_POLL_SECONDS = 0.5
 
 
 def _check_processes(processes: int | None) -> None:
@@ -54,7 +72,7 @@ def parallel_map(
     backend: Backend = "local",
     desc: str | None = None,
     progress: bool = True,
-    start_method: Literal["spawn", "forkserver", "fork"] = "spawn",
+    start_method: StartMethod = "spawn",
 ) -> list[R]:
     """``[fn(x) for x in items]`` computed in parallel; results in input order."""
     _check_processes(processes)
@@ -82,7 +100,13 @@ def _local_map(
     n = min(processes or os.cpu_count() or 1, len(work))
     results: list[Any] = [None] * len(work)
     ctx = multiprocessing.get_context(start_method)
-    with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+    # A forkserver's workers are the server's children, not ours: they watch whichever
+    # parent they start with.
+    parent = None if start_method == "forkserver" else os.getpid()
+    pool = ProcessPoolExecutor(
+        max_workers=n, mp_context=ctx, initializer=_watch_parent, initargs=(parent,)
+    )
+    with pool, _stop_on_sigterm(pool):
         futures = {pool.submit(fn, x): i for i, x in enumerate(work)}
         pending = set(futures)
         try:
@@ -94,9 +118,60 @@ def _local_map(
         except BaseException:
             for f in pending:
                 f.cancel()
+            _stop_workers(pool)
             pool.shutdown(wait=True, cancel_futures=True)
             raise
     return results
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's worker processes (running tasks included)."""
+    # The executor exposes its processes only as ``_processes`` before Python 3.14.
+    processes = dict(getattr(pool, "_processes", None) or {})
+    for proc in processes.values():
+        if proc.is_alive():
+            proc.terminate()
+
+
+@contextmanager
+def _stop_on_sigterm(pool: ProcessPoolExecutor) -> Iterator[None]:
+    """While active (main thread only): SIGTERM stops ``pool``'s workers, then acts as before."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.getsignal(signal.SIGTERM)
+    if previous is signal.SIG_IGN or previous is None:  # ignored, or set outside Python
+        yield
+        return
+    owner = os.getpid()
+
+    def on_sigterm(signum: int, frame: FrameType | None) -> None:
+        if os.getpid() == owner:  # not in a forked child that inherited the handler
+            _stop_workers(pool)
+        signal.signal(signal.SIGTERM, previous)
+        signal.raise_signal(signal.SIGTERM)
+
+    signal.signal(signal.SIGTERM, on_sigterm)
+    try:
+        yield
+    finally:
+        if signal.getsignal(signal.SIGTERM) is on_sigterm:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _watch_parent(parent: int | None) -> None:
+    """Worker initializer: exit when the parent process is gone (see the module docstring)."""
+    watched = os.getppid() if parent is None else parent
+    if os.getppid() != watched:  # the parent died before this worker started
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(PARENT_POLL_SECONDS)
+            if os.getppid() != watched:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="gatherzoo-parent-watch", daemon=True).start()
 
 
 def _apply(fn: Callable[[T], R], x: T) -> R:
