@@ -1,12 +1,13 @@
 # Two commands: `make demo` runs the main job on the embedded default, `make test` runs the
 # whole suite (ruff lint + format check, then pytest). Both create or update .venv themselves.
+# `make test-fast` leaves out the tests marked slow (each over about 10 s).
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEMO_OUT ?= out/demo
 
-.PHONY: demo test lint venv clean bench
+.PHONY: demo test test-fast lint venv clean bench
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -25,6 +26,9 @@ lint: $(STAMP)
 
 test: lint
 	$(BIN)/python -m pytest -q
+
+test-fast: lint
+	$(BIN)/python -m pytest -q -m "not slow"
 
 bench: $(STAMP)
 	$(BIN)/gatherzoo bench fmm

@@ -1,6 +1,8 @@
-"""The expert policy (issue 5): golden values, comparisons, invariants, faults, synchronisation."""
+"""The expert policy: golden values, comparisons, invariants, faults, synchronisation."""
 
 from __future__ import annotations
+
+import pickle
 
 import numpy as np
 import pytest
@@ -10,6 +12,7 @@ from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.planner.plan import Plan
 from gatherzoo.policies import make_policy, run_episode
 from gatherzoo.policies.expert import DirectPolicy, ExpertPolicy, plan_for
+from gatherzoo.policies.planned import planned_policy, policy_for_plan
 from gatherzoo.policies.sync import CollectorTrack, SyncMode, choose_mode
 from gatherzoo.scenario import list_scenarios, load_scenario
 
@@ -46,6 +49,29 @@ def test_plan_is_cached_per_scenario(tiny_plan):
     assert direct.reset_options(sc) == {"roles": ["worker"] * 4}
 
 
+def test_plan_based_policies_say_which_plan_they_execute(tiny_plan):
+    sc = load_scenario("tiny")
+    assert planned_policy("expert") is ExpertPolicy
+    assert planned_policy("direct") is DirectPolicy
+    assert planned_policy("greedy") is None and planned_policy("random") is None
+    with pytest.raises(ValueError, match=r"policy 'nonesuch': expected one of \["):
+        planned_policy("nonesuch")
+    assert ExpertPolicy.scenario_plan(sc) is tiny_plan
+    direct_plan = DirectPolicy.scenario_plan(sc)
+    assert direct_plan.n_collectors == 0 and direct_plan.n_workers == sc.n_agents
+
+
+def test_one_policy_per_plan_in_a_process(tiny_plan):
+    same = pickle.loads(pickle.dumps(tiny_plan))  # as a task brings it to a process
+    expert = policy_for_plan("expert", tiny_plan)
+    assert isinstance(expert, ExpertPolicy) and expert.plan is tiny_plan
+    assert policy_for_plan("expert", same) is expert
+    direct = policy_for_plan("direct", DirectPolicy.scenario_plan(load_scenario("tiny")))
+    assert isinstance(direct, DirectPolicy) and direct is not expert
+    with pytest.raises(ValueError, match="'greedy' executes no plan"):
+        policy_for_plan("greedy", tiny_plan)
+
+
 def test_bad_arguments_are_named():
     with pytest.raises(ValueError, match="switch"):
         ExpertPolicy(switch=-1)
@@ -67,7 +93,15 @@ def _mean_return(sc, name, seeds, plan=None, max_steps=None):
     return float(np.mean(runs))
 
 
-@pytest.mark.parametrize("name", list_scenarios())
+def _scenarios_marked_by_size() -> list[object]:
+    """Every scenario; those of the paper's size (N > 10: whole 1000 s missions) are slow."""
+    return [
+        pytest.param(n, marks=pytest.mark.slow) if load_scenario(n).n_agents > 10 else n
+        for n in list_scenarios()
+    ]
+
+
+@pytest.mark.parametrize("name", _scenarios_marked_by_size())
 def test_expert_beats_greedy_and_random_on_every_scenario(name):
     # Whole missions, the same seeds for every policy; the small scenarios keep the paper's
     # ratio M = 5 N, under which the plan's segments pay (see docs/reproduction.md).

@@ -37,6 +37,7 @@ def test_errors_propagate_and_bad_arguments_are_named() -> None:
         parallel_map(abs, [1], backend="dask")  # type: ignore[arg-type]
 
 
+@pytest.mark.slow
 def test_ray_backend_on_a_local_two_cpu_ray() -> None:
     ray = pytest.importorskip("ray")
     started = not ray.is_initialized()

@@ -11,14 +11,16 @@ The caches of the package, their owners and sizes (entries; least recently used 
 
 * :data:`SEARCHES` (here) -- Alg. 3 searches per scenario, keyed by the scenario's fields
   (:func:`scenario_key`), :data:`SEARCH_CACHE_SIZE` = 8. A search holds every configuration
-  of its table (33 on the paper's setting: segment labels, estimates, collector paths):
-  about 5 MB for ``paper-a`` (its pickle), so 8 stay well under 100 MB.
+  of its table (33 on the paper's setting: segment labels, estimates, collector paths); its
+  pickle is 33 MB for ``paper-a`` and 43 MB for ``paper-d``, so a full cache of the paper's
+  maps holds up to about 350 MB (the small scenarios take far less).
 * ``gatherzoo.planner.configurations`` -- the FMM distance ``D_OC`` from the OC per map and
   OC, :data:`~gatherzoo.planner.configurations.OC_FIELD_CACHE_SIZE` = 4 (one float64 array
   of the map: 0.5 MB for ``paper-a``). Alg. 3's worker processes each fill their own.
 * ``gatherzoo.policies.planned`` -- plan-based policies per plan for the evaluation tasks of
-  a process, :data:`~gatherzoo.policies.planned.POLICY_CACHE_SIZE` = 4 (a policy keeps the
-  distance fields of its workers, tens of MB on ``paper-a``).
+  a process, :data:`~gatherzoo.policies.planned.POLICY_CACHE_SIZE` = 4. A policy keeps the
+  distance fields of its workers: 55 MB after one ``paper-a`` episode of the expert (19
+  workers, 344 per-goal fields; each worker keeps at most 256 of those).
 
 Nothing is cleared by a count of its own: each cache evicts its least recently used entry
 when a new one would exceed its size. ``clear()`` empties one (tests use it).
