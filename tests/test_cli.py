@@ -1,4 +1,4 @@
-"""Smoke runs of the foundation's commands (issue 2 Sect. 6) through ``gatherzoo.cli.main``."""
+"""Smoke runs of the commands through ``gatherzoo.cli.main``: output, files, errors."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The FMM toolkit (issue 2 Sect. 4 and 7; paper Sect. 3.2, eq. 4).
+"""The FMM toolkit (paper Sect. 3.2, eq. 4).
 
 Hand-placed cases first (corridors whose distances are known exactly, every error case), then
 accuracy against exact references (Euclidean distance on an empty non-square grid, 8-connected

@@ -1,4 +1,4 @@
-"""Maps (issue 2 Sect. 3 and 7): parsers, writers, downsampling, mission space, generators.
+"""Maps (Sect. 3.1 grids, Sect. 7 maps): parsers, writers, downsampling, mission space, generators.
 
 Hand-placed cases first (tiny hand-written maps of every format, non-square so that a row/col
 mix-up fails), then the real maps of ``../shared/maps`` against their MANIFEST, then property
@@ -355,7 +355,7 @@ def test_mission_space_of_an_empty_map():
 # --------------------------------------------------------------------------- project maps
 
 PROJECT_MAPS = sorted(p.stem for p in MAPS_DIR.glob("*.map"))
-STATED_SIZES = {"paper-a": (220, 300), "paper-d": (250, 350)}  # issue 2: about 300x220, 350x250
+STATED_SIZES = {"paper-a": (220, 300), "paper-d": (250, 350)}  # made about 300x220, 350x250
 
 
 def test_project_maps_exist():

@@ -1,4 +1,4 @@
-"""``gatherzoo reproduce`` (issue 5): the paper's grid with a tiny budget."""
+"""``gatherzoo reproduce``: the paper's experiment grid (Sect. 7) with a tiny budget."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Scenarios (issue 2 Sect. 5): one frozen, keyword-only, validated config; TOML files in envs/."""
+"""Scenarios (paper Sect. 7): one frozen, keyword-only, validated config; TOML files in envs/."""
 
 from __future__ import annotations
 

@@ -4,8 +4,8 @@ Measures joint steps/s (one ``env.step`` of all agents) and agent-steps/s (joint
 observations included (every step builds every agent's observation and mask), for N = 20 on
 ``paper-a`` and N = 4 on ``tiny``. Actions are drawn uniformly among each agent's allowed ones
 from the observed masks (vectorised, one generator); episode resets inside the timed loop are
-counted. Also reported: the share of the loop spent inside ``env.step``. The issue's goal is
-at least 100,000 agent-steps/s at N = 20 on a 2-core machine (POGEMA ran 60,000 with 20
+counted. Also reported: the share of the loop spent inside ``env.step``. The goal is at
+least 100,000 agent-steps/s at N = 20 on a 2-core machine (POGEMA ran 60,000 with 20
 agents on one). A script that prints figures, never a test.
 """
 

@@ -3,8 +3,8 @@
 Planning (Alg. 3) is excluded: it runs first, untimed. The episode is timed on one core (one
 process) and split into the time spent inside ``env.step`` (the environment) and inside
 ``ExpertPolicy.act`` (the expert: routing, synchronisation, distance fields), plus the
-expert's reset (its per-plan distance fields, built once per plan). The issue's target is at
-most 10 s of wall time for the episode. ``--quick`` runs 100 s of the ``tiny`` scenario. A
+expert's reset (its per-plan distance fields, built once per plan). The target is at most
+10 s of wall time for the episode. ``--quick`` runs 100 s of the ``tiny`` scenario. A
 script that prints figures, never a test.
 """
 

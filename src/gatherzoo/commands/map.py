@@ -1,4 +1,4 @@
-"""``gatherzoo map info|show PATH``: inspect and draw a map file (issue 2, Sect. 3.1 grids).
+"""``gatherzoo map info|show PATH``: inspect and draw a map file (the grids of paper Sect. 3.1).
 
 * ``gatherzoo map info PATH [--oc ROW,COL] [--downsample F] [--json]`` -- size, free cells and
   the mission space: the free region 4-connected to ``--oc``, or the largest region when no
