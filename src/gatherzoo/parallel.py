@@ -190,7 +190,7 @@ def _ray_map(fn: Callable[[T], R], work: list[T], processes: int | None, bar: tq
         ray.init(
             address=os.environ.get("RAY_ADDRESS"), include_dashboard=False, log_to_driver=False
         )
-    remote = ray.remote(num_cpus=1)(_apply)  # a plain function, so builtins work too
+    remote: Any = ray.remote(num_cpus=1)(_apply)  # a plain function, so builtins work too
     results: list[Any] = [None] * len(work)
     limit = processes or len(work)
     index: dict[Any, int] = {}

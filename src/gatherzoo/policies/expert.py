@@ -352,9 +352,31 @@ class DirectPolicy(ExpertPolicy):
     name: ClassVar[str] = "direct"
     direct_only: ClassVar[bool] = True
 
-    def __init__(self, plan: Plan | None = None, **kwargs: Any) -> None:
-        kwargs.pop("direct", None)
-        super().__init__(plan, direct=True, **kwargs)
+    def __init__(
+        self,
+        plan: Plan | None = None,
+        *,
+        direct: bool = True,
+        switch: int = DEFAULT_SWITCH,
+        pad: int = 4,
+        lost_after: float = 3.0,
+        strikes: int = 2,
+        dwell: bool = True,
+        refill: bool = True,
+        processes: int | None = 1,
+    ) -> None:
+        """The expert's options (``direct`` is accepted and always True)."""
+        super().__init__(
+            plan,
+            direct=True,
+            switch=switch,
+            pad=pad,
+            lost_after=lost_after,
+            strikes=strikes,
+            dwell=dwell,
+            refill=refill,
+            processes=processes,
+        )
 
 
 register_policy("expert", ExpertPolicy, replace=True)

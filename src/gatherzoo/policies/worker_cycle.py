@@ -356,9 +356,9 @@ class WorkerCycle:
             to_end = setup.meet.times[nodes[:, 0], nodes[:, 1]]
         cost[:-1, -1] = to_end
         cost[-1, :-1] = to_end
-        cost = cost / self.settings.speed + self.settings.dt
-        np.fill_diagonal(cost, 0.0)
-        return cost
+        seconds: np.ndarray = cost / self.settings.speed + self.settings.dt
+        np.fill_diagonal(seconds, 0.0)
+        return seconds
 
     def _plan_cycle(self, view: StepView, pos: Cell) -> bool:
         """Route the next cycle; False when there is nothing to do (no goal, nothing held)."""
