@@ -87,7 +87,6 @@ def test_map_show_writes_a_png(tmp_path, capsys):
     assert plain.stat().st_size > 1000
 
 
-@pytest.mark.slow
 def test_demo_writes_its_figure_and_summary(tmp_path, capsys):
     argv = [
         "demo",
