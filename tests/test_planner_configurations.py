@@ -14,10 +14,10 @@ from gatherzoo.planner.configurations import (
     choose,
     collector_counts,
     search_configurations,
-    utilities,
 )
 from gatherzoo.planner.plan import PLAN_FILE, SEGMENTS_FILE, Plan
 from gatherzoo.scenario import load_scenario
+from gatherzoo.utility import eq5_utilities
 
 # small-rooms with N_c free, computed once and pinned (docs/planner.md, "Golden values", has
 # the command that prints them); rows: partition, N_c, T_refresh (s), M_d, U.
@@ -49,7 +49,7 @@ def small_rooms():
 def test_eq5_normalises_over_the_feasible_table() -> None:
     t = np.array([100.0, 50.0, np.nan, 80.0])
     m = np.array([10.0, 20.0, np.nan, 40.0])
-    u = utilities(t, m, 0.3, 0.7)
+    u = eq5_utilities(t, m, 0.3, 0.7)
     assert math.isnan(u[2])
     expected = 0.3 * (1 - t / 100.0) + 0.7 * m / 40.0
     assert np.allclose(u[[0, 1, 3]], expected[[0, 1, 3]])

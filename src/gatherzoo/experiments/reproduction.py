@@ -10,7 +10,7 @@ configuration). Per configuration it reports the planner's estimates (``T_refres
 ``M_d``) and the executed values (mean, min and max over the trials of each episode's mean
 refresh time and deliveries), and eq. (5) utilities: the estimated ones of Alg. 3's table
 and the executed ones, eq. (5) over the executed means of all configurations
-(:func:`gatherzoo.mission.reward.eq5_utilities`).
+(:func:`gatherzoo.utility.eq5_utilities`).
 
 Outputs (:func:`write_outputs`): ``results.json`` (everything), ``episodes.csv`` (one row
 per episode), ``table.md`` (the Markdown table), ``fig6.png`` (estimated squares, executed
@@ -36,6 +36,7 @@ import numpy as np
 from gatherzoo.experiments.evaluation import CSV_FIELDS, EpisodeTask, run_task
 from gatherzoo.parallel import Backend, parallel_map
 from gatherzoo.scenario import Scenario
+from gatherzoo.utility import eq5_utilities
 
 __all__ = ["PAPER_FINDINGS", "reproduce", "table_markdown", "write_outputs"]
 
@@ -61,7 +62,6 @@ def reproduce(
     progress: bool = True,
 ) -> dict[str, Any]:
     """Run the experiment grid; returns the ``results.json`` dictionary."""
-    from gatherzoo.mission.reward import eq5_utilities
     from gatherzoo.planner.configurations import build_plan, search_configurations
 
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:

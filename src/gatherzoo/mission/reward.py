@@ -17,14 +17,13 @@ so an episode returns ``beta * M_d / M + alpha * (M_d / M) * (1 - mean(tau) / T_
 every ``tau <= T_ref`` (the clip only raises the return above that expression otherwise).
 Dense (paid when the data arrives), additive, comparable across policies and episodes, and
 monotone in both of eq. (5)'s goals: more deliveries and fresher data. To compare plans the
-paper's way, :func:`eq5_utilities` recomputes eq. (5) from the episode summaries.
+paper's way, :func:`eq5_utilities` (defined in :mod:`gatherzoo.utility`, the one home of
+eq. (5), and re-exported here) recomputes eq. (5) from the episode summaries.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
-import numpy as np
+from gatherzoo.utility import eq5_utilities
 
 __all__ = ["default_t_ref", "delivery_reward", "eq5_utilities"]
 
@@ -37,23 +36,3 @@ def default_t_ref(oc_time_max_cells: float, speed: float) -> float:
 def delivery_reward(tau: float, *, m: int, alpha: float, beta: float, t_ref: float) -> float:
     """The team reward of one delivery with refresh time ``tau`` seconds."""
     return (beta + alpha * max(0.0, 1.0 - tau / t_ref)) / m
-
-
-def eq5_utilities(
-    mean_refresh: Sequence[float], deliveries: Sequence[float], alpha: float, beta: float
-) -> np.ndarray:
-    """Eq. (5) for a set of compared plans/policies: one utility per entry (best = argmax).
-
-    ``mean_refresh[i]`` is ``T_c`` of entry i (seconds), ``deliveries[i]`` its ``M_d``.
-    """
-    t = np.asarray(mean_refresh, dtype=np.float64)
-    md = np.asarray(deliveries, dtype=np.float64)
-    if t.shape != md.shape or t.ndim != 1 or len(t) == 0:
-        raise ValueError(
-            "eq5_utilities: mean_refresh and deliveries must be equal-length, non-empty lists"
-        )
-    if not (np.all(np.isfinite(t)) and np.all(t >= 0) and np.all(md >= 0)):
-        raise ValueError("eq5_utilities: expected finite refresh times >= 0 and deliveries >= 0")
-    tmax = t.max() if t.max() > 0 else 1.0
-    mmax = md.max() if md.max() > 0 else 1.0
-    return alpha * (1.0 - t / tmax) + beta * md / mmax

@@ -22,7 +22,6 @@ _EXPORTS = {
     "Configuration": "configurations",
     "PlannerOptions": "configurations",
     "search_configurations": "configurations",
-    "utilities": "configurations",
     "Plan": "plan",
     "Segmentation": "segmentation",
     "segment": "segmentation",

@@ -1,10 +1,10 @@
-"""The general planning procedure (Alg. 3, Sect. 5.2) and the utility of eq. (5).
+"""The general planning procedure (Alg. 3, Sect. 5.2): every configuration, chosen by eq. (5).
 
 For each partition method (BAP, PAP, RAP; l.3) and each ``N_c = 0 .. floor(N/2)`` (l.4):
 ``N_w = N - N_c`` (l.5), segment the mission space for ``N_w`` workers (l.6, Sect. 4),
 estimate the working times (l.7, Sect. 5.1), compute the collector paths, ``P_cw``, ``T_c``
 and ``M_d`` (l.8, Sect. 5.3) and keep every configuration's ``(T_refresh, M_d)`` (l.9).
-The plan is the configuration maximising eq. (5) (l.12):
+The plan is the configuration maximising eq. (5) (l.12; :mod:`gatherzoo.utility`):
 
     U = alpha (1 - T_refresh / max T_refresh) + beta M_d / max M_d
 
@@ -48,6 +48,7 @@ from gatherzoo.planner.iterative_partition import STEP_RULES, StepRule
 from gatherzoo.planner.plan import Plan
 from gatherzoo.planner.segmentation import PARTITIONS, Partition, Segmentation, segment
 from gatherzoo.scenario import Scenario
+from gatherzoo.utility import eq5_utilities
 
 __all__ = [
     "Configuration",
@@ -58,7 +59,6 @@ __all__ = [
     "evaluate",
     "plan",
     "search_configurations",
-    "utilities",
 ]
 
 
@@ -158,24 +158,6 @@ def collector_counts(scenario: Scenario) -> list[int]:
     if pinned is not None and pinned not in counts:
         counts.append(int(pinned))
     return [n for n in counts if scenario.n_agents - n >= 1]
-
-
-def utilities(
-    t_refresh: np.ndarray, deliveries: np.ndarray, alpha: float, beta: float
-) -> np.ndarray:
-    """Eq. (5) per configuration, normalised over the finite entries (NaN stays NaN)."""
-    t = np.asarray(t_refresh, dtype=np.float64)
-    m = np.asarray(deliveries, dtype=np.float64)
-    ok = np.isfinite(t) & np.isfinite(m)
-    out = np.full(t.shape, np.nan)
-    if not ok.any():
-        return out
-    t_max = float(t[ok].max())
-    m_max = float(m[ok].max())
-    term_t = 1.0 - t[ok] / t_max if t_max > 0 else np.zeros(int(ok.sum()))
-    term_m = m[ok] / m_max if m_max > 0 else np.zeros(int(ok.sum()))
-    out[ok] = alpha * term_t + beta * term_m
-    return out
 
 
 def choose(utility: np.ndarray, n_collectors: list[int], pinned: int | None = None) -> int:
@@ -371,7 +353,7 @@ def search_configurations(
         configs[i] = c
     t = np.array([c.t_refresh if c.feasible else np.nan for c in configs])
     m = np.array([c.deliveries if c.feasible else np.nan for c in configs])
-    u = utilities(t, m, scenario.alpha, scenario.beta)
+    u = eq5_utilities(t, m, scenario.alpha, scenario.beta)
     chosen = choose(u, [c.n_collectors for c in configs], scenario.n_collectors)
     result_plan = build_plan(scenario, configs, u, chosen)
     return ConfigurationSearch(scenario, configs, u, chosen, result_plan, time.perf_counter() - t0)
