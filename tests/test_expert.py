@@ -11,6 +11,7 @@ from gatherzoo.planner.plan import Plan
 from gatherzoo.policies import make_policy, run_episode
 from gatherzoo.policies.expert import DirectPolicy, ExpertPolicy, plan_for
 from gatherzoo.policies.sync import CollectorTrack, SyncMode, choose_mode
+from gatherzoo.roles import Role
 from gatherzoo.scenario import list_scenarios, load_scenario
 
 
@@ -40,10 +41,10 @@ def test_plan_is_cached_per_scenario(tiny_plan):
     assert plan_for(sc) is tiny_plan
     pol = ExpertPolicy()
     assert pol.plan_for(sc) is tiny_plan
-    assert pol.reset_options(sc) == {"roles": ["worker"] * 3 + ["collector"]}
+    assert pol.reset_options(sc) == {"roles": [Role.WORKER] * 3 + [Role.COLLECTOR]}
     direct = DirectPolicy()
     assert direct.plan_for(sc).n_collectors == 0
-    assert direct.reset_options(sc) == {"roles": ["worker"] * 4}
+    assert direct.reset_options(sc) == {"roles": [Role.WORKER] * 4}
 
 
 def test_bad_arguments_are_named():

@@ -16,6 +16,7 @@ from gatherzoo.planner.configurations import (
     search_configurations,
 )
 from gatherzoo.planner.plan import PLAN_FILE, SEGMENTS_FILE, Plan
+from gatherzoo.roles import Role
 from gatherzoo.scenario import load_scenario
 from gatherzoo.utility import eq5_utilities
 
@@ -142,7 +143,8 @@ def test_plan_agents_map_to_segments_and_collectors(small_rooms) -> None:
     plan = small_rooms.plan
     n_w, n_c = plan.n_workers, plan.n_collectors
     assert plan.n_agents == small_rooms.scenario.n_agents
-    assert plan.roles == ["worker"] * n_w + ["collector"] * n_c
+    assert plan.roles == [Role.WORKER] * n_w + [Role.COLLECTOR] * n_c
+    assert [r.label for r in plan.roles] == ["worker"] * n_w + ["collector"] * n_c
     assert plan.agent_names[0] == "agent_0"
     for a in range(n_w):
         assert plan.segment_of(a) == a and plan.segment_of(f"agent_{a}") == a

@@ -36,14 +36,10 @@ from gatherzoo.mission import rules
 from gatherzoo.mission.layout import Layout
 from gatherzoo.mission.reward import delivery_reward
 from gatherzoo.mission.rules import EPS, NOBODY, OC
+from gatherzoo.roles import Role
 from gatherzoo.scenario import Scenario
 
 __all__ = ["OC", "Action", "RequestState", "Role", "Snapshot", "World", "steps_for"]
-
-
-class Role(IntEnum):
-    WORKER = 0
-    COLLECTOR = 1
 
 
 class RequestState(IntEnum):

@@ -7,8 +7,9 @@ behind them, and the table of every configuration Alg. 3 evaluated.
 
 **Agents.** Agent ``i`` is named ``agent_i`` (``i = 0 .. N-1``). Agents ``0 .. N_w-1`` are the
 workers, agent ``i`` working segment ``i`` (``labels == i``); agents ``N_w .. N-1`` are the
-collectors, agent ``N_w + j`` driving collector path ``j``. ``roles[i]`` is ``"worker"`` or
-``"collector"``. A worker delivers to ``delivery[i]``: ``-1`` for the OC, else collector
+collectors, agent ``N_w + j`` driving collector path ``j``. ``roles[i]`` is a
+:class:`~gatherzoo.roles.Role` (written ``"worker"`` or ``"collector"`` in the file). A worker
+delivers to ``delivery[i]``: ``-1`` for the OC, else collector
 ``j`` (agent ``N_w + j``), at ``delivery_cell[i]`` (the OC, or the cell of the collector's
 path it aims for). Collector ``j`` travels ``collector_paths[j]`` (cells OC -> ``x_col``) out
 and back without stopping, one round trip every ``t_c[j]`` seconds.
@@ -28,13 +29,14 @@ import json
 import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
-__all__ = ["PLAN_FILE", "SEGMENTS_FILE", "Plan", "Role"]
+from gatherzoo.roles import Role
 
-Role = Literal["worker", "collector"]
+__all__ = ["PLAN_FILE", "SEGMENTS_FILE", "Plan"]
+
 PLAN_FILE = "plan.json"
 SEGMENTS_FILE = "segments.npy"
 FORMAT = 1
@@ -117,7 +119,7 @@ class Plan:
     @property
     def roles(self) -> list[Role]:
         """Per agent index: workers first (agent i <-> segment i), then collectors."""
-        return ["worker"] * self.n_workers + ["collector"] * self.n_collectors
+        return [Role.WORKER] * self.n_workers + [Role.COLLECTOR] * self.n_collectors
 
     @property
     def agent_names(self) -> list[str]:
@@ -196,7 +198,7 @@ class Plan:
             "partition": self.partition,
             "n_collectors": self.n_collectors,
         }
-        d["roles"] = self.roles
+        d["roles"] = [r.label for r in self.roles]
         d["agents"] = self.agent_names
         d["shape"] = list(self.labels.shape)
         return d

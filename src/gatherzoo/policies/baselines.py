@@ -25,8 +25,8 @@ import numpy as np
 
 from gatherzoo.fmm import travel_time
 from gatherzoo.mission.layout import descent_actions
-from gatherzoo.mission.world import Role
 from gatherzoo.policies.base import Observations, Policy
+from gatherzoo.roles import Role
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -75,7 +75,7 @@ class GreedyPolicy(Policy):
     def reset_options(self, scenario: Scenario) -> dict[str, Any]:
         if self.use_collectors:
             return {}
-        return {"roles": ["worker"] * scenario.n_agents}
+        return {"roles": [Role.WORKER] * scenario.n_agents}
 
     def reset(self, env: DataGatheringEnv, seed: int | None) -> None:
         if self._env is None or self._env.layout is not env.layout:

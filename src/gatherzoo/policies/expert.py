@@ -86,7 +86,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from gatherzoo.fmm import MOVES
-from gatherzoo.mission.world import Role, steps_for
+from gatherzoo.mission.world import steps_for
 from gatherzoo.planner.cache import plan_for, scenario_key, search_for
 from gatherzoo.planner.plan import Plan
 from gatherzoo.planner.routing import DEFAULT_SWITCH, route, route_tw
@@ -100,6 +100,7 @@ from gatherzoo.policies.sync import (
     choose_mode,
     contact_time,
 )
+from gatherzoo.roles import Role
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
