@@ -492,6 +492,64 @@ def test_line_of_sight_many_shapes():
         fmm.line_of_sight_many(free, np.zeros((2, 2)), np.zeros((3, 2)))
 
 
+# --------------------------------------------------------------------------- link rule
+
+
+def test_link_rule_is_range_and_line_of_sight():
+    free = np.ones((8, 8), bool)
+    free[2, 6] = False
+    assert fmm.linked(free, (0, 0), (3, 4), 5.0)  # exactly d_com apart (3-4-5)
+    assert not fmm.linked(free, (0, 0), (3, 4), 4.999)
+    assert fmm.linked(free, (0, 0), (1, 1), np.sqrt(2.0))  # sqrt(2)**2 rounds just above 2
+    assert fmm.link_range2(np.sqrt(2.0)) >= 2
+    assert not fmm.linked(free, (1, 6), (3, 6), 5.0)  # in range, wall (2, 6) in between
+    assert not fmm.linked(free, (2, 6), (2, 6), 5.0)  # a cell on an obstacle links to nothing
+
+
+def test_link_batches_agree_with_the_rule_on_random_maps():
+    rng = np.random.default_rng(3)
+    for _ in range(4):
+        free = np.ascontiguousarray(rng.random((15, 12)) > 0.25)
+        n = 9
+        pos = np.argwhere(free)[rng.choice(int(free.sum()), n, replace=False)].astype(np.int64)
+        d_com = float(rng.uniform(2.0, 7.0))
+        pairs = np.triu(rng.random((n, n)) < 0.7, 1)
+        active = rng.random(n) < 0.8
+        d2 = np.zeros((n, n), np.int64)
+        link = np.ones((n, n), bool)  # stale values must be cleared
+        fmm.link_matrix(free, pos, d_com, pairs=pairs, active=active, d2=d2, link=link)
+        for i in range(n):
+            for j in range(n):
+                assert d2[i, j] == ((pos[i] - pos[j]) ** 2).sum()
+                want = (pairs[i, j] or pairs[j, i]) and active[i] and active[j]
+                want = want and fmm.linked(free, tuple(pos[i]), tuple(pos[j]), d_com)
+                assert link[i, j] == want, (i, j)
+        many = fmm.linked_many(free, pos[:1], pos, d_com)
+        assert many.tolist() == [fmm.linked(free, tuple(pos[0]), tuple(p), d_com) for p in pos]
+    with pytest.raises(ValueError, match="linked_many: a"):
+        fmm.linked_many(free, pos[:2], pos[:3], 3.0)
+
+
+def test_descent_actions_take_descend_steps():
+    g = from_ascii(
+        """
+        .......
+        .##.#..
+        ...#...
+        .#.....
+        """
+    )
+    t = fmm.travel_time(g.free, [(0, 0)])
+    actions = fmm.descent_actions(t)
+    assert actions[0, 0] == 0 and (actions[~g.free] == 0).all()
+    for r, c in np.argwhere(np.isfinite(t) & (t > 0)):
+        path = fmm.descend(t, (int(r), int(c)))
+        step = path[1] - path[0]
+        assert fmm.MOVES[actions[r, c] - 1].tolist() == step.tolist(), (r, c)
+    with pytest.raises(ValueError, match="2-D field"):
+        fmm.descent_actions(np.zeros(3))
+
+
 # --------------------------------------------------------------------------- odds and ends
 
 

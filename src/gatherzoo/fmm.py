@@ -34,6 +34,12 @@ open:
 * :func:`line_of_sight` traverses every cell the segment between two cell centres touches
   (exact integer arithmetic, so a->b equals b->a). Passing exactly through a grid corner is
   blocked only when both cells beside the corner are obstacles.
+* The link rule, "within ``d_com`` and line of sight" (Sect. 3.1), is :func:`linked` and its
+  batched forms (:func:`linked_many`, :func:`link_matrix` for the env's agents): Euclidean
+  distance between cell centres with ``d**2 <= d_com**2 + EPS`` (:func:`link_range2`; ``EPS``
+  absorbs the rounding of ``d_com**2``) and a clear :func:`line_of_sight`, which is tested on
+  the physical obstacles only. The env, its layout and the policies all call it.
+* :func:`descent_actions` tabulates :func:`descend`'s rule as the env's move per cell.
 * A source outside the grid, on an obstacle, or walled in (none of its 4 neighbours free, so
   the 4-neighbour front cannot leave it) raises ``ValueError`` naming the cell.
 * scikit-fmm holds the GIL: parallelise over processes, not threads.
@@ -52,11 +58,17 @@ if TYPE_CHECKING:
     from gatherzoo.maps import GridMap
 
 __all__ = [
+    "EPS",
     "MOVES",
     "MOVE_LENGTHS",
     "descend",
+    "descent_actions",
     "line_of_sight",
     "line_of_sight_many",
+    "link_matrix",
+    "link_range2",
+    "linked",
+    "linked_many",
     "obstacle_distance",
     "partition",
     "path_length",
@@ -71,6 +83,11 @@ MOVES = np.array(
 MOVE_LENGTHS = np.hypot(MOVES[:, 0], MOVES[:, 1])
 MOVES.setflags(write=False)
 MOVE_LENGTHS.setflags(write=False)
+
+#: The one rounding tolerance of the project's float comparisons: the link rule's squared
+#: distances (integer cell offsets against ``d_com**2``, which a real ``d_com`` may round just
+#: below) and times (a move is complete when what is left of it is within ``EPS`` seconds).
+EPS = 1e-9
 
 _FOUR = ((-1, 0), (1, 0), (0, -1), (0, 1))
 
@@ -363,6 +380,35 @@ def descend(
     return path
 
 
+def descent_actions(times: np.ndarray) -> np.ndarray:
+    """The steepest-descent action (1..8: :data:`MOVES` index + 1) at every cell; 0 at minima.
+
+    The rule of :func:`descend` as a table (an env action per cell): the largest drop per unit
+    length, the first move in :data:`MOVES` order on ties, no diagonal between two non-finite
+    corner cells. Cells with an infinite time get 0.
+    """
+    t = np.asarray(times, dtype=np.float64)
+    if t.ndim != 2:
+        raise ValueError(f"descent_actions: times must be a 2-D field, got shape {t.shape}")
+    rows, cols = t.shape
+    pad = np.pad(t, 1, constant_values=np.inf)
+    fin = np.isfinite(pad)
+    drops = np.full((8, rows, cols), -np.inf)
+    here = np.isfinite(t)
+    for k, (dr, dc) in enumerate(MOVES):
+        tn = pad[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+        ok = here & np.isfinite(tn) & (tn < t)
+        if k % 2 == 1:
+            side_r = fin[1 + dr : 1 + dr + rows, 1 : 1 + cols]
+            side_c = fin[1 : 1 + rows, 1 + dc : 1 + dc + cols]
+            ok &= side_r | side_c
+        with np.errstate(invalid="ignore"):
+            drops[k] = np.where(ok, (t - tn) / MOVE_LENGTHS[k], -np.inf)
+    best = np.argmax(drops, axis=0)
+    has = np.take_along_axis(drops, best[None], axis=0)[0] > 0
+    return np.where(has, best + 1, 0).astype(np.int8)
+
+
 @numba.njit(cache=True)
 def _string_pull(free: np.ndarray, path: np.ndarray) -> np.ndarray:
     out = np.empty_like(path)
@@ -455,3 +501,96 @@ def line_of_sight_many(free: np.ndarray | GridMap, a: np.ndarray, b: np.ndarray)
     if aa.shape != bb.shape:
         raise ValueError(f"line_of_sight_many: a {aa.shape} and b {bb.shape} differ in shape")
     return _los_many(np.ascontiguousarray(_as_free(free)), aa, bb)
+
+
+# ------------------------------------------------------------------------------ link rule
+def link_range2(d_com: float) -> float:
+    """The link rule's bound on squared distances (cells^2): ``d_com**2 + EPS``."""
+    return float(d_com) * float(d_com) + EPS
+
+
+@numba.njit(cache=True)
+def _linked(free: np.ndarray, r0: int, c0: int, r1: int, c1: int, range2: float) -> bool:
+    """THE link rule: within range (``d**2 <= range2``) and a clear line of sight."""
+    dr = r0 - r1
+    dc = c0 - c1
+    return dr * dr + dc * dc <= range2 and _los(free, r0, c0, r1, c1)
+
+
+@numba.njit(cache=True)
+def _linked_many(free: np.ndarray, a: np.ndarray, b: np.ndarray, range2: float) -> np.ndarray:
+    out = np.empty(len(b), dtype=np.bool_)
+    one = len(a) == 1
+    for i in range(len(b)):
+        k = 0 if one else i
+        out[i] = _linked(free, a[k, 0], a[k, 1], b[i, 0], b[i, 1], range2)
+    return out
+
+
+@numba.njit(cache=True)
+def _link_matrix(
+    free: np.ndarray,
+    pos: np.ndarray,
+    pairs: np.ndarray,
+    active: np.ndarray,
+    range2: float,
+    d2: np.ndarray,
+    link: np.ndarray,
+) -> None:
+    n = pos.shape[0]
+    for i in range(n):
+        for j in range(n):
+            dy = pos[i, 0] - pos[j, 0]
+            dx = pos[i, 1] - pos[j, 1]
+            d2[i, j] = dy * dy + dx * dx
+            link[i, j] = False
+    for i in range(n):
+        if not active[i]:
+            continue
+        for j in range(n):
+            if not pairs[i, j] or not active[j] or link[i, j]:
+                continue
+            if _linked(free, pos[i, 0], pos[i, 1], pos[j, 0], pos[j, 1], range2):
+                link[i, j] = True
+                link[j, i] = True
+
+
+def linked(
+    free: np.ndarray | GridMap, a: tuple[int, int], b: tuple[int, int], d_com: float
+) -> bool:
+    """The link rule: cells ``a`` and ``b`` talk when their centres are within ``d_com``
+    (``d**2 <= d_com**2 + EPS``) and :func:`line_of_sight` is clear between them."""
+    f = np.ascontiguousarray(_as_free(free))
+    return bool(_linked(f, int(a[0]), int(a[1]), int(b[0]), int(b[1]), link_range2(d_com)))
+
+
+def linked_many(
+    free: np.ndarray | GridMap, a: np.ndarray, b: np.ndarray, d_com: float
+) -> np.ndarray:
+    """Batched :func:`linked` over pairs ``a[i]``, ``b[i]``; a single cell ``a`` pairs with all."""
+    aa = np.ascontiguousarray(np.asarray(a, dtype=np.int64).reshape(-1, 2))
+    bb = np.ascontiguousarray(np.asarray(b, dtype=np.int64).reshape(-1, 2))
+    if len(aa) != 1 and aa.shape != bb.shape:
+        raise ValueError(f"linked_many: a {aa.shape} and b {bb.shape}: expected equal shapes")
+    f = np.ascontiguousarray(_as_free(free))
+    return _linked_many(f, aa, bb, link_range2(d_com))
+
+
+def link_matrix(
+    free: np.ndarray,
+    pos: np.ndarray,
+    d_com: float,
+    *,
+    pairs: np.ndarray,
+    active: np.ndarray,
+    d2: np.ndarray,
+    link: np.ndarray,
+) -> None:
+    """The link rule over the pairs of a set of cells, in place (the env's per-step links).
+
+    Writes every squared distance ``d2[i, j]`` (int64) and ``link[i, j] = link[j, i]`` for each
+    ``pairs[i, j]`` whose two cells are ``active`` and :func:`linked`; every other entry of
+    ``link`` is False. ``free`` is C-contiguous bool, ``pos`` ``(n, 2)`` int64, ``pairs``,
+    ``d2`` and ``link`` ``(n, n)``: the arrays are used as given, with no copy or check.
+    """
+    _link_matrix(free, pos, pairs, active, link_range2(d_com), d2, link)

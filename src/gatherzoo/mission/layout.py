@@ -11,9 +11,9 @@ in one frozen :class:`Layout`, cached across environments that share it:
   blocked (the rule of :func:`gatherzoo.fmm.descend`).
 * ``oc_time`` -- the FMM distance (cells) from the OC over the mission space (eq. 4, F = 1),
   its maximum, and the steepest-descent action ``oc_action`` and unit direction ``oc_dir``
-  towards the OC at every cell (:func:`descent_actions`).
-* ``oc_link[r, c]`` -- whether an agent at ``(r, c)`` can talk to the OC: Euclidean distance
-  between cell centres at most ``d_com`` and a clear :func:`gatherzoo.fmm.line_of_sight`.
+  towards the OC at every cell (:func:`gatherzoo.fmm.descent_actions`).
+* ``oc_link[r, c]`` -- whether an agent at ``(r, c)`` can talk to the OC: the link rule
+  :func:`gatherzoo.fmm.linked` (cell centres within ``d_com`` and a clear line of sight).
   Line of sight is tested on the map's physical obstacles (``grid.free``), not on the mission
   mask: free space outside the mission does not block radio.
 * ``planes`` -- the static observation channels (blocked, OC), padded by the window radius so
@@ -27,10 +27,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gatherzoo.fmm import MOVE_LENGTHS, MOVES, line_of_sight_many, travel_time
+from gatherzoo.fmm import MOVES, descent_actions, linked_many, travel_time
 from gatherzoo.maps import GridMap, mission_space
 
-__all__ = ["Layout", "descent_actions", "get_layout"]
+__all__ = ["Layout", "get_layout"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,33 +64,6 @@ class Layout:
         return 0 <= r < self.rows and 0 <= c < self.cols and bool(self.mission[r, c])
 
 
-def descent_actions(times: np.ndarray) -> np.ndarray:
-    """The steepest-descent action (1..8) at every cell of a travel-time field; 0 at minima.
-
-    Same rule as :func:`gatherzoo.fmm.descend`: the largest drop per unit length, first move
-    in :data:`~gatherzoo.fmm.MOVES` order on ties, no diagonal between two non-finite corner
-    cells. Cells with an infinite time get 0.
-    """
-    t = np.asarray(times, dtype=np.float64)
-    rows, cols = t.shape
-    pad = np.pad(t, 1, constant_values=np.inf)
-    fin = np.isfinite(pad)
-    drops = np.full((8, rows, cols), -np.inf)
-    here = np.isfinite(t)
-    for k, (dr, dc) in enumerate(MOVES):
-        tn = pad[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
-        ok = here & np.isfinite(tn) & (tn < t)
-        if k % 2 == 1:
-            side_r = fin[1 + dr : 1 + dr + rows, 1 : 1 + cols]
-            side_c = fin[1 : 1 + rows, 1 + dc : 1 + dc + cols]
-            ok &= side_r | side_c
-        with np.errstate(invalid="ignore"):
-            drops[k] = np.where(ok, (t - tn) / MOVE_LENGTHS[k], -np.inf)
-    best = np.argmax(drops, axis=0)
-    has = np.take_along_axis(drops, best[None], axis=0)[0] > 0
-    return np.where(has, best + 1, 0).astype(np.int8)
-
-
 def _move_mask(mission: np.ndarray) -> np.ndarray:
     rows, cols = mission.shape
     pad = np.pad(mission, 1, constant_values=False)
@@ -111,14 +84,10 @@ def _move_mask(mission: np.ndarray) -> np.ndarray:
 def _oc_link(
     free: np.ndarray, mission: np.ndarray, oc: tuple[int, int], d_com: float
 ) -> np.ndarray:
-    rows, cols = mission.shape
-    rr, cc = np.nonzero(mission)
-    near = (rr - oc[0]) ** 2 + (cc - oc[1]) ** 2 <= d_com * d_com + 1e-9
-    cells = np.stack([rr[near], cc[near]], axis=1)
-    src = np.broadcast_to(np.asarray(oc, dtype=np.int64), cells.shape)
-    los = line_of_sight_many(free, src, cells)
-    link = np.zeros((rows, cols), dtype=bool)
-    link[cells[los, 0], cells[los, 1]] = True
+    cells = np.argwhere(mission)
+    link = np.zeros(mission.shape, dtype=bool)
+    ok = linked_many(free, np.asarray([oc]), cells, d_com)
+    link[cells[ok, 0], cells[ok, 1]] = True
     return link
 
 

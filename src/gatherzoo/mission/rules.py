@@ -11,8 +11,8 @@ states 0 open / 1 held / 2 delivered, the last only until the world refills the 
    request under them (lowest index first; the step counts if they rested there through it
    and the request was free through it), claims that reached the needed steps become held
    packages.
-3. :func:`link_candidates` / :func:`set_links` -- worker-collector pairs within ``d_com``
-   (line of sight is tested in between by :func:`gatherzoo.fmm.line_of_sight_many`).
+3. links -- the worker-collector pairs within ``d_com`` and line of sight, by the link rule's
+   own kernel :func:`gatherzoo.fmm.link_matrix` (one owner of the rule for env and policies).
 4. :func:`transmit` -- transmissions in progress continue or break, complete ones hand the
    package over, idle senders holding packages start their oldest towards the OC or the
    nearest linked collector.
@@ -26,15 +26,15 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from gatherzoo import fmm
+
 __all__ = [
     "DELIVERED",
     "EPS",
     "NOBODY",
     "OC",
     "gather",
-    "link_candidates",
     "motion",
-    "set_links",
     "tally",
     "transmit",
 ]
@@ -44,8 +44,9 @@ OC = -1
 NOBODY = -2
 #: Slot state of a package just received by the OC (until the world issues a new request).
 DELIVERED = 2
-#: Tolerance (s) on move completion.
-EPS = 1e-9
+#: Tolerance (s) on move completion: the project's one rounding tolerance, :data:`fmm.EPS`
+#: (numba freezes it into the compiled kernels).
+EPS = fmm.EPS
 
 
 @numba.njit(cache=True)
@@ -255,32 +256,6 @@ def transmit(
             )
             sent[i] = True
     return nd
-
-
-@numba.njit(cache=True)
-def link_candidates(pos, wc_pairs, enabled, dcom2, d2, link, cand):
-    """Squared distances of all pairs; worker-collector pairs within range into ``cand``."""
-    n = pos.shape[0]
-    k = 0
-    for i in range(n):
-        for j in range(n):
-            dy = pos[i, 0] - pos[j, 0]
-            dx = pos[i, 1] - pos[j, 1]
-            d2[i, j] = dy * dy + dx * dx
-            link[i, j] = False
-            if wc_pairs[i, j] and enabled[i] and enabled[j] and d2[i, j] <= dcom2:
-                cand[k, 0] = i
-                cand[k, 1] = j
-                k += 1
-    return k
-
-
-@numba.njit(cache=True)
-def set_links(link, cand, los):
-    for q in range(los.shape[0]):
-        if los[q]:
-            link[cand[q, 0], cand[q, 1]] = True
-            link[cand[q, 1], cand[q, 0]] = True
 
 
 @numba.njit(cache=True)

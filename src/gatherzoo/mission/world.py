@@ -31,11 +31,11 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.fmm import MOVE_LENGTHS, MOVES, line_of_sight_many
+from gatherzoo.fmm import EPS, MOVE_LENGTHS, MOVES, link_matrix
 from gatherzoo.mission import rules
 from gatherzoo.mission.layout import Layout
 from gatherzoo.mission.reward import delivery_reward
-from gatherzoo.mission.rules import EPS, NOBODY, OC
+from gatherzoo.mission.rules import NOBODY, OC
 from gatherzoo.roles import Role
 from gatherzoo.scenario import Scenario
 
@@ -63,7 +63,7 @@ class Action(IntEnum):
 
 def steps_for(seconds: float, dt: float) -> int:
     """Whole steps needed to cover ``seconds`` (rounded up; 0 for 0 s)."""
-    return max(0, math.ceil(seconds / dt - 1e-9))
+    return max(0, math.ceil(seconds / dt - EPS))
 
 
 # ------------------------------------------------------------------------------------ state
@@ -106,7 +106,7 @@ class World:
         self.n = int(scenario.n_agents)
         self.m = int(scenario.n_goals)
         self.dt = float(scenario.step_seconds)
-        if self.dt * scenario.speed > 1.0 + 1e-9:
+        if self.dt * scenario.speed > 1.0 + EPS:
             raise ValueError(
                 f"scenario field 'dt' = {scenario.dt!r}: expected at most 1/speed = "
                 f"{1.0 / scenario.speed:g} s (an agent moves at most one cell per step)"
@@ -120,7 +120,7 @@ class World:
         self.gather_steps = steps_for(scenario.t_gather, self.dt)
         self.tx_steps = steps_for(scenario.t_tx, self.dt)
         self.n_steps = max(1, steps_for(scenario.t_mission, self.dt))
-        self._dcom2 = float(scenario.d_com) ** 2 + 1e-9
+        self._d_com = float(scenario.d_com)
         self._inv_speed = 1.0 / float(scenario.speed)
         n, m = self.n, self.m
         self.pos = np.zeros((n, 2), dtype=np.int64)
@@ -140,7 +140,6 @@ class World:
         self.link = np.zeros((n, n), dtype=bool)
         self.d2 = np.zeros((n, n), dtype=np.int64)
         self._wc_pairs = np.zeros((n, n), dtype=bool)
-        self._cand = np.zeros((n * n, 2), dtype=np.int64)
         self._free = np.ascontiguousarray(layout.grid.free)
         self._next_fault = np.inf
         self._tau_sum = 0.0
@@ -268,14 +267,16 @@ class World:
             self.target[i] = self.pos[i]
 
     def compute_links(self) -> None:
-        """Worker-collector links (distance <= d_com and line of sight) at the current instant."""
-        k = rules.link_candidates(
-            self.pos, self._wc_pairs, self.enabled, self._dcom2, self.d2, self.link, self._cand
+        """Worker-collector links at the current instant: the link rule, :func:`fmm.linked`."""
+        link_matrix(
+            self._free,
+            self.pos,
+            self._d_com,
+            pairs=self._wc_pairs,
+            active=self.enabled,
+            d2=self.d2,
+            link=self.link,
         )
-        if k:
-            cand = self._cand[:k]
-            los = line_of_sight_many(self._free, self.pos[cand[:, 0]], self.pos[cand[:, 1]])
-            rules.set_links(self.link, cand, los)
 
     def step(self, actions: np.ndarray) -> float:
         """Advance one step with validated actions (int64, one per agent); returns the reward."""

@@ -179,7 +179,7 @@ def mission_deliveries(
     leads = np.asarray(leads, dtype=np.float64)
     ok = (leads <= t_mission) & (periods > 0) & np.isfinite(leads)
     cycles = np.zeros_like(periods)
-    cycles[ok] = np.floor((t_mission - leads[ok]) / periods[ok] + 1e-9) + 1
+    cycles[ok] = np.floor((t_mission - leads[ok]) / periods[ok] + fmm.EPS) + 1
     return float((packages * cycles).sum())
 
 

@@ -23,8 +23,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from gatherzoo.fmm import travel_time
-from gatherzoo.mission.layout import descent_actions
+from gatherzoo.fmm import descent_actions, travel_time
 from gatherzoo.policies.base import Observations, Policy
 from gatherzoo.roles import Role
 

@@ -4,7 +4,7 @@ The paper's workers read their routing costs "from the FMM gradient" (Sect. 6.1)
 its steepest descent. Running a full-map FMM per agent per step would cost far more than the
 environment itself, so the expert keeps three kinds of fields, all built with
 :func:`gatherzoo.fmm.travel_time` and turned into per-cell descent actions with the env's own
-rule (:func:`gatherzoo.mission.layout.descent_actions`, the rule of :func:`gatherzoo.fmm.descend`):
+rule (:func:`gatherzoo.fmm.descent_actions`, the rule of :func:`gatherzoo.fmm.descend`):
 
 * **The OC's field** -- the env's static ``Layout.oc_time`` / ``oc_action`` (computed once per
   map by the env). It is also the descent that produced the collectors' paths (Sect. 5.3: the
@@ -31,8 +31,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from gatherzoo.fmm import MOVES, travel_time
-from gatherzoo.mission.layout import descent_actions
+from gatherzoo.fmm import MOVES, descent_actions, travel_time
 
 __all__ = ["FullField", "WorkArea", "greedy_step"]
 

@@ -26,7 +26,7 @@ Choices the paper leaves open, made here:
 * The rendezvous point is the worker's delivery cell of the plan (``delivery_cell``: the path
   cell the planner associated with the segment). Its windows are the maximal time intervals in
   which the planned collector is within ``d_com`` (Euclidean, cell centres) and line of sight
-  of the point, the env's link rule; they repeat with the period.
+  of the point, the env's link rule (:func:`gatherzoo.fmm.linked`); they repeat with the period.
 * Thresholds: ``INTERCEPT`` when the contact time needed is at most ``W / 2`` (the worker can
   cross half the area while transmitting), ``WAIT`` up to ``W``, ``FOLLOW`` beyond. The contact
   time needed for ``k`` packages is ``(k * ceil(t_tx / dt) + 1) * dt``: the env starts a
@@ -42,7 +42,7 @@ from enum import Enum
 
 import numpy as np
 
-from gatherzoo.fmm import line_of_sight_many
+from gatherzoo.fmm import EPS, linked_many
 
 __all__ = ["CollectorTrack", "SyncMode", "choose_mode", "contact_time"]
 
@@ -125,23 +125,18 @@ class CollectorTrack:
         if not self.moving:
             return 0
         phase = (t - self.t0) % self.period
-        return int(np.searchsorted(self.arrive, phase + 1e-9, side="right") - 1)
+        return int(np.searchsorted(self.arrive, phase + EPS, side="right") - 1)
 
     def position(self, t: float) -> Cell:
         r, c = self.cycle[self.vertex(t)]
         return int(r), int(c)
 
     def in_range(self, free: np.ndarray, point: Cell, d_com: float) -> np.ndarray:
-        """Per cycle vertex: is the planned collector linked with ``point`` there?"""
-        cyc = self.cycle
-        d2 = ((cyc - np.asarray(point)) ** 2).sum(axis=1)
-        near = d2 <= d_com * d_com + 1e-9
-        ok = np.zeros(len(cyc), dtype=bool)
-        if near.any():
-            idx = np.flatnonzero(near)
-            src = np.broadcast_to(np.asarray(point, dtype=np.int64), (len(idx), 2))
-            ok[idx] = line_of_sight_many(free, np.ascontiguousarray(src), cyc[idx])
-        return ok
+        """Per cycle vertex: is the planned collector linked with ``point`` there?
+
+        The env's link rule, :func:`gatherzoo.fmm.linked`.
+        """
+        return linked_many(free, np.asarray([point]), self.cycle, d_com)
 
     def windows(self, in_range: np.ndarray) -> list[tuple[float, float]]:
         """Link windows ``(enter, exit)`` within one period (phase times, relative to ``t0``).
