@@ -11,9 +11,9 @@ from gatherzoo import fmm
 from gatherzoo.planner.collectors import (
     OC,
     _first_handover,
-    coll_paths,
     direct_times,
     mission_deliveries,
+    plan_collectors,
 )
 from gatherzoo.planner.estimate import apportion, estimate_work
 from gatherzoo.planner.regions import graph_levels
@@ -27,7 +27,7 @@ def _setup(name: str, method: str, n_c: int, **over):
     d_oc = fmm.travel_time(free, [sc.oc])
     seg = segment(method, free, sc.n_agents - n_c, oc=sc.oc, d_oc=d_oc)
     work = estimate_work(seg, n_goals=sc.n_goals, speed=sc.speed, t_gather=sc.t_gather)
-    col = coll_paths(
+    col = plan_collectors(
         free,
         sc.oc,
         d_oc,
@@ -77,7 +77,7 @@ def test_work_estimate_places_goals_inside_segments_and_adds_gather_time(method:
 
 def test_without_collectors_every_worker_goes_to_the_oc() -> None:
     sc, _, d_oc, seg, work, col = _setup("small-halls", "PAP", 0)
-    assert col.feasible and (col.delivery == OC).all() and col.paths == []
+    assert col.feasible and (col.delivery == OC).all() and col.collector_paths == []
     t_i, reach = direct_times(seg, work, d_oc, speed=sc.speed, d_com=sc.d_com, t_tx=sc.t_tx)
     d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
     assert np.allclose(reach, np.maximum(0, d - sc.d_com) / sc.speed)
@@ -119,8 +119,11 @@ def test_collector_paths_association_and_eq3(name: str, method: str, n_c: int) -
     levels = graph_levels(seg.adjacency, seg.segment_of(sc.oc))
     # The OC's segment and every segment up to the direct level upload to the OC.
     assert (col.delivery[levels <= col.direct_level] == OC).all()
-    assert col.direct_level >= 0
-    for j, path in enumerate(col.paths):
+    # The direct level is the best of the levels tried, and leaves N_c segments to serve.
+    tried = dict(col.levels)
+    assert tried[col.direct_level] == col.t_refresh == min(tried.values())
+    assert int((levels > col.direct_level).sum()) >= n_c
+    for j, path in enumerate(col.collector_paths):
         assert (path[0] == oc).all() and (path[-1] == col.x_col[j]).all()
         steps = np.abs(np.diff(path, axis=0))
         assert (steps.max(axis=1) == 1).all(), "a path must move one cell at a time"
@@ -129,7 +132,7 @@ def test_collector_paths_association_and_eq3(name: str, method: str, n_c: int) -
         members = np.flatnonzero(col.delivery == j)
         assert members.size >= 1  # the segment holding x_col always belongs to j
         cells = {tuple(c) for c in path.tolist()}
-        assert all(tuple(col.meet[i]) in cells for i in members)
+        assert all(tuple(col.delivery_cell[i]) in cells for i in members)
         ok = col.t_c[j] >= col.t_cycle[members] - 1e-9
         # eq. (3): each worker's time fits the collector's period, or it delivers only the
         # share of its goals that fits (and then the path was kept whole).
@@ -154,8 +157,8 @@ def test_collector_paths_association_and_eq3(name: str, method: str, n_c: int) -
         else:
             period, p = col.t_c[j], col.delivered[i]
             ready = d_c[i] / sc.speed + work.t_work[i] + col.t_reach[i] + sc.t_tx * work.goals[i]
-            path = col.paths[j]
-            at = int(np.flatnonzero((path == col.meet[i]).all(axis=1))[0])
+            path = col.collector_paths[j]
+            at = int(np.flatnonzero((path == col.delivery_cell[i]).all(axis=1))[0])
             s_meet = fmm.path_length(path[: at + 1])
             k = np.floor(ready / period)
             lead = period * (k + 1 + (ready - k * period > period - s_meet / sc.speed))
@@ -175,13 +178,13 @@ def test_contraction_on_a_corridor_matches_eq3_by_hand() -> None:
     d_oc = fmm.travel_time(free, [oc])
     seg = segment("BAP", free, 2, oc=oc, d_oc=d_oc)
     work = estimate_work(seg, n_goals=4, speed=speed, t_gather=2.0)
-    col = coll_paths(
+    col = plan_collectors(
         free, oc, d_oc, seg, work, 1, speed=speed, d_com=d_com, t_tx=t_tx, t_mission=1000.0
     )
     assert col.feasible and col.direct_level == 0  # level 1 would leave nobody to serve
     far = seg.segment_of(oc) ^ 1
     assert col.delivery[far] == 0 and col.delivery[1 - far] == OC
-    (path,) = col.paths
+    (path,) = col.collector_paths
     # The full path runs from the OC to x_far along the corridor; the centroid of the far
     # segment lies on it at arc length s_l (cells).
     full = fmm.descend(d_oc, tuple(col.x_far[0]))[::-1]
@@ -197,7 +200,7 @@ def test_contraction_on_a_corridor_matches_eq3_by_hand() -> None:
     assert col.t_c[0] >= col.t_cycle[far]
     assert 2 * (e - 1) / speed < need[e - 1]  # one cell shorter violates eq. (3)
     assert col.delivered[far] == work.goals[far]
-    assert tuple(col.meet[far]) == tuple(path[min(e, int(s_l))])
+    assert tuple(col.delivery_cell[far]) == tuple(path[min(e, int(s_l))])
 
 
 def test_too_many_collectors_is_infeasible() -> None:

@@ -27,7 +27,7 @@ _EXPORTS = {
     "segment": "segmentation",
     "it_part": "iterative_partition",
     "estimate_work": "estimate",
-    "coll_paths": "collectors",
+    "plan_collectors": "collectors",
     "best_route": "routing",
 }
 

@@ -1,4 +1,4 @@
-"""Collector paths and worker association (Sect. 5.3, Alg. 3 l.8 ``coll_paths``; eq. 2-3).
+"""Collector paths and worker association (Sect. 5.3; Alg. 3 l.8, the paper's ``coll_paths``).
 
 Input: the worker segmentation ``S_w`` (Sect. 4), its working-time estimate (Sect. 5.1), the
 OC field ``D_OC`` and ``N_c``. Steps, as in the paper (Fig. 4):
@@ -64,7 +64,7 @@ then fewer remain (``feasible = False``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -72,60 +72,46 @@ import numpy as np
 from gatherzoo import fmm
 from gatherzoo.planner.estimate import WorkEstimate
 from gatherzoo.planner.iterative_partition import StepRule, it_part
+from gatherzoo.planner.plan import Uploads
 from gatherzoo.planner.regions import frontier, graph_levels
 from gatherzoo.planner.segmentation import Segmentation
 
 __all__ = [
     "WEIGHTINGS",
     "CollectorPlan",
+    "Uploads",
     "Weighting",
-    "coll_paths",
     "direct_times",
     "infeasible_plan",
     "mission_deliveries",
+    "plan_collectors",
     "refresh_time",
 ]
 
 Weighting = Literal["uploaders", "packages"]
 WEIGHTINGS: tuple[Weighting, ...] = ("uploaders", "packages")
 OC = -1
-"""The delivery target of a direct worker in ``CollectorPlan.delivery``."""
+"""The delivery target of a direct worker in ``Uploads.delivery``."""
 
 
 @dataclass(frozen=True, eq=False)
-class CollectorPlan:
-    """Alg. 3 l.8's output for one configuration: ``Pi_c``, ``P_cw``, ``T_c``, ``M_d``."""
+class CollectorPlan(Uploads):
+    """Alg. 3 l.8's output for one configuration: the :class:`Uploads` and how they were found.
 
-    n_collectors: int
+    Also what each direct level tried gave: :func:`plan_collectors` builds one per level and
+    keeps the best.
+    """
+
     feasible: bool
     reason: str
-    direct_level: int
-    """Graph level up to which workers upload directly (-1 when infeasible)."""
+    """Why the configuration is infeasible ("" when feasible)."""
     oc_segment: int
-    delivery: np.ndarray
-    """``(N_w,)`` int: ``-1`` = the OC, ``j`` = collector ``j`` (P_cw)."""
-    meet: np.ndarray
-    """``(N_w, 2)`` delivery cell: the OC, or the cell of the collector path to reach."""
-    t_reach: np.ndarray
-    """``(N_w,)`` s from the centroid to within ``d_com`` of the delivery cell."""
-    t_cycle: np.ndarray
-    """``(N_w,)`` s: a direct worker's period ``T_i``; a collector worker's need ``T_i``."""
-    delivered: np.ndarray
-    """``(N_w,)`` packages per cycle ``m_i``."""
-    x_col: np.ndarray
-    """``(N_c, 2)`` turning points (the contracted path ends)."""
-    paths: list[np.ndarray]
-    """Per collector the ``(L, 2)`` cells OC -> ``x_col``."""
-    t_c: np.ndarray
-    """``(N_c,)`` collector periods ``T_c`` (s)."""
-    t_refresh: float
-    deliveries: float
     col_labels: np.ndarray | None = None
     """``S_col``: collector-segment index per cell (-1 elsewhere), None without collectors."""
     levels: list[tuple[int, float]] = field(default_factory=list)
     """``(level, T_refresh)`` of every direct level tried."""
     iterations: int = 0
-    """``it_part`` FMM passes summed over the levels tried."""
+    """``it_part`` FMM passes (of this level; summed over the levels tried in the result)."""
     x_far: np.ndarray | None = None
     """``(N_c, 2)`` turning points from ``it_part`` before the contraction."""
 
@@ -239,24 +225,6 @@ def _path_distances(
     return dist, near
 
 
-@dataclass
-class _Level:
-    level: int
-    delivery: np.ndarray
-    meet: np.ndarray
-    t_reach: np.ndarray
-    t_cycle: np.ndarray
-    delivered: np.ndarray
-    x_col: np.ndarray
-    paths: list[np.ndarray]
-    t_c: np.ndarray
-    t_refresh: float
-    deliveries: float
-    col_labels: np.ndarray
-    iterations: int
-    x_far: np.ndarray
-
-
 def _collector_segments(
     free: np.ndarray,
     seg: Segmentation,
@@ -310,8 +278,10 @@ def _level(
     step: StepRule,
     gamma: float,
     max_iter: int,
-    previous: _Level | None = None,
-) -> _Level:
+    level: int,
+    previous: CollectorPlan | None = None,
+) -> CollectorPlan:
+    """Steps 2-5 with the segments ``direct`` uploading to the OC (direct level ``level``)."""
     n_w = seg.n
     t_direct, reach_direct = direct_times(seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx)
     rest = np.flatnonzero(~direct)
@@ -323,6 +293,7 @@ def _level(
         # The direct set grew but every turning point stays beyond it: keep S_col and P_cw
         # of the previous level minus the segments that became direct.
         x_far = previous.x_far
+        assert x_far is not None and previous.col_labels is not None
         col_labels = np.where(np.isin(seg.labels, rest), previous.col_labels, -1)
         delivery = np.where(direct, OC, previous.delivery)
     else:
@@ -394,21 +365,25 @@ def _level(
     deliveries = mission_deliveries(
         *(np.concatenate(parts) for parts in zip(*streams)), t_mission=t_mission
     )
-    return _Level(
-        -1,
-        delivery,
-        meet,
-        t_reach,
-        t_cycle,
-        delivered,
-        x_col,
-        paths,
-        t_c,
-        t_refresh,
-        deliveries,
-        col_labels,
-        iterations,
-        x_far,
+    return CollectorPlan(
+        n_collectors=n_c,
+        delivery=delivery,
+        delivery_cell=meet,
+        t_reach=t_reach,
+        t_cycle=t_cycle,
+        delivered=delivered,
+        collector_paths=paths,
+        x_col=x_col,
+        t_c=t_c,
+        direct_level=level,
+        t_refresh=t_refresh,
+        deliveries=deliveries,
+        feasible=True,
+        reason="",
+        oc_segment=seg.segment_of(oc),
+        col_labels=col_labels,
+        iterations=iterations,
+        x_far=x_far,
     )
 
 
@@ -417,25 +392,25 @@ def infeasible_plan(seg: Segmentation, oc: tuple[int, int], n_c: int) -> Collect
     n_w = seg.n
     nan = np.full(n_w, np.nan)
     return CollectorPlan(
-        n_c,
-        False,
-        f"fewer than N_c = {n_c} segments remain beyond the OC's segment",
-        -1,
-        seg.segment_of(oc),
-        np.full(n_w, OC, dtype=np.int64),
-        np.tile(np.asarray(oc, np.int64), (n_w, 1)),
-        nan,
-        nan.copy(),
-        nan.copy(),
-        np.zeros((0, 2), np.int64),
-        [],
-        np.zeros(0),
-        float("nan"),
-        float("nan"),
+        n_collectors=n_c,
+        delivery=np.full(n_w, OC, dtype=np.int64),
+        delivery_cell=np.tile(np.asarray(oc, np.int64), (n_w, 1)),
+        t_reach=nan,
+        t_cycle=nan.copy(),
+        delivered=nan.copy(),
+        collector_paths=[],
+        x_col=np.zeros((0, 2), np.int64),
+        t_c=np.zeros(0),
+        direct_level=-1,
+        t_refresh=float("nan"),
+        deliveries=float("nan"),
+        feasible=False,
+        reason=f"fewer than N_c = {n_c} segments remain beyond the OC's segment",
+        oc_segment=seg.segment_of(oc),
     )
 
 
-def coll_paths(
+def plan_collectors(
     free: np.ndarray,
     oc: tuple[int, int],
     d_oc: np.ndarray,
@@ -453,17 +428,22 @@ def coll_paths(
     max_iter: int = 50,
     start_level: int = 1,
 ) -> CollectorPlan:
-    """Alg. 3 l.8: collector paths, ``P_cw``, ``T_c``, ``T_refresh`` and ``M_d`` (Sect. 5.3)."""
+    """Alg. 3 l.8 (the paper's ``coll_paths``): collector paths, ``P_cw``, ``T_c``,
+    ``T_refresh`` and ``M_d`` (Sect. 5.3)."""
     if isinstance(n_c, bool) or not isinstance(n_c, int | np.integer) or n_c < 0:
-        raise ValueError(f"coll_paths: n_c must be an integer >= 0, got {n_c!r}")
+        raise ValueError(f"plan_collectors: n_c must be an integer >= 0, got {n_c!r}")
     if weighting not in WEIGHTINGS:
-        raise ValueError(f"coll_paths: weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+        raise ValueError(
+            f"plan_collectors: weighting must be one of {WEIGHTINGS}, got {weighting!r}"
+        )
     if isinstance(start_level, bool) or not isinstance(start_level, int) or start_level < 0:
-        raise ValueError(f"coll_paths: start_level must be an integer >= 0, got {start_level!r}")
+        raise ValueError(
+            f"plan_collectors: start_level must be an integer >= 0, got {start_level!r}"
+        )
     n_w = seg.n
     oc_seg = seg.segment_of(oc)
     if oc_seg < 0:
-        raise ValueError(f"coll_paths: the OC {oc} is not in any segment")
+        raise ValueError(f"plan_collectors: the OC {oc} is not in any segment")
     t_direct, reach = direct_times(seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx)
     goals = work.goals.astype(np.float64)
     if n_c == 0:
@@ -471,21 +451,21 @@ def coll_paths(
         first = direct_leads(seg, work, d_oc, reach, speed=speed, t_tx=t_tx)
         deliveries = mission_deliveries(t_direct, goals, first, t_mission)
         return CollectorPlan(
-            0,
-            True,
-            "",
-            int(graph_levels(seg.adjacency, oc_seg).max()),
-            oc_seg,
-            np.full(n_w, OC, dtype=np.int64),
-            np.tile(np.asarray(oc, np.int64), (n_w, 1)),
-            reach,
-            t_direct,
-            goals,
-            np.zeros((0, 2), np.int64),
-            [],
-            np.zeros(0),
-            t_refresh,
-            deliveries,
+            n_collectors=0,
+            delivery=np.full(n_w, OC, dtype=np.int64),
+            delivery_cell=np.tile(np.asarray(oc, np.int64), (n_w, 1)),
+            t_reach=reach,
+            t_cycle=t_direct,
+            delivered=goals,
+            collector_paths=[],
+            x_col=np.zeros((0, 2), np.int64),
+            t_c=np.zeros(0),
+            direct_level=int(graph_levels(seg.adjacency, oc_seg).max()),
+            t_refresh=t_refresh,
+            deliveries=deliveries,
+            feasible=True,
+            reason="",
+            oc_segment=oc_seg,
         )
     levels = graph_levels(seg.adjacency, oc_seg)
     kw = dict(
@@ -503,12 +483,12 @@ def coll_paths(
         level -= 1
     if level < 0:
         return infeasible_plan(seg, oc, n_c)
-    best: _Level | None = None
+    best: CollectorPlan | None = None
     tried: list[tuple[int, float]] = []
     iterations = 0
     while level <= int(levels.max()) and int((levels > level).sum()) >= n_c:
-        cur = _level(free, oc, d_oc, seg, work, n_c, levels <= level, previous=best, **kw)
-        cur.level = level
+        direct = levels <= level
+        cur = _level(free, oc, d_oc, seg, work, n_c, direct, level=level, previous=best, **kw)
         iterations += cur.iterations
         tried.append((level, cur.t_refresh))
         if best is not None and not cur.t_refresh < best.t_refresh:
@@ -516,24 +496,4 @@ def coll_paths(
         best = cur
         level += 1
     assert best is not None
-    return CollectorPlan(
-        n_c,
-        True,
-        "",
-        best.level,
-        oc_seg,
-        best.delivery,
-        best.meet,
-        best.t_reach,
-        best.t_cycle,
-        best.delivered,
-        best.x_col,
-        best.paths,
-        best.t_c,
-        best.t_refresh,
-        best.deliveries,
-        best.col_labels,
-        tried,
-        iterations,
-        best.x_far,
-    )
+    return replace(best, levels=tried, iterations=iterations)

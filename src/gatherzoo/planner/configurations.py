@@ -3,7 +3,8 @@
 For each partition method (BAP, PAP, RAP; l.3) and each ``N_c = 0 .. floor(N/2)`` (l.4):
 ``N_w = N - N_c`` (l.5), segment the mission space for ``N_w`` workers (l.6, Sect. 4),
 estimate the working times (l.7, Sect. 5.1), compute the collector paths, ``P_cw``, ``T_c``
-and ``M_d`` (l.8, Sect. 5.3) and keep every configuration's ``(T_refresh, M_d)`` (l.9).
+and ``M_d`` (l.8, Sect. 5.3, :func:`~gatherzoo.planner.collectors.plan_collectors`) and keep
+every configuration's ``(T_refresh, M_d)`` (l.9).
 The plan is the configuration maximising eq. (5) (l.12; :mod:`gatherzoo.utility`):
 
     U = alpha (1 - T_refresh / max T_refresh) + beta M_d / max M_d
@@ -40,8 +41,8 @@ from gatherzoo.planner.collectors import (
     WEIGHTINGS,
     CollectorPlan,
     Weighting,
-    coll_paths,
     infeasible_plan,
+    plan_collectors,
 )
 from gatherzoo.planner.estimate import WorkEstimate, estimate_work
 from gatherzoo.planner.iterative_partition import STEP_RULES, StepRule
@@ -234,7 +235,7 @@ def evaluate(
         gamma=opt.goal_gamma,
         max_iter=opt.max_iter,
     )
-    col = coll_paths(
+    col = plan_collectors(
         free,
         scenario.oc,
         d_oc,
@@ -302,14 +303,14 @@ def build_plan(
         centroids=seg.centroids.astype(np.int64),
         edges=seg.edges,
         delivery=col.delivery.astype(np.int64),
-        delivery_cell=col.meet.astype(np.int64),
+        delivery_cell=col.delivery_cell.astype(np.int64),
         goals=work.goals.astype(np.int64),
         goal_share=work.share.astype(np.float64),
         t_work=work.t_work.astype(np.float64),
         t_cycle=col.t_cycle.astype(np.float64),
         t_reach=col.t_reach.astype(np.float64),
         delivered=col.delivered.astype(np.float64),
-        collector_paths=[p.astype(np.int64) for p in col.paths],
+        collector_paths=[p.astype(np.int64) for p in col.collector_paths],
         x_col=col.x_col.astype(np.int64).reshape(-1, 2),
         t_c=col.t_c.astype(np.float64),
         direct_level=int(col.direct_level),

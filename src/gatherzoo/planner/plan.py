@@ -35,7 +35,7 @@ import numpy as np
 
 from gatherzoo.roles import Role
 
-__all__ = ["PLAN_FILE", "SEGMENTS_FILE", "Plan"]
+__all__ = ["PLAN_FILE", "SEGMENTS_FILE", "Plan", "Uploads"]
 
 PLAN_FILE = "plan.json"
 SEGMENTS_FILE = "segments.npy"
@@ -61,46 +61,62 @@ def _dec(x: Any) -> float:
 
 
 @dataclass(frozen=True, eq=False)
-class Plan:
-    """A chosen configuration of Alg. 3 with everything needed to execute it."""
+class Uploads:
+    """How the workers' data reaches the OC (Sect. 5.3): ``P_cw``, ``Pi_c``, ``T_c``, ``M_d``.
+
+    The fields that the planner's collector step computes
+    (:class:`~gatherzoo.planner.collectors.CollectorPlan`) and that a :class:`Plan` keeps.
+    """
+
+    n_collectors: int
+    delivery: np.ndarray
+    """``(N_w,)`` ``P_cw``: ``-1`` = OC, ``j`` = collector ``j``."""
+    delivery_cell: np.ndarray
+    """``(N_w, 2)`` where each worker delivers: the OC, or the cell of the collector path."""
+    t_reach: np.ndarray
+    """``(N_w,)`` s from the centroid to within ``d_com`` of the delivery cell."""
+    t_cycle: np.ndarray
+    """``(N_w,)`` s: a direct worker's period ``T_i``; a collector worker's need ``T_i``."""
+    delivered: np.ndarray
+    """``(N_w,)`` estimated packages delivered per cycle ``m_i``."""
+    collector_paths: list[np.ndarray]
+    """Per collector ``(L, 2)`` cells from the OC to ``x_col`` (``pi_c``)."""
+    x_col: np.ndarray
+    """``(N_c, 2)`` turning points (the contracted path ends)."""
+    t_c: np.ndarray
+    """``(N_c,)`` collector periods ``T_c`` = 2 path length / speed, s."""
+    direct_level: int
+    """Graph level up to which workers upload directly to the OC (-1 when infeasible)."""
+    t_refresh: float
+    """Estimated ``T_refresh`` (s)."""
+    deliveries: float
+    """Estimated ``M_d``: packages the OC receives within the mission."""
+
+
+@dataclass(frozen=True, eq=False)
+class Plan(Uploads):
+    """A chosen configuration of Alg. 3 with everything needed to execute it.
+
+    The fields of :class:`Uploads` first, then the configuration, segments and estimates.
+    """
 
     scenario: dict[str, Any]
     """The scenario's fields (``Scenario.to_dict()``)."""
     oc: tuple[int, int]
     partition: str
     """``"BAP"``, ``"PAP"`` or ``"RAP"``."""
-    n_collectors: int
     labels: np.ndarray = field(repr=False)
     """``[row, col]`` int64 worker segment per mission cell, ``-1`` elsewhere."""
     centroids: np.ndarray
     """``(N_w, 2)`` segment centroids."""
     edges: list[tuple[int, int]]
     """The segment graph's edges ``(i, j)``, ``i < j``."""
-    delivery: np.ndarray
-    """``(N_w,)`` ``P_cw``: ``-1`` = OC, ``j`` = collector ``j``."""
-    delivery_cell: np.ndarray
-    """``(N_w, 2)`` where each worker delivers."""
     goals: np.ndarray
     """``(N_w,)`` pseudo-goals per segment (apportioned ``M_si``)."""
     goal_share: np.ndarray
     """``(N_w,)`` ``M_si = M A_si / A``."""
     t_work: np.ndarray
     """``(N_w,)`` estimated working time (Sect. 5.1), s."""
-    t_cycle: np.ndarray
-    """``(N_w,)`` direct worker's period, or collector worker's time per cycle, s."""
-    t_reach: np.ndarray
-    """``(N_w,)`` s from the centroid to within ``d_com`` of the delivery cell."""
-    delivered: np.ndarray
-    """``(N_w,)`` estimated packages delivered per cycle."""
-    collector_paths: list[np.ndarray]
-    """Per collector ``(L, 2)`` cells from the OC to ``x_col``."""
-    x_col: np.ndarray
-    """``(N_c, 2)`` turning points."""
-    t_c: np.ndarray
-    """``(N_c,)`` collector periods ``T_c`` = 2 path length / speed, s."""
-    direct_level: int
-    t_refresh: float
-    deliveries: float
     utility: float
     configurations: list[dict[str, Any]]
     """Every configuration of Alg. 3: ``partition``, ``n_collectors``, ``t_refresh``, ..."""
