@@ -46,6 +46,7 @@ def test_evaluate_writes_csv_and_summary(tmp_path, capsys, policy):
     assert json.loads((out / "summary.json").read_text()) == s
     rows = list(csv.DictReader((out / "episodes.csv").open()))
     assert [int(r["seed"]) for r in rows] == [5, 6, 7]
+    assert {r["configuration"] for r in rows} == {""}  # no plan, no configuration
     assert s["deliveries"] == pytest.approx(sum(int(r["deliveries"]) for r in rows) / 3)
 
 
@@ -69,6 +70,8 @@ def test_evaluate_expert_and_direct_report_the_plan_estimates(tmp_path, capsys):
     )
     assert ex["n_collectors"] == 1 and ex["estimated_deliveries"] > 0
     assert ex["estimated_t_refresh"] > 0 and ex["deliveries"] > 0
+    rows = list(csv.DictReader((tmp_path / "e" / "episodes.csv").open()))
+    assert len({r["configuration"] for r in rows}) == 1 and rows[0]["configuration"].isdigit()
     di = _run_json(
         capsys,
         [

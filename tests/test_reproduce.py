@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 
 from PIL import Image
@@ -36,6 +37,13 @@ def test_reproduce_smoke_on_tiny(tmp_path, capsys):
         assert r["t_refresh_min"] <= r["t_refresh"] <= r["t_refresh_max"]
         assert r["estimated_deliveries"] > 0 and 0 <= r["executed_utility"] <= 1
     assert res["episodes_run"] == len(feasible)
+    # episodes carry the index of their configuration, the key of the grouping
+    with (out / "episodes.csv").open() as f:
+        episodes = list(csv.DictReader(f))
+    assert sorted(int(e["configuration"]) for e in episodes) == [r["index"] for r in feasible]
+    for e in episodes:
+        r = rows[int(e["configuration"])]
+        assert (e["partition"], int(e["n_collectors"])) == (r["partition"], r["n_collectors"])
     assert (out / "table.md").read_text().count("\n| ") >= len(rows)
     for name in ("fig6.png", "fig7.png"):
         with Image.open(out / name) as img:

@@ -3,7 +3,8 @@
 The paper evaluates a plan's execution "based on 20 trials of randomly generated goals, in a
 1000 seconds mission". :func:`evaluate` runs ``episodes`` such trials of one policy on one
 scenario and :func:`write_outputs` writes ``DIR/episodes.csv`` (one row per episode) and
-``DIR/summary.json`` (:func:`summarise`).
+``DIR/summary.json`` (:func:`summarise`); :func:`write_episodes` is the one writer of
+``episodes.csv``, shared with the reproduction.
 
 Choices:
 
@@ -45,6 +46,7 @@ __all__ = [
     "evaluate",
     "run_task",
     "summarise",
+    "write_episodes",
     "write_outputs",
 ]
 
@@ -54,6 +56,7 @@ CSV_FIELDS = (
     "episode",
     "seed",
     "policy",
+    "configuration",
     "partition",
     "n_collectors",
     "deliveries",
@@ -79,6 +82,16 @@ class EpisodeTask:
     """A :class:`~gatherzoo.planner.plan.Plan` for plan-based policies."""
     options: dict[str, Any] | None = None
     """Extra env reset options (e.g. ``faults``)."""
+    configuration: int | None = None
+    """Index of the Alg. 3 configuration (row of ``plan.configurations``) the episode executes;
+    None: the plan's chosen row (``plan.chosen``), or no plan. The key on which results of
+    several configurations are grouped."""
+
+    @property
+    def configuration_index(self) -> int | None:
+        if self.configuration is not None:
+            return int(self.configuration)
+        return None if self.plan is None else int(self.plan.chosen)
 
 
 _POLICIES: dict[tuple[Any, ...], Any] = {}
@@ -121,6 +134,7 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
         "episode": task.episode,
         "seed": task.seed,
         "policy": task.policy,
+        "configuration": task.configuration_index,
         "partition": plan.partition if plan is not None else "",
         "n_collectors": s["n_collectors"],
         "deliveries": s["deliveries"],
@@ -231,16 +245,22 @@ def evaluate(
     return Evaluation(rows, summary)
 
 
+def write_episodes(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
+    """Write ``episodes.csv``: the :data:`CSV_FIELDS` of each row (None as an empty cell)."""
+    p = Path(path)
+    with p.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(CSV_FIELDS), extrasaction="ignore")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in CSV_FIELDS})
+    return p
+
+
 def write_outputs(ev: Evaluation, out: str | Path) -> tuple[Path, Path]:
     """Write ``episodes.csv`` and ``summary.json`` into ``out`` (created)."""
     d = Path(out)
     d.mkdir(parents=True, exist_ok=True)
-    csv_path = d / "episodes.csv"
-    with csv_path.open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(CSV_FIELDS), extrasaction="ignore")
-        w.writeheader()
-        for r in ev.rows:
-            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in CSV_FIELDS})
+    csv_path = write_episodes(ev.rows, d / "episodes.csv")
     js = d / "summary.json"
     js.write_text(json.dumps(ev.summary, indent=2) + "\n")
     return csv_path, js

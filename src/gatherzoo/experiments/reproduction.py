@@ -16,15 +16,15 @@ Outputs (:func:`write_outputs`): ``results.json`` (everything), ``episodes.csv``
 per episode), ``table.md`` (the Markdown table), ``fig6.png`` (estimated squares, executed
 circles with min-max bands, as the paper's Fig. 6) and ``fig7.png`` (utilities, Fig. 7).
 
-Choices: the scenario's ``n_collectors`` pin is ignored (the grid covers every ``N_c``);
-infeasible rows are listed with no values; episodes are tasks of
-:func:`gatherzoo.parallel.parallel_map` (``local`` or ``ray``); the overall best is the
-row with the highest utility.
+Choices: each episode task carries the index of its configuration (the row of Alg. 3's
+table), and executed values are grouped by it; the scenario's ``n_collectors`` pin is
+ignored (the grid covers every ``N_c``); infeasible rows are listed with no values; episodes
+are tasks of :func:`gatherzoo.parallel.parallel_map` (``local`` or ``ray``); the overall best
+is the row with the highest utility.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import time
@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.experiments.evaluation import CSV_FIELDS, EpisodeTask, run_task
+from gatherzoo.experiments.evaluation import EpisodeTask, run_task, write_episodes
 from gatherzoo.parallel import Backend, parallel_map
 from gatherzoo.scenario import Scenario
 from gatherzoo.utility import eq5_utilities
@@ -88,7 +88,7 @@ def reproduce(
             estimated_deliveries=float(plan.deliveries),
             estimated_utility=float(plan.utility),
         )
-        tasks += [EpisodeTask(sc, "expert", k, k, plan) for k in range(trials)]
+        tasks += [EpisodeTask(sc, "expert", k, k, plan, configuration=idx) for k in range(trials)]
     t1 = time.perf_counter()
     episodes = parallel_map(
         run_task,
@@ -99,12 +99,12 @@ def reproduce(
         progress=progress,
     )
     t_exec = time.perf_counter() - t1
-    by_cfg: dict[tuple[str, int], list[dict[str, Any]]] = {}
+    by_cfg: dict[int, list[dict[str, Any]]] = {}
     for e in episodes:
-        by_cfg.setdefault((e["partition"], e["n_collectors"]), []).append(e)
+        by_cfg.setdefault(e["configuration"], []).append(e)
     feas = [r for r in rows_cfg if r["feasible"]]
     for r in feas:
-        eps = by_cfg.get((r["partition"], r["n_collectors"]), [])
+        eps = by_cfg.get(r["index"], [])
         t = [e["mean_refresh"] for e in eps if e["mean_refresh"] is not None]
         m = [float(e["deliveries"]) for e in eps]
         r.update(
@@ -259,10 +259,6 @@ def write_outputs(results: dict[str, Any], out: str | Path) -> list[Path]:
     clean = {k: v for k, v in results.items() if not k.startswith("_")}
     paths = [d / "results.json", d / "episodes.csv", d / "table.md"]
     paths[0].write_text(json.dumps(clean, indent=1) + "\n")
-    with paths[1].open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(CSV_FIELDS), extrasaction="ignore")
-        w.writeheader()
-        for r in episodes:
-            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in CSV_FIELDS})
+    write_episodes(episodes, paths[1])
     paths[2].write_text(table_markdown(results))
     return paths + _figures(results, d)
