@@ -13,8 +13,8 @@ and the executed ones, eq. (5) over the executed means of all configurations
 (:func:`gatherzoo.utility.eq5_utilities`).
 
 Outputs (:func:`write_outputs`): ``results.json`` (everything), ``episodes.csv`` (one row
-per episode), ``table.md`` (the Markdown table), ``fig6.png`` (estimated squares, executed
-circles with min-max bands, as the paper's Fig. 6) and ``fig7.png`` (utilities, Fig. 7).
+per episode), ``table.md`` (the Markdown table), ``fig6.png`` and ``fig7.png`` (the paper's
+Fig. 6 and 7, drawn by :mod:`gatherzoo.figures.experiment`).
 
 Choices: each episode task carries the index of its configuration (the row of Alg. 3's
 table), and executed values are grouped by it; the scenario's ``n_collectors`` pin is
@@ -191,66 +191,6 @@ def table_markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-_COLORS = {"BAP": "tab:blue", "PAP": "tab:orange", "RAP": "tab:green"}
-
-
-def _figures(results: dict[str, Any], out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = [r for r in results["configurations"] if r["feasible"] and r.get("t_refresh")]
-    paths = []
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for part, col in _COLORS.items():
-        rs = [r for r in rows if r["partition"] == part]
-        if not rs:
-            continue
-        nc = [r["n_collectors"] for r in rs]
-        for ax, key in zip(axes, ("t_refresh", "deliveries")):
-            est = [r[f"estimated_{key}"] for r in rs]
-            exe = [r[key] for r in rs]
-            lo = [r[f"{key}_min"] for r in rs]
-            hi = [r[f"{key}_max"] for r in rs]
-            ax.plot(nc, est, "s--", color=col, label=f"{part[0]}_E (estimated)")
-            ax.plot(nc, exe, "o-", color=col, label=f"{part[0]}_R (executed)")
-            ax.fill_between(nc, lo, hi, color=col, alpha=0.15)
-    axes[0].set_ylabel("T_refresh (s)")
-    axes[1].set_ylabel("M_d (packages delivered)")
-    for ax in axes:
-        ax.set_xlabel("N_c (collectors)")
-        ax.grid(alpha=0.3)
-    axes[1].legend(fontsize=7, ncol=2)
-    fig.suptitle(
-        f"{results['scenario']}: estimated vs executed ({results['trials']} trials, bands: min-max)"
-    )
-    fig.tight_layout()
-    p6 = out / "fig6.png"
-    fig.savefig(p6, dpi=110)
-    plt.close(fig)
-    paths.append(p6)
-    fig, ax = plt.subplots(figsize=(6, 4.2))
-    for part, col in _COLORS.items():
-        rs = [r for r in rows if r["partition"] == part]
-        if not rs:
-            continue
-        nc = [r["n_collectors"] for r in rs]
-        ax.plot(nc, [r["estimated_utility"] for r in rs], "s--", color=col, label=f"{part} est.")
-        ax.plot(nc, [r["executed_utility"] for r in rs], "o-", color=col, label=f"{part} exec.")
-    ax.set_xlabel("N_c (collectors)")
-    ax.set_ylabel("U, eq. (5)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
-    ax.set_title(f"{results['scenario']}: utilities (eq. 5)")
-    fig.tight_layout()
-    p7 = out / "fig7.png"
-    fig.savefig(p7, dpi=110)
-    plt.close(fig)
-    paths.append(p7)
-    return paths
-
-
 def write_outputs(results: dict[str, Any], out: str | Path) -> list[Path]:
     """Write ``results.json``, ``episodes.csv``, ``table.md``, ``fig6.png``, ``fig7.png``."""
     d = Path(out)
@@ -261,4 +201,6 @@ def write_outputs(results: dict[str, Any], out: str | Path) -> list[Path]:
     paths[0].write_text(json.dumps(clean, indent=1) + "\n")
     write_episodes(episodes, paths[1])
     paths[2].write_text(table_markdown(results))
-    return paths + _figures(results, d)
+    from gatherzoo.figures.experiment import experiment_figures
+
+    return paths + experiment_figures(results, d)

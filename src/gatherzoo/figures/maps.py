@@ -7,7 +7,7 @@ headless Agg canvas: no display, no global backend switch.
 Colours: obstacles black, free cells of the mission space white, free cells outside it (not
 reachable from the OC, e.g. the outside of a building) light grey; a field is drawn over the
 cells where it is finite with the ``viridis`` map and a colour bar; the OC is a red square
-(as in the paper's Fig. 6).
+(as in the paper's Fig. 6). Colours from :mod:`gatherzoo.figures.palette`.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from gatherzoo.figures import palette
 from gatherzoo.maps import GridMap
 
 if TYPE_CHECKING:
@@ -52,7 +53,7 @@ def draw_map(
     base = np.where(free, 2, 0)
     if mission is not None:
         base = np.where(free & ~np.asarray(mission, dtype=bool), 1, base)
-    cmap = ListedColormap(["black", "0.8", "white"])
+    cmap = ListedColormap(list(palette.MAP_CELLS))
     ax.imshow(base, cmap=cmap, vmin=0, vmax=2, interpolation="nearest")
     image = None
     if field is not None:
@@ -61,16 +62,7 @@ def draw_map(
         if shown.count():
             image = ax.imshow(shown, cmap="viridis", interpolation="nearest")
     if oc is not None:
-        ax.plot(
-            [oc[1]],
-            [oc[0]],
-            marker="s",
-            color="red",
-            markeredgecolor="white",
-            markersize=8,
-            linestyle="none",
-            label="OC",
-        )
+        ax.plot([oc[1]], [oc[0]], label="OC", **palette.OC_STYLE)
     ax.set_xlabel("col")
     ax.set_ylabel("row")
     ax.set_title(title if title is not None else f"{grid.name} ({grid.rows}x{grid.cols})")

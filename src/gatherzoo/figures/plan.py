@@ -8,7 +8,10 @@
   collector (light grey: direct to the OC), collector paths from the OC to ``x_col`` (star),
   and a thin line from each worker's centroid to its delivery cell.
 * :func:`utilities_figure` -- eq. (5) per partition method against ``N_c`` (Fig. 7), the
-  chosen configuration circled.
+  chosen configuration circled; the one drawing of Fig. 7, also used with the executed
+  utilities by :mod:`gatherzoo.figures.experiment`.
+
+Colours and marks come from :mod:`gatherzoo.figures.palette`.
 
 Obstacles and cells outside the mission space are drawn dark grey. Images use ``[row, col]``
 with row 0 at the top, as the maps.
@@ -18,49 +21,27 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
-__all__ = ["collectors_figure", "segment_colours", "segmentations_figure", "utilities_figure"]
+from gatherzoo.figures import palette
 
-_PALETTE = [
-    to_rgb(c)
-    for c in (
-        "#8dd3c7",
-        "#ffffb3",
-        "#bebada",
-        "#fb8072",
-        "#80b1d3",
-        "#fdb462",
-        "#b3de69",
-        "#fccde5",
-        "#bc80bd",
-        "#ccebc5",
-        "#ffed6f",
-        "#d9d9d9",
-    )
+__all__ = [
+    "PLANNED",
+    "Series",
+    "collectors_figure",
+    "segment_colours",
+    "segmentations_figure",
+    "utilities_figure",
 ]
-_COLLECTOR = [
-    to_rgb(c)
-    for c in (
-        "#1f77b4",
-        "#ff7f0e",
-        "#2ca02c",
-        "#9467bd",
-        "#8c564b",
-        "#e377c2",
-        "#17becf",
-        "#bcbd22",
-        "#d62728",
-        "#7f7f7f",
-    )
-]
-_BLOCKED = (0.25, 0.25, 0.25)
-_METHOD_STYLE = {"BAP": ("tab:blue", "o"), "PAP": ("tab:orange", "s"), "RAP": ("tab:green", "^")}
+
+_PALETTE = palette.SEGMENTS
+_COLLECTOR = palette.COLLECTORS
+_BLOCKED = palette.BLOCKED
 
 
 def segment_colours(labels: np.ndarray) -> np.ndarray:
@@ -108,7 +89,7 @@ def _save(fig: Figure, path: str | Path) -> Path:
 
 
 def _oc(ax: Any, oc: Sequence[int]) -> None:
-    ax.plot(oc[1], oc[0], "s", color="red", markersize=8, markeredgecolor="black", zorder=6)
+    ax.plot([oc[1]], [oc[0]], zorder=6, **palette.OC_STYLE)
 
 
 def segmentations_figure(
@@ -203,33 +184,56 @@ def collectors_figure(plan: Any, path: str | Path) -> Path:
     return _save(fig, path)
 
 
+class Series(NamedTuple):
+    """One line per method of :func:`utilities_figure`: which key of the rows, and its kind."""
+
+    key: str
+    kind: palette.Series
+    label: str = ""
+
+
+PLANNED = (Series("utility", "estimated"),)
+"""The utilities of Alg. 3's table (a plan's ``configurations``)."""
+
+
 def utilities_figure(
     configurations: Sequence[Mapping[str, Any]],
     path: str | Path,
     *,
+    series: Sequence[Series] = PLANNED,
     chosen: int | None = None,
     title: str = "",
 ) -> Path:
-    """Fig. 7: utility (eq. 5) against ``N_c`` per partition method; returns the PNG path."""
+    """Fig. 7: utility (eq. 5) against ``N_c`` per partition method; returns the PNG path.
+
+    ``configurations`` are rows with ``partition``, ``n_collectors`` and each series' key
+    (rows where it is None are left out); one line per method and series, estimated dashed
+    and executed solid. ``chosen`` circles that row's first series.
+    """
     fig = Figure(figsize=(6.4, 4.2))
     ax = fig.subplots()
     methods = list(dict.fromkeys(str(r["partition"]) for r in configurations))
     for m in methods:
-        rows = [r for r in configurations if r["partition"] == m and r.get("utility") is not None]
-        rows.sort(key=lambda r: r["n_collectors"])
-        colour, marker = _METHOD_STYLE.get(m, ("black", "o"))
-        ax.plot(
-            [r["n_collectors"] for r in rows],
-            [r["utility"] for r in rows],
-            marker=marker,
-            color=colour,
-            label=m,
-        )
-    if chosen is not None and configurations[chosen].get("utility") is not None:
+        colour, marker = palette.method_style(m)
+        for line in series:
+            rows = [
+                r for r in configurations if r["partition"] == m and r.get(line.key) is not None
+            ]
+            rows.sort(key=lambda r: r["n_collectors"])
+            ax.plot(
+                [r["n_collectors"] for r in rows],
+                [r[line.key] for r in rows],
+                marker=marker,
+                color=colour,
+                linestyle=palette.SERIES_STYLE[line.kind],
+                label=f"{m} {line.label}".strip(),
+            )
+    first = series[0].key
+    if chosen is not None and configurations[chosen].get(first) is not None:
         r = configurations[chosen]
         ax.plot(
             r["n_collectors"],
-            r["utility"],
+            r[first],
             "o",
             ms=16,
             mfc="none",
@@ -237,10 +241,11 @@ def utilities_figure(
             mew=2,
             label=f"chosen: {r['partition']}, N_c = {r['n_collectors']}",
         )
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # N_c is a count
     ax.set_xlabel("N_c (collectors)")
     ax.set_ylabel("utility U, eq. (5)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, ncol=2 if len(series) > 1 else 1)
     if title:
         ax.set_title(title, fontsize=10)
     return _save(fig, path)
