@@ -216,13 +216,13 @@ def evaluate(
         bap_threshold=opt.bap_threshold,
     )
     if n_collectors > n_w - 1:  # the OC's segment is always direct: too few segments left
-        col = infeasible_plan(seg, scenario.oc, n_collectors)
+        uploads = infeasible_plan(seg, scenario.oc, n_collectors)
         return Configuration(
             partition,
             n_collectors,
             seg,
             None,
-            col,
+            uploads,
             time.perf_counter() - t0,
             time.process_time() - c0,
         )
@@ -235,7 +235,7 @@ def evaluate(
         gamma=opt.goal_gamma,
         max_iter=opt.max_iter,
     )
-    col = plan_collectors(
+    uploads = plan_collectors(
         free,
         scenario.oc,
         d_oc,
@@ -257,7 +257,7 @@ def evaluate(
         n_collectors,
         seg,
         work,
-        col,
+        uploads,
         time.perf_counter() - t0,
         time.process_time() - c0,
     )
@@ -293,7 +293,7 @@ def build_plan(
 ) -> Plan:
     """The :class:`Plan` of row ``chosen`` with the whole table."""
     c = configs[chosen]
-    seg, work, col = c.segmentation, c.work, c.collectors
+    seg, work, uploads = c.segmentation, c.work, c.collectors
     return Plan(
         scenario=scenario.to_dict(),
         oc=tuple(int(v) for v in scenario.oc),
@@ -302,20 +302,20 @@ def build_plan(
         labels=seg.labels.astype(np.int64),
         centroids=seg.centroids.astype(np.int64),
         edges=seg.edges,
-        delivery=col.delivery.astype(np.int64),
-        delivery_cell=col.delivery_cell.astype(np.int64),
+        delivery=uploads.delivery.astype(np.int64),
+        delivery_cell=uploads.delivery_cell.astype(np.int64),
         goals=work.goals.astype(np.int64),
         goal_share=work.share.astype(np.float64),
         t_work=work.t_work.astype(np.float64),
-        t_cycle=col.t_cycle.astype(np.float64),
-        t_reach=col.t_reach.astype(np.float64),
-        delivered=col.delivered.astype(np.float64),
-        collector_paths=[p.astype(np.int64) for p in col.collector_paths],
-        x_col=col.x_col.astype(np.int64).reshape(-1, 2),
-        t_c=col.t_c.astype(np.float64),
-        direct_level=int(col.direct_level),
-        t_refresh=float(col.t_refresh),
-        deliveries=float(col.deliveries),
+        t_cycle=uploads.t_cycle.astype(np.float64),
+        t_reach=uploads.t_reach.astype(np.float64),
+        delivered=uploads.delivered.astype(np.float64),
+        collector_paths=[p.astype(np.int64) for p in uploads.collector_paths],
+        x_col=uploads.x_col.astype(np.int64).reshape(-1, 2),
+        t_c=uploads.t_c.astype(np.float64),
+        direct_level=int(uploads.direct_level),
+        t_refresh=float(uploads.t_refresh),
+        deliveries=float(uploads.deliveries),
         utility=float(utility[chosen]),
         configurations=[_row(k, float(u)) for k, u in zip(configs, utility)],
         chosen=int(chosen),
