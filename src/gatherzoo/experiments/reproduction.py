@@ -73,7 +73,7 @@ def reproduce(
     rows_cfg: list[dict[str, Any]] = []
     tasks: list[EpisodeTask] = []
     for idx, c in enumerate(res.configurations):
-        row = {
+        row: dict[str, Any] = {
             "index": idx,
             "partition": c.partition,
             "n_collectors": c.n_collectors,

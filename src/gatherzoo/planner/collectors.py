@@ -286,14 +286,16 @@ def _level(
     t_direct, reach_direct = direct_times(seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx)
     rest = np.flatnonzero(~direct)
     iterations = 0
+    kept = previous.x_far if previous is not None else None
     if (
         previous is not None
-        and not direct[seg.labels[previous.x_far[:, 0], previous.x_far[:, 1]]].any()
+        and kept is not None
+        and previous.col_labels is not None
+        and not direct[seg.labels[kept[:, 0], kept[:, 1]]].any()
     ):
         # The direct set grew but every turning point stays beyond it: keep S_col and P_cw
         # of the previous level minus the segments that became direct.
-        x_far = previous.x_far
-        assert x_far is not None and previous.col_labels is not None
+        x_far = kept
         col_labels = np.where(np.isin(seg.labels, rest), previous.col_labels, -1)
         delivery = np.where(direct, OC, previous.delivery)
     else:
@@ -362,9 +364,8 @@ def _level(
         lead = _first_handover(ready, s_meet, float(t_c[j]), speed)
         streams.append((np.full(members.size, t_c[j]), delivered[members], lead))
     t_refresh = refresh_time(np.array(periods), np.array(packages), weighting)
-    deliveries = mission_deliveries(
-        *(np.concatenate(parts) for parts in zip(*streams)), t_mission=t_mission
-    )
+    stream_periods, stream_packages, stream_leads = (np.concatenate(p) for p in zip(*streams))
+    deliveries = mission_deliveries(stream_periods, stream_packages, stream_leads, t_mission)
     return CollectorPlan(
         n_collectors=n_c,
         delivery=delivery,
@@ -468,16 +469,6 @@ def plan_collectors(
             oc_segment=oc_seg,
         )
     levels = graph_levels(seg.adjacency, oc_seg)
-    kw = dict(
-        speed=speed,
-        d_com=d_com,
-        t_tx=t_tx,
-        t_mission=t_mission,
-        weighting=weighting,
-        step=step,
-        gamma=gamma,
-        max_iter=max_iter,
-    )
     level = start_level
     while level >= 0 and int((levels > level).sum()) < n_c:
         level -= 1
@@ -488,7 +479,25 @@ def plan_collectors(
     iterations = 0
     while level <= int(levels.max()) and int((levels > level).sum()) >= n_c:
         direct = levels <= level
-        cur = _level(free, oc, d_oc, seg, work, n_c, direct, level=level, previous=best, **kw)
+        cur = _level(
+            free,
+            oc,
+            d_oc,
+            seg,
+            work,
+            n_c,
+            direct,
+            speed=speed,
+            d_com=d_com,
+            t_tx=t_tx,
+            t_mission=t_mission,
+            weighting=weighting,
+            step=step,
+            gamma=gamma,
+            max_iter=max_iter,
+            level=level,
+            previous=best,
+        )
         iterations += cur.iterations
         tried.append((level, cur.t_refresh))
         if best is not None and not cur.t_refresh < best.t_refresh:

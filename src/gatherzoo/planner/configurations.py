@@ -294,9 +294,11 @@ def build_plan(
     """The :class:`Plan` of row ``chosen`` with the whole table."""
     c = configs[chosen]
     seg, work, uploads = c.segmentation, c.work, c.collectors
+    if work is None:
+        raise ValueError(f"build_plan: configuration {chosen} is infeasible: it has no plan")
     return Plan(
         scenario=scenario.to_dict(),
-        oc=tuple(int(v) for v in scenario.oc),
+        oc=(int(scenario.oc[0]), int(scenario.oc[1])),
         partition=c.partition,
         n_collectors=c.n_collectors,
         labels=seg.labels.astype(np.int64),
