@@ -14,6 +14,7 @@ from gatherzoo.policies import make_policy, run_episode
 from gatherzoo.policies.expert import DirectPolicy, ExpertPolicy, plan_for
 from gatherzoo.policies.planned import planned_policy, policy_for_plan
 from gatherzoo.policies.sync import CollectorTrack, SyncMode, choose_mode
+from gatherzoo.roles import Role
 from gatherzoo.scenario import list_scenarios, load_scenario
 
 
@@ -43,10 +44,10 @@ def test_plan_is_cached_per_scenario(tiny_plan):
     assert plan_for(sc) is tiny_plan
     pol = ExpertPolicy()
     assert pol.plan_for(sc) is tiny_plan
-    assert pol.reset_options(sc) == {"roles": ["worker"] * 3 + ["collector"]}
+    assert pol.reset_options(sc) == {"roles": [Role.WORKER] * 3 + [Role.COLLECTOR]}
     direct = DirectPolicy()
     assert direct.plan_for(sc).n_collectors == 0
-    assert direct.reset_options(sc) == {"roles": ["worker"] * 4}
+    assert direct.reset_options(sc) == {"roles": [Role.WORKER] * 4}
 
 
 def test_plan_based_policies_say_which_plan_they_execute(tiny_plan):

@@ -10,21 +10,21 @@ configuration). Per configuration it reports the planner's estimates (``T_refres
 ``M_d``) and the executed values (mean, min and max over the trials of each episode's mean
 refresh time and deliveries), and eq. (5) utilities: the estimated ones of Alg. 3's table
 and the executed ones, eq. (5) over the executed means of all configurations
-(:func:`gatherzoo.mission.reward.eq5_utilities`).
+(:func:`gatherzoo.utility.eq5_utilities`).
 
 Outputs (:func:`write_outputs`): ``results.json`` (everything), ``episodes.csv`` (one row
-per episode), ``table.md`` (the Markdown table), ``fig6.png`` (estimated squares, executed
-circles with min-max bands, as the paper's Fig. 6) and ``fig7.png`` (utilities, Fig. 7).
+per episode), ``table.md`` (the Markdown table), ``fig6.png`` and ``fig7.png`` (the paper's
+Fig. 6 and 7, drawn by :mod:`gatherzoo.figures.experiment`).
 
-Choices: the scenario's ``n_collectors`` pin is ignored (the grid covers every ``N_c``);
-infeasible rows are listed with no values; episodes are tasks of
-:func:`gatherzoo.parallel.parallel_map` (``local`` or ``ray``); the overall best is the
-row with the highest utility.
+Choices: each episode task carries the index of its configuration (the row of Alg. 3's
+table), and executed values are grouped by it; the scenario's ``n_collectors`` pin is
+ignored (the grid covers every ``N_c``); infeasible rows are listed with no values; episodes
+are tasks of :func:`gatherzoo.parallel.parallel_map` (``local`` or ``ray``); the overall best
+is the row with the highest utility.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import time
@@ -33,9 +33,10 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.experiments.evaluation import CSV_FIELDS, EpisodeTask, run_task
+from gatherzoo.experiments.evaluation import EpisodeTask, run_task, write_episodes
 from gatherzoo.parallel import Backend, parallel_map
 from gatherzoo.scenario import Scenario
+from gatherzoo.utility import eq5_utilities
 
 __all__ = ["PAPER_FINDINGS", "reproduce", "table_markdown", "write_outputs"]
 
@@ -61,7 +62,6 @@ def reproduce(
     progress: bool = True,
 ) -> dict[str, Any]:
     """Run the experiment grid; returns the ``results.json`` dictionary."""
-    from gatherzoo.mission.reward import eq5_utilities
     from gatherzoo.planner.configurations import build_plan, search_configurations
 
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
@@ -73,7 +73,7 @@ def reproduce(
     rows_cfg: list[dict[str, Any]] = []
     tasks: list[EpisodeTask] = []
     for idx, c in enumerate(res.configurations):
-        row = {
+        row: dict[str, Any] = {
             "index": idx,
             "partition": c.partition,
             "n_collectors": c.n_collectors,
@@ -88,7 +88,7 @@ def reproduce(
             estimated_deliveries=float(plan.deliveries),
             estimated_utility=float(plan.utility),
         )
-        tasks += [EpisodeTask(sc, "expert", k, k, plan) for k in range(trials)]
+        tasks += [EpisodeTask(sc, "expert", k, k, plan, configuration=idx) for k in range(trials)]
     t1 = time.perf_counter()
     episodes = parallel_map(
         run_task,
@@ -99,12 +99,12 @@ def reproduce(
         progress=progress,
     )
     t_exec = time.perf_counter() - t1
-    by_cfg: dict[tuple[str, int], list[dict[str, Any]]] = {}
+    by_cfg: dict[int, list[dict[str, Any]]] = {}
     for e in episodes:
-        by_cfg.setdefault((e["partition"], e["n_collectors"]), []).append(e)
+        by_cfg.setdefault(e["configuration"], []).append(e)
     feas = [r for r in rows_cfg if r["feasible"]]
     for r in feas:
-        eps = by_cfg.get((r["partition"], r["n_collectors"]), [])
+        eps = by_cfg.get(r["index"], [])
         t = [e["mean_refresh"] for e in eps if e["mean_refresh"] is not None]
         m = [float(e["deliveries"]) for e in eps]
         r.update(
@@ -191,66 +191,6 @@ def table_markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-_COLORS = {"BAP": "tab:blue", "PAP": "tab:orange", "RAP": "tab:green"}
-
-
-def _figures(results: dict[str, Any], out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = [r for r in results["configurations"] if r["feasible"] and r.get("t_refresh")]
-    paths = []
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for part, col in _COLORS.items():
-        rs = [r for r in rows if r["partition"] == part]
-        if not rs:
-            continue
-        nc = [r["n_collectors"] for r in rs]
-        for ax, key in zip(axes, ("t_refresh", "deliveries")):
-            est = [r[f"estimated_{key}"] for r in rs]
-            exe = [r[key] for r in rs]
-            lo = [r[f"{key}_min"] for r in rs]
-            hi = [r[f"{key}_max"] for r in rs]
-            ax.plot(nc, est, "s--", color=col, label=f"{part[0]}_E (estimated)")
-            ax.plot(nc, exe, "o-", color=col, label=f"{part[0]}_R (executed)")
-            ax.fill_between(nc, lo, hi, color=col, alpha=0.15)
-    axes[0].set_ylabel("T_refresh (s)")
-    axes[1].set_ylabel("M_d (packages delivered)")
-    for ax in axes:
-        ax.set_xlabel("N_c (collectors)")
-        ax.grid(alpha=0.3)
-    axes[1].legend(fontsize=7, ncol=2)
-    fig.suptitle(
-        f"{results['scenario']}: estimated vs executed ({results['trials']} trials, bands: min-max)"
-    )
-    fig.tight_layout()
-    p6 = out / "fig6.png"
-    fig.savefig(p6, dpi=110)
-    plt.close(fig)
-    paths.append(p6)
-    fig, ax = plt.subplots(figsize=(6, 4.2))
-    for part, col in _COLORS.items():
-        rs = [r for r in rows if r["partition"] == part]
-        if not rs:
-            continue
-        nc = [r["n_collectors"] for r in rs]
-        ax.plot(nc, [r["estimated_utility"] for r in rs], "s--", color=col, label=f"{part} est.")
-        ax.plot(nc, [r["executed_utility"] for r in rs], "o-", color=col, label=f"{part} exec.")
-    ax.set_xlabel("N_c (collectors)")
-    ax.set_ylabel("U, eq. (5)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
-    ax.set_title(f"{results['scenario']}: utilities (eq. 5)")
-    fig.tight_layout()
-    p7 = out / "fig7.png"
-    fig.savefig(p7, dpi=110)
-    plt.close(fig)
-    paths.append(p7)
-    return paths
-
-
 def write_outputs(results: dict[str, Any], out: str | Path) -> list[Path]:
     """Write ``results.json``, ``episodes.csv``, ``table.md``, ``fig6.png``, ``fig7.png``."""
     d = Path(out)
@@ -259,10 +199,8 @@ def write_outputs(results: dict[str, Any], out: str | Path) -> list[Path]:
     clean = {k: v for k, v in results.items() if not k.startswith("_")}
     paths = [d / "results.json", d / "episodes.csv", d / "table.md"]
     paths[0].write_text(json.dumps(clean, indent=1) + "\n")
-    with paths[1].open("w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(CSV_FIELDS), extrasaction="ignore")
-        w.writeheader()
-        for r in episodes:
-            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in CSV_FIELDS})
+    write_episodes(episodes, paths[1])
     paths[2].write_text(table_markdown(results))
-    return paths + _figures(results, d)
+    from gatherzoo.figures.experiment import experiment_figures
+
+    return paths + experiment_figures(results, d)

@@ -22,13 +22,12 @@ _EXPORTS = {
     "Configuration": "configurations",
     "PlannerOptions": "configurations",
     "search_configurations": "configurations",
-    "utilities": "configurations",
     "Plan": "plan",
     "Segmentation": "segmentation",
     "segment": "segmentation",
     "it_part": "iterative_partition",
     "estimate_work": "estimate",
-    "coll_paths": "collectors",
+    "plan_collectors": "collectors",
     "best_route": "routing",
 }
 

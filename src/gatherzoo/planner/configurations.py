@@ -1,10 +1,11 @@
-"""The general planning procedure (Alg. 3, Sect. 5.2) and the utility of eq. (5).
+"""The general planning procedure (Alg. 3, Sect. 5.2): every configuration, chosen by eq. (5).
 
 For each partition method (BAP, PAP, RAP; l.3) and each ``N_c = 0 .. floor(N/2)`` (l.4):
 ``N_w = N - N_c`` (l.5), segment the mission space for ``N_w`` workers (l.6, Sect. 4),
 estimate the working times (l.7, Sect. 5.1), compute the collector paths, ``P_cw``, ``T_c``
-and ``M_d`` (l.8, Sect. 5.3) and keep every configuration's ``(T_refresh, M_d)`` (l.9).
-The plan is the configuration maximising eq. (5) (l.12):
+and ``M_d`` (l.8, Sect. 5.3, :func:`~gatherzoo.planner.collectors.plan_collectors`) and keep
+every configuration's ``(T_refresh, M_d)`` (l.9).
+The plan is the configuration maximising eq. (5) (l.12; :mod:`gatherzoo.utility`):
 
     U = alpha (1 - T_refresh / max T_refresh) + beta M_d / max M_d
 
@@ -43,14 +44,15 @@ from gatherzoo.planner.collectors import (
     WEIGHTINGS,
     CollectorPlan,
     Weighting,
-    coll_paths,
     infeasible_plan,
+    plan_collectors,
 )
 from gatherzoo.planner.estimate import WorkEstimate, estimate_work
 from gatherzoo.planner.iterative_partition import STEP_RULES, StepRule
 from gatherzoo.planner.plan import Plan
 from gatherzoo.planner.segmentation import PARTITIONS, Partition, Segmentation, segment
 from gatherzoo.scenario import Scenario
+from gatherzoo.utility import eq5_utilities
 
 __all__ = [
     "Configuration",
@@ -61,7 +63,6 @@ __all__ = [
     "evaluate",
     "plan",
     "search_configurations",
-    "utilities",
 ]
 
 
@@ -163,24 +164,6 @@ def collector_counts(scenario: Scenario) -> list[int]:
     return [n for n in counts if scenario.n_agents - n >= 1]
 
 
-def utilities(
-    t_refresh: np.ndarray, deliveries: np.ndarray, alpha: float, beta: float
-) -> np.ndarray:
-    """Eq. (5) per configuration, normalised over the finite entries (NaN stays NaN)."""
-    t = np.asarray(t_refresh, dtype=np.float64)
-    m = np.asarray(deliveries, dtype=np.float64)
-    ok = np.isfinite(t) & np.isfinite(m)
-    out = np.full(t.shape, np.nan)
-    if not ok.any():
-        return out
-    t_max = float(t[ok].max())
-    m_max = float(m[ok].max())
-    term_t = 1.0 - t[ok] / t_max if t_max > 0 else np.zeros(int(ok.sum()))
-    term_m = m[ok] / m_max if m_max > 0 else np.zeros(int(ok.sum()))
-    out[ok] = alpha * term_t + beta * term_m
-    return out
-
-
 def choose(utility: np.ndarray, n_collectors: list[int], pinned: int | None = None) -> int:
     """Index of the largest utility (first on ties), among rows with ``N_c = pinned`` if set."""
     u = np.asarray(utility, dtype=np.float64)
@@ -240,13 +223,13 @@ def evaluate(
         bap_threshold=opt.bap_threshold,
     )
     if n_collectors > n_w - 1:  # the OC's segment is always direct: too few segments left
-        col = infeasible_plan(seg, scenario.oc, n_collectors)
+        uploads = infeasible_plan(seg, scenario.oc, n_collectors)
         return Configuration(
             partition,
             n_collectors,
             seg,
             None,
-            col,
+            uploads,
             time.perf_counter() - t0,
             time.process_time() - c0,
         )
@@ -259,7 +242,7 @@ def evaluate(
         gamma=opt.goal_gamma,
         max_iter=opt.max_iter,
     )
-    col = coll_paths(
+    uploads = plan_collectors(
         free,
         scenario.oc,
         d_oc,
@@ -281,7 +264,7 @@ def evaluate(
         n_collectors,
         seg,
         work,
-        col,
+        uploads,
         time.perf_counter() - t0,
         time.process_time() - c0,
     )
@@ -317,29 +300,31 @@ def build_plan(
 ) -> Plan:
     """The :class:`Plan` of row ``chosen`` with the whole table."""
     c = configs[chosen]
-    seg, work, col = c.segmentation, c.work, c.collectors
+    seg, work, uploads = c.segmentation, c.work, c.collectors
+    if work is None:
+        raise ValueError(f"build_plan: configuration {chosen} is infeasible: it has no plan")
     return Plan(
         scenario=scenario.to_dict(),
-        oc=tuple(int(v) for v in scenario.oc),
+        oc=(int(scenario.oc[0]), int(scenario.oc[1])),
         partition=c.partition,
         n_collectors=c.n_collectors,
         labels=seg.labels.astype(np.int64),
         centroids=seg.centroids.astype(np.int64),
         edges=seg.edges,
-        delivery=col.delivery.astype(np.int64),
-        delivery_cell=col.meet.astype(np.int64),
+        delivery=uploads.delivery.astype(np.int64),
+        delivery_cell=uploads.delivery_cell.astype(np.int64),
         goals=work.goals.astype(np.int64),
         goal_share=work.share.astype(np.float64),
         t_work=work.t_work.astype(np.float64),
-        t_cycle=col.t_cycle.astype(np.float64),
-        t_reach=col.t_reach.astype(np.float64),
-        delivered=col.delivered.astype(np.float64),
-        collector_paths=[p.astype(np.int64) for p in col.paths],
-        x_col=col.x_col.astype(np.int64).reshape(-1, 2),
-        t_c=col.t_c.astype(np.float64),
-        direct_level=int(col.direct_level),
-        t_refresh=float(col.t_refresh),
-        deliveries=float(col.deliveries),
+        t_cycle=uploads.t_cycle.astype(np.float64),
+        t_reach=uploads.t_reach.astype(np.float64),
+        delivered=uploads.delivered.astype(np.float64),
+        collector_paths=[p.astype(np.int64) for p in uploads.collector_paths],
+        x_col=uploads.x_col.astype(np.int64).reshape(-1, 2),
+        t_c=uploads.t_c.astype(np.float64),
+        direct_level=int(uploads.direct_level),
+        t_refresh=float(uploads.t_refresh),
+        deliveries=float(uploads.deliveries),
         utility=float(utility[chosen]),
         configurations=[_row(k, float(u)) for k, u in zip(configs, utility)],
         chosen=int(chosen),
@@ -378,7 +363,7 @@ def search_configurations(
         configs[i] = c
     t = np.array([c.t_refresh if c.feasible else np.nan for c in configs])
     m = np.array([c.deliveries if c.feasible else np.nan for c in configs])
-    u = utilities(t, m, scenario.alpha, scenario.beta)
+    u = eq5_utilities(t, m, scenario.alpha, scenario.beta)
     chosen = choose(u, [c.n_collectors for c in configs], scenario.n_collectors)
     result_plan = build_plan(scenario, configs, u, chosen)
     return ConfigurationSearch(scenario, configs, u, chosen, result_plan, time.perf_counter() - t0)

@@ -7,8 +7,9 @@ behind them, and the table of every configuration Alg. 3 evaluated.
 
 **Agents.** Agent ``i`` is named ``agent_i`` (``i = 0 .. N-1``). Agents ``0 .. N_w-1`` are the
 workers, agent ``i`` working segment ``i`` (``labels == i``); agents ``N_w .. N-1`` are the
-collectors, agent ``N_w + j`` driving collector path ``j``. ``roles[i]`` is ``"worker"`` or
-``"collector"``. A worker delivers to ``delivery[i]``: ``-1`` for the OC, else collector
+collectors, agent ``N_w + j`` driving collector path ``j``. ``roles[i]`` is a
+:class:`~gatherzoo.roles.Role` (written ``"worker"`` or ``"collector"`` in the file). A worker
+delivers to ``delivery[i]``: ``-1`` for the OC, else collector
 ``j`` (agent ``N_w + j``), at ``delivery_cell[i]`` (the OC, or the cell of the collector's
 path it aims for). Collector ``j`` travels ``collector_paths[j]`` (cells OC -> ``x_col``) out
 and back without stopping, one round trip every ``t_c[j]`` seconds.
@@ -28,13 +29,14 @@ import json
 import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
-__all__ = ["PLAN_FILE", "SEGMENTS_FILE", "Plan", "Role"]
+from gatherzoo.roles import Role
 
-Role = Literal["worker", "collector"]
+__all__ = ["PLAN_FILE", "SEGMENTS_FILE", "Plan", "Uploads"]
+
 PLAN_FILE = "plan.json"
 SEGMENTS_FILE = "segments.npy"
 FORMAT = 1
@@ -59,46 +61,62 @@ def _dec(x: Any) -> float:
 
 
 @dataclass(frozen=True, eq=False)
-class Plan:
-    """A chosen configuration of Alg. 3 with everything needed to execute it."""
+class Uploads:
+    """How the workers' data reaches the OC (Sect. 5.3): ``P_cw``, ``Pi_c``, ``T_c``, ``M_d``.
+
+    The fields that the planner's collector step computes
+    (:class:`~gatherzoo.planner.collectors.CollectorPlan`) and that a :class:`Plan` keeps.
+    """
+
+    n_collectors: int
+    delivery: np.ndarray
+    """``(N_w,)`` ``P_cw``: ``-1`` = OC, ``j`` = collector ``j``."""
+    delivery_cell: np.ndarray
+    """``(N_w, 2)`` where each worker delivers: the OC, or the cell of the collector path."""
+    t_reach: np.ndarray
+    """``(N_w,)`` s from the centroid to within ``d_com`` of the delivery cell."""
+    t_cycle: np.ndarray
+    """``(N_w,)`` s: a direct worker's period ``T_i``; a collector worker's need ``T_i``."""
+    delivered: np.ndarray
+    """``(N_w,)`` estimated packages delivered per cycle ``m_i``."""
+    collector_paths: list[np.ndarray]
+    """Per collector ``(L, 2)`` cells from the OC to ``x_col`` (``pi_c``)."""
+    x_col: np.ndarray
+    """``(N_c, 2)`` turning points (the contracted path ends)."""
+    t_c: np.ndarray
+    """``(N_c,)`` collector periods ``T_c`` = 2 path length / speed, s."""
+    direct_level: int
+    """Graph level up to which workers upload directly to the OC (-1 when infeasible)."""
+    t_refresh: float
+    """Estimated ``T_refresh`` (s)."""
+    deliveries: float
+    """Estimated ``M_d``: packages the OC receives within the mission."""
+
+
+@dataclass(frozen=True, eq=False)
+class Plan(Uploads):
+    """A chosen configuration of Alg. 3 with everything needed to execute it.
+
+    The fields of :class:`Uploads` first, then the configuration, segments and estimates.
+    """
 
     scenario: dict[str, Any]
     """The scenario's fields (``Scenario.to_dict()``)."""
     oc: tuple[int, int]
     partition: str
     """``"BAP"``, ``"PAP"`` or ``"RAP"``."""
-    n_collectors: int
     labels: np.ndarray = field(repr=False)
     """``[row, col]`` int64 worker segment per mission cell, ``-1`` elsewhere."""
     centroids: np.ndarray
     """``(N_w, 2)`` segment centroids."""
     edges: list[tuple[int, int]]
     """The segment graph's edges ``(i, j)``, ``i < j``."""
-    delivery: np.ndarray
-    """``(N_w,)`` ``P_cw``: ``-1`` = OC, ``j`` = collector ``j``."""
-    delivery_cell: np.ndarray
-    """``(N_w, 2)`` where each worker delivers."""
     goals: np.ndarray
     """``(N_w,)`` pseudo-goals per segment (apportioned ``M_si``)."""
     goal_share: np.ndarray
     """``(N_w,)`` ``M_si = M A_si / A``."""
     t_work: np.ndarray
     """``(N_w,)`` estimated working time (Sect. 5.1), s."""
-    t_cycle: np.ndarray
-    """``(N_w,)`` direct worker's period, or collector worker's time per cycle, s."""
-    t_reach: np.ndarray
-    """``(N_w,)`` s from the centroid to within ``d_com`` of the delivery cell."""
-    delivered: np.ndarray
-    """``(N_w,)`` estimated packages delivered per cycle."""
-    collector_paths: list[np.ndarray]
-    """Per collector ``(L, 2)`` cells from the OC to ``x_col``."""
-    x_col: np.ndarray
-    """``(N_c, 2)`` turning points."""
-    t_c: np.ndarray
-    """``(N_c,)`` collector periods ``T_c`` = 2 path length / speed, s."""
-    direct_level: int
-    t_refresh: float
-    deliveries: float
     utility: float
     configurations: list[dict[str, Any]]
     """Every configuration of Alg. 3: ``partition``, ``n_collectors``, ``t_refresh``, ..."""
@@ -117,7 +135,7 @@ class Plan:
     @property
     def roles(self) -> list[Role]:
         """Per agent index: workers first (agent i <-> segment i), then collectors."""
-        return ["worker"] * self.n_workers + ["collector"] * self.n_collectors
+        return [Role.WORKER] * self.n_workers + [Role.COLLECTOR] * self.n_collectors
 
     @property
     def agent_names(self) -> list[str]:
@@ -196,7 +214,7 @@ class Plan:
             "partition": self.partition,
             "n_collectors": self.n_collectors,
         }
-        d["roles"] = self.roles
+        d["roles"] = [r.label for r in self.roles]
         d["agents"] = self.agent_names
         d["shape"] = list(self.labels.shape)
         return d

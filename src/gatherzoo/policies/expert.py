@@ -94,7 +94,6 @@ from typing import TYPE_CHECKING, Any, ClassVar
 import numpy as np
 
 from gatherzoo.fmm import MOVES
-from gatherzoo.mission.world import Role
 from gatherzoo.planner.cache import plan_for, scenario_key, search_for
 from gatherzoo.planner.plan import Plan
 from gatherzoo.planner.routing import DEFAULT_SWITCH
@@ -111,6 +110,7 @@ from gatherzoo.policies.worker_cycle import (
     WorkerSetup,
     new_stats,
 )
+from gatherzoo.roles import Role
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
