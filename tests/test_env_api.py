@@ -1,20 +1,36 @@
-"""PettingZoo conformance, spaces, truncation, registration, state and multi-step determinism."""
+"""PettingZoo conformance (its own test utilities on every scenario), infos and the episode
+summary, masked actions, spaces, truncation, registration, state and multi-step determinism."""
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import math
+import types
 import warnings
 
 import numpy as np
 import pettingzoo
 import pytest
 from gymnasium.utils.env_checker import data_equivalence
-from pettingzoo.test import api_test, parallel_api_test
+from pettingzoo.test import (
+    api_test,
+    max_cycles_test,
+    parallel_api_test,
+    parallel_seed_test,
+    render_test,
+    seed_test,
+    state_test,
+)
 
 import gatherzoo
 from env_helpers import masked_random, reference_observation
+from gatherzoo import data_gathering_v0
 from gatherzoo.mission.data_gathering import DataGatheringEnv
+from gatherzoo.mission.errors import EpisodeEndedError
 from gatherzoo.mission.observation import CHANNELS, ObservationSpec
-from gatherzoo.scenario import list_scenarios
+from gatherzoo.policies import GreedyPolicy
+from gatherzoo.scenario import list_scenarios, load_scenario
 
 SCENARIOS = list_scenarios()
 
@@ -23,17 +39,162 @@ def test_every_scenario_is_tested():
     assert {"tiny", "paper-a", "paper-d"} <= set(SCENARIOS)
 
 
+# PettingZoo's own test utilities on default settings, on every scenario of envs/. They run
+# for CYCLES steps, enough for tiny's whole episode (150 s at dt = 0.5 s: 300 steps); the
+# larger scenarios (small-* 600 steps, paper-* 2000) get tiny's t_mission so that their
+# episode ends within CYCLES too and every utility sees a truncation and a fresh reset.
+TINY = load_scenario("tiny")
+TINY_STEPS = math.ceil(TINY.t_mission / TINY.step_seconds - 1e-9)
+CYCLES = TINY_STEPS + 5
+
+
+def short(name: str) -> dict:
+    """Overrides that end ``name``'s episode within CYCLES steps (none for tiny)."""
+    sc = load_scenario(name)
+    return {} if sc.t_mission <= TINY.t_mission else {"t_mission": TINY.t_mission}
+
+
+def test_cycles_reach_the_end_of_every_short_episode():
+    assert TINY_STEPS == 300
+    for name in SCENARIOS:
+        env = DataGatheringEnv(name, **short(name))
+        env.reset(seed=0)
+        steps = 0
+        while env.agents:
+            env.step(dict.fromkeys(env.agents, 0))
+            steps += 1
+        assert TINY_STEPS - 1 <= steps <= CYCLES, name
+
+
+@contextlib.contextmanager
+def options_warning_ignored():
+    """The utilities pass ``{"options": 1}`` to reset; the env warns about the unknown key."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", r"reset options \['options'\]", UserWarning)
+        yield
+
+
 @pytest.mark.parametrize("name", SCENARIOS)
-def test_parallel_api_on_every_scenario(name):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)  # the {"options": 1} of the test
-        parallel_api_test(DataGatheringEnv(name), num_cycles=40)
+def test_parallel_api_and_seed_tests_on_every_scenario(name):
+    kw = short(name)
+    with options_warning_ignored():
+        parallel_api_test(DataGatheringEnv(name, **kw), num_cycles=CYCLES)
+        parallel_seed_test(lambda: DataGatheringEnv(name, **kw), num_cycles=CYCLES)
 
 
-def test_aec_api_on_tiny():
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_aec_api_seed_and_state_tests_on_every_scenario(name):
+    kw = short(name)
+    with options_warning_ignored():
+        api_test(data_gathering_v0.env(name, **kw), num_cycles=CYCLES)
+        seed_test(lambda: data_gathering_v0.env(name, **kw), num_cycles=CYCLES)
+        state_test(
+            data_gathering_v0.env(name, **kw),
+            data_gathering_v0.parallel_env(name, **kw),
+            num_cycles=CYCLES,
+        )
+
+
+def test_max_cycles_test_on_the_module():
+    max_cycles_test(data_gathering_v0)  # what a user runs: the module, scenario tiny
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_max_cycles_test_on_every_scenario(name):
+    bound = types.SimpleNamespace(
+        env=functools.partial(data_gathering_v0.env, name),
+        parallel_env=functools.partial(data_gathering_v0.parallel_env, name),
+    )
+    max_cycles_test(bound)
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_render_test_on_every_scenario(name, monkeypatch):
+    pytest.importorskip("pygame")
+    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")  # "human" opens a window: none on CI
+    kw = short(name)
+    render_test(lambda render_mode=None: data_gathering_v0.env(name, render_mode, **kw))
+
+
+def test_default_masked_actions_are_counted_stays():
+    """What the utilities rely on: an unmasked sampler runs, and each masked pick is a stay."""
+    env = DataGatheringEnv("tiny")
+    obs, infos = env.reset(seed=3)
+    assert all(i["masked_actions"] == 0 for i in infos.values())
+    twin = DataGatheringEnv("tiny", masked_action="raise")
+    twin.reset(seed=3)
+    rng = np.random.default_rng(0)
+    expected = dict.fromkeys(env.possible_agents, 0)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        api_test(gatherzoo.env("tiny"), num_cycles=30)
+        warnings.simplefilter("error")  # the default path never warns
+        while env.agents:
+            acts = {a: int(rng.integers(9)) for a in env.agents}
+            legal = {a: v if obs[a]["action_mask"][v] else 0 for a, v in acts.items()}
+            for a in env.agents:
+                expected[a] += int(legal[a] != acts[a])
+            obs, _, _, _, infos = env.step(acts)
+            out = twin.step(legal)
+            assert data_equivalence(obs, out[0])
+            for a in infos:
+                assert infos[a]["masked_actions"] == expected[a]
+                assert out[4][a]["masked_actions"] == 0
+    summary = env.episode_summary()
+    assert summary["ended"] and summary["masked_actions"] == tuple(expected.values())
+    assert summary["masked_actions_total"] == sum(expected.values()) > 100
+    assert summary["return"] == twin.episode_summary()["return"]
+
+
+def is_plain(value: object) -> bool:
+    """A Python number or bool, or a small numpy array: what tensor-building clients take."""
+    if isinstance(value, np.ndarray):
+        return value.size <= 64 and value.dtype.kind in "iuf"
+    return type(value) in (int, float, bool)
+
+
+@pytest.mark.parametrize("mask_in_infos", [False, True])
+def test_infos_keep_one_layout_of_plain_values_for_the_whole_episode(mask_in_infos):
+    env = DataGatheringEnv("tiny", t_mission=40.0, mask_in_infos=mask_in_infos)
+    obs, infos = env.reset(seed=2)
+    keys = {
+        "t", "step", "deliveries", "mean_refresh", "open_requests", "open_age_mean",
+        "outstanding_age_mean", "held", "held_total", "in_flight", "masked_actions",
+    } | ({"action_mask"} if mask_in_infos else set())  # fmt: skip
+    assert set(infos["agent_0"]) == keys
+    assert infos["agent_0"]["mean_refresh"] == 0.0 and infos["agent_0"]["deliveries"] == 0
+    greedy = GreedyPolicy()
+    greedy.reset(env, 2)
+    deliveries = []
+    while True:
+        for a, info in infos.items():
+            assert set(info) == keys and all(map(is_plain, info.values())), (a, info)
+            assert info["held"].shape == (env.scenario.n_agents,)
+            assert info["held_total"] == int(info["held"].sum())
+            if mask_in_infos:
+                assert info["action_mask"].dtype == np.int8
+                np.testing.assert_array_equal(info["action_mask"], obs[a]["action_mask"])
+        d = infos["agent_0"]["deliveries"]
+        assert (infos["agent_0"]["mean_refresh"] > 0) == (d > 0)
+        deliveries.append(d)
+        if not env.agents:
+            break
+        obs, _, _, _, infos = env.step(greedy.act(obs, infos))
+    assert deliveries[0] == 0 < deliveries[-1]
+    s = env.episode_summary()
+    assert s["ended"] and s["deliveries"] == deliveries[-1]
+    assert s["mean_refresh"] == pytest.approx(infos["agent_0"]["mean_refresh"])
+
+
+def test_episode_summary_at_any_time():
+    env = DataGatheringEnv("tiny", t_mission=2.0)
+    with pytest.raises(EpisodeEndedError, match="before reset"):
+        env.episode_summary()
+    env.reset(seed=0)
+    s = env.episode_summary()
+    assert s["ended"] is False and s["steps"] == 0 and s["mean_refresh"] is None
+    for _ in range(4):
+        env.step(dict.fromkeys(env.agents, 0))
+    s = env.episode_summary()
+    assert s["ended"] is True and s["steps"] == 4 and s["masked_actions_total"] == 0
 
 
 def test_truncation_at_t_mission():
@@ -47,11 +208,12 @@ def test_truncation_at_t_mission():
         assert not any(term.values())
         if any(trunc.values()):
             break
-        assert "summary" not in infos["agent_0"]
+        assert not env.episode_summary()["ended"]
     assert steps == 21 and env.world.t == 10.5 and all(trunc.values())
     assert env.agents == [] and set(obs) == set(env.possible_agents)
-    summary = infos["agent_0"]["summary"]
-    assert summary["steps"] == 21 and summary == env.summary()
+    summary = env.episode_summary()
+    assert summary["ended"] and summary["steps"] == 21 and summary["t"] == 10.5
+    assert "summary" not in infos["agent_0"]
 
 
 def test_max_cycles_truncates_early():
@@ -160,11 +322,14 @@ def run_twice(seed, steps, **kw):
 
 
 def test_same_seed_same_episode_for_hundreds_of_steps():
-    a, b = run_twice(seed=7, steps=700, t_mission=150.0)  # crosses one reset
+    a, b = run_twice(seed=7, steps=700, t_mission=150.0)  # 300-step episodes: two resets
     assert len(a) == len(b) == 701
     for k, (x, y) in enumerate(zip(a, b)):
         assert data_equivalence(x, y), f"runs differ at step {k}"
-    assert a[-1][-1]["agent_0"]["deliveries"] >= 0
+    info = [step[-1]["agent_0"] for step in a]
+    assert [i["step"] for i in info].count(0) == 3  # the first reset and the two crossed
+    moved = [not data_equivalence(step[0], a[1][0]) for step in a[2:300]]
+    assert sum(moved) > 250  # the compared steps are not a frozen state
 
 
 def test_different_seeds_and_unseeded_resets_differ_but_replay():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -60,7 +61,8 @@ BAD_ACTIONS = [
     ({"agent_0": 1.0}, "float"),
     ({"agent_0": True}, "bool"),
     ({"agent_0": "N"}, "str"),
-    ({"agent_0": np.array([1])}, "ndarray"),
+    ({"agent_0": np.array([1, 2])}, "ndarray"),
+    ({"agent_0": np.array([1.0])}, "ndarray"),
     ({"agent_0": 2**70}, "out of range"),
 ]
 
@@ -83,10 +85,22 @@ def test_actions_must_be_a_dict(env):
         env.step([0, 0, 0, 0])
 
 
-def test_numpy_integer_actions_are_accepted(env):
-    acts = {a: np.int64(0) for a in env.agents}
-    acts["agent_1"] = np.array(0)
-    env.step(acts)
+def test_numpy_integer_and_size_one_array_actions_are_accepted(env):
+    """np.int64, 0-d and shape-(1,) integer arrays (AgileRL's) act like the plain int."""
+    moves = {a: int(np.flatnonzero(env._masks[i])[-1]) for i, a in enumerate(env.agents)}
+    twin = DataGatheringEnv("tiny", n_collectors=1)  # the fixture's env, replayed
+    obs, _ = twin.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(7):
+        obs, *_ = twin.step(masked_random(obs, rng))
+    assert same(fingerprint(twin), fingerprint(env))
+    kinds = [np.int64, np.array, lambda v: np.array([v], dtype=np.int32), np.uint8]
+    acts = {a: kinds[i](v) for i, (a, v) in enumerate(moves.items())}
+    assert any(v > 0 for v in moves.values())
+    out, _, _, _, infos = env.step(acts)
+    ref, *_ = twin.step(moves)
+    assert same(fingerprint(twin), fingerprint(env)) and same(out, ref)
+    assert all(i["masked_actions"] == 0 for i in infos.values())
 
 
 def masked_move(env: DataGatheringEnv) -> tuple[str, int]:
@@ -97,7 +111,8 @@ def masked_move(env: DataGatheringEnv) -> tuple[str, int]:
     raise AssertionError("no masked action in this state")
 
 
-def test_masked_action_raises_by_default(env):
+def test_masked_action_raises_when_strict(env):
+    env.masked_action = "raise"
     agent, a = masked_move(env)
     before = fingerprint(env)
     with pytest.raises(ActionError, match=rf"{agent}.*is masked"):
@@ -105,21 +120,31 @@ def test_masked_action_raises_by_default(env):
     assert same(before, fingerprint(env))
 
 
-def test_masked_action_stays_with_a_warning_when_asked():
-    runs = []
-    for policy in ("stay", "raise"):
-        e = DataGatheringEnv("tiny", masked_action=policy)
+@pytest.mark.parametrize("policy", ["stay", "warn"])
+def test_masked_action_is_a_counted_stay_by_default_and_warns_when_asked(policy):
+    kw = {} if policy == "stay" else {"masked_action": policy}
+    lenient = DataGatheringEnv("tiny", **kw)
+    strict = DataGatheringEnv("tiny", masked_action="raise")
+    for e in (lenient, strict):
         e.reset(seed=0, options={"positions": {"agent_0": (1, 1)}})
-        runs.append(e)
-    lenient, strict = runs
-    with pytest.warns(UserWarning, match=r"agent_0.*\(N\).*masked"):
-        lenient.step({**stay(lenient), "agent_0": Action.N})  # into the wall
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        *_, infos = lenient.step({**stay(lenient), "agent_0": Action.N})  # into the wall
+    messages = [str(w.message) for w in caught]
+    if policy == "warn":
+        assert len(messages) == 1 and re.search(r"agent_0.*\(N\).*masked", messages[0])
+    else:
+        assert messages == []
     strict.step(stay(strict))
     assert same(fingerprint(lenient), fingerprint(strict))
+    assert [infos[a]["masked_actions"] for a in lenient.agents] == [1, 0, 0, 0]
+    assert lenient.episode_summary()["masked_actions"] == (1, 0, 0, 0)
+    lenient.reset(seed=0)
+    assert lenient.episode_summary()["masked_actions_total"] == 0  # counts are per episode
 
 
 def test_in_transit_and_disabled_agents_are_named_in_the_error(tmp_path):
-    e = DataGatheringEnv(ascii_scenario(tmp_path, OPEN, (3, 1), n_agents=2))
+    e = DataGatheringEnv(ascii_scenario(tmp_path, OPEN, (3, 1), n_agents=2), masked_action="raise")
     e.reset(seed=0, options={"positions": [(2, 2), (2, 2)], "faults": {"agent_1": 0.0}})
     e.step({"agent_0": Action.SE, "agent_1": 0})
     with pytest.raises(ActionError, match=r"agent_0.*in transit"):
@@ -198,7 +223,8 @@ def test_unknown_option_keys_warn_and_are_ignored():
     ("kwargs", "error", "message"),
     [
         ({"render_mode": "video"}, ValueError, "render_mode 'video'"),
-        ({"masked_action": "ignore"}, ValueError, "masked_action 'ignore'"),
+        ({"masked_action": "ignore"}, ValueError, r"masked_action 'ignore'.*'stay', 'warn'"),
+        ({"mask_in_infos": 1}, ValueError, "mask_in_infos 1"),
         ({"max_cycles": 0}, ValueError, "max_cycles 0"),
         ({"n_agent": 3}, ScenarioError, "unknown scenario field"),
         ({"dt": 1.0}, ValueError, r"'dt' = 1.0.*at most 1/speed"),

@@ -35,7 +35,7 @@ def test_gathering_takes_t_gather_of_rest(tmp_path):
         assert feature(env, obs, "agent_0", "gather_progress") == pytest.approx(k / 3)
     obs, _, _, _, infos = env.step(actions(env))
     assert env.world.held[0] == 1 and env.world.t == 3.0
-    assert infos["agent_0"]["open_requests"] == 0 and infos["agent_0"]["held"] == (1,)
+    assert infos["agent_0"]["open_requests"] == 0 and infos["agent_0"]["held"].tolist() == [1]
     assert env.world.slot_t_gathered[0] == 3.0
 
 
@@ -305,7 +305,7 @@ def test_role_rules_one_relay_workers_never_to_workers(tmp_path):
         a = int(env.layout.oc_action[tuple(w.pos[2])])
         env.step(actions(env, agent_2=a if w.move_left[2] == 0 else Action.STAY))
     assert w.ledger["gatherer"] == [0] and w.ledger["sender"] == [2] and w.ledger["hops"] == [1]
-    assert env.summary()["relayed"] == 1
+    assert env.episode_summary()["relayed"] == 1
 
 
 # -------------------------------------------------------------------------- requests
@@ -359,8 +359,13 @@ def test_disabled_agent_stops_keeps_packages_and_episode_goes_on(tmp_path):
     while env.agents:
         obs, _, _, _, infos = env.step(actions(env))
         assert tuple(w.pos[0]) == (3, 8) and infos["agent_0"]["held"][0] == 1
-    summary = infos["agent_0"]["summary"]
-    assert summary["disabled"] == (0,) and summary["held_at_end"] == 1 and env.world.t == 12.0
+    summary = env.episode_summary()
+    assert (
+        summary["ended"]
+        and summary["disabled"] == (0,)
+        and summary["held_at_end"] == 1
+        and env.world.t == 12.0
+    )
 
 
 def test_fault_mid_gathering_frees_the_request(tmp_path):

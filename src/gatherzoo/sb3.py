@@ -11,9 +11,10 @@ the bugs seen with SuperSuit 3.11 and SB3 2.9 (``../shared/notes/stack.md``):
   sub-env, ``seed + c * n_agents``; unseeded copies get ``base_seed + c`` at their first
   reset, so copies never replay the same episode;
 * truncation sets ``infos[k]["TimeLimit.truncated"] = True`` (termination does not), so SB3
-  bootstraps from ``infos[k]["terminal_observation"]``; the copy is then reset; an env
-  ``summary`` info becomes Monitor-style ``infos[k]["episode"] = {"r", "l", "t"}`` (``t`` is
-  0: no wall clock is kept) so SB3 logs episode returns;
+  bootstraps from ``infos[k]["terminal_observation"]``; the copy is then reset; at an
+  episode's end the env's ``episode_summary()`` (when it has one) becomes Monitor-style
+  ``infos[k]["episode"] = {"r", "l", "t"}`` (``t`` is 0: no wall clock is kept) so SB3 logs
+  episode returns;
 * everything runs in one process (no workers to leak; on a cheap env IPC dominates anyway);
 * ``action_masks()`` (also through ``env_method("action_masks")``) gives the ``(num_envs, 9)``
   boolean masks for ``sb3_contrib.MaskablePPO``.
@@ -108,9 +109,10 @@ class ParallelVecEnv(VecEnv):
                 copy_infos.append(d)
             if all(ended):
                 dones[base : base + self.n_agents] = True
+                summary_fn = getattr(env.unwrapped, "episode_summary", None)
+                summary = summary_fn() if summary_fn is not None else None
                 for i, a in enumerate(self.agents):
                     copy_infos[i]["terminal_observation"] = np.array(obs[a]["observation"])
-                    summary = info[a].get("summary")
                     if summary is not None:  # Monitor-style statistics for SB3's logger
                         copy_infos[i]["episode"] = {
                             "r": float(summary["return"]),

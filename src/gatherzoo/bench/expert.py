@@ -44,7 +44,7 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
         t_act += a1 - a0
         steps += 1
     wall = time.perf_counter() - t2
-    s = env.summary()
+    s = env.episode_summary()
     result = {
         "machine": {
             "cpus": os.cpu_count(),

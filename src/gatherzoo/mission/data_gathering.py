@@ -99,9 +99,16 @@ OC, the K = ``k_requests`` nearest open requests and the nearest collector) and 
 ``state()``. ``observation_space(agent)`` and ``action_space(agent)`` return the same object
 on every call.
 
-**Masked actions** (``masked_action`` argument): ``"raise"`` (default) raises
-:class:`ActionError` naming the agent, the action and why it is masked; ``"stay"`` replaces it
-by 0 and emits a ``UserWarning``.
+**Masked actions** (``masked_action`` argument). ``"stay"`` (default): a masked action is a
+no-op, the agent stays (action 0) and the count in its info ``masked_actions`` (and in the
+episode summary) goes up by one; nothing is printed, so a policy that ignores the mask (plain
+PPO, PettingZoo's test utilities, which sample without it) can still run. ``"warn"``: the same,
+plus a ``UserWarning`` naming every masked action of the step (for debugging; it floods a
+training run). ``"raise"``: :class:`ActionError` naming the agent, the action and why it is
+masked, the state left as it was (the strict option for checking a policy). An action is an
+``int`` or numpy integer in ``[0, 8]``, or an integer array of size 1 (shape ``()`` or
+``(1,)``, as AgileRL sends); anything else (bool, float, string, a longer array) raises
+:class:`ActionError` whatever ``masked_action`` says.
 
 Reset options
 -------------
@@ -126,18 +133,49 @@ Arguments
 ---------
 ``scenario`` (a :class:`~gatherzoo.scenario.Scenario`, a name in ``envs/`` or a TOML path;
 default ``"tiny"``), ``render_mode`` (``None``, ``"rgb_array"``, ``"ansi"``, ``"human"``),
-``masked_action`` (``"raise"`` or ``"stay"``), ``max_cycles`` (optional step cap), and any
-scenario field as a keyword override (``map=``, ``oc=``, ``n_agents=`` ...).
+``masked_action`` (``"stay"``, ``"warn"`` or ``"raise"``, see "Masked actions"), ``max_cycles``
+(optional step cap; PettingZoo's ``max_cycles_test`` passes ``max_cycles=4`` to ``env()`` and
+``parallel_env()`` of :mod:`gatherzoo.data_gathering_v0`), ``mask_in_infos`` (``False``; when
+``True`` each info also holds ``action_mask``, the same int8 array as the observation's, for
+clients that read masks from infos such as AgileRL), and any scenario field as a keyword
+override (``map=``, ``oc=``, ``n_agents=`` ...).
 
 Metrics (``infos``)
 -------------------
-Every step each agent's info holds the team metrics: ``t``, ``step``, ``deliveries``,
-``mean_refresh`` (None before the first), ``open_requests`` (not yet gathered),
-``open_age_mean``, ``outstanding_age_mean`` (all M undelivered requests), ``held`` (a tuple,
-per agent), ``held_total``, ``in_flight``. At the final step they also hold ``summary``: the
-episode summary of :meth:`gatherzoo.mission.world.World.summary` (deliveries, mean and max
-refresh time, return and its two terms, relayed packages, per-agent gathering counts, packages
-left). (Not ``episode``: that key means Monitor statistics to SB3 and Gymnasium.)
+Each agent's info dict has the same keys at every step of an episode, reset included, and
+every value is a Python ``int``, ``float`` or ``bool`` or a small numpy array (never ``None``,
+never a nested dict), so clients that turn infos into tensors (TorchRL) or compare them
+(PettingZoo's seed tests) take them as they are. Team metrics, the same in every agent's info:
+
+=========================  ==============================================================
+``t``, ``step``            elapsed seconds (float), steps taken (int)
+``deliveries``             packages received by the OC so far (int)
+``mean_refresh``           mean refresh time ``tau`` of those deliveries, seconds (float;
+                           0.0 while ``deliveries`` is 0)
+``open_requests``          requests not yet gathered (int)
+``open_age_mean``          mean age of those, seconds (float; 0.0 while ``open_requests``
+                           is 0)
+``outstanding_age_mean``   mean age of all M undelivered requests, seconds (float)
+``held``                   packages held per agent (int64 array of shape ``(N,)``)
+``held_total``             their sum (int)
+``in_flight``              packages being transmitted (int)
+=========================  ==============================================================
+
+Per agent: ``masked_actions`` (int), how many of this agent's actions in the episode were
+masked and replaced by stay; with ``mask_in_infos=True`` also ``action_mask`` (int8 array of
+shape ``(9,)``). Absent values are 0.0 with a count of 0 beside them rather than NaN, because
+NaN never equals itself and PettingZoo's ``parallel_seed_test`` compares infos with ``==``.
+
+**Episode summary.** :meth:`DataGatheringEnv.episode_summary` (reach it through wrappers as
+``env.unwrapped.episode_summary()``) returns the summary of the episode so far, at any time
+after a reset: ``ended`` (whether the episode is over), ``t``, ``steps``, ``deliveries``,
+``mean_refresh`` and ``max_refresh`` (``None`` before the first delivery: the summary is a
+report, written to JSON, not an info), ``return`` and its two terms ``delivery_term`` and
+``refresh_term``, ``t_ref``, ``relayed`` packages, ``gathered_by_agent``, ``held_at_end``,
+``open_at_end``, ``n_collectors``, ``disabled`` agents, ``masked_actions`` (per agent) and
+``masked_actions_total``. Infos never carry it (a key present only on the last step breaks
+clients that fix the info layout at reset). (Nothing is named ``episode``: that key means
+Monitor statistics to SB3 and Gymnasium.)
 
 What policies may read besides observations
 -------------------------------------------
@@ -158,13 +196,17 @@ and actions, same episode, step for step.
 
 Version history
 ---------------
-* v0 (gatherzoo 0.1.0): first release.
+* v0 (gatherzoo 0.1.0): first release. Before the release: masked actions became a counted
+  no-op by default (``masked_action="stay"``; ``"warn"`` and ``"raise"`` are the noisy and the
+  strict options), size-1 action arrays are accepted, infos keep one layout for the whole
+  episode (no ``None``, no last-step ``summary``: see :meth:`DataGatheringEnv.episode_summary`,
+  which replaced ``summary()``), optional ``action_mask`` in infos.
 """
 
 from __future__ import annotations
 
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar, Literal, get_args
 
@@ -183,15 +225,15 @@ from gatherzoo.mission.observation import (
     observation_space,
     state_space,
 )
+from gatherzoo.mission.options import ResetOptionParser
 from gatherzoo.mission.reward import default_t_ref
-from gatherzoo.mission.world import Action, Role, Snapshot, World
+from gatherzoo.mission.world import Action, Snapshot, World
 from gatherzoo.scenario import Scenario, load_scenario
 
 __all__ = ["ENV_ID", "DataGatheringEnv", "env", "parallel_env"]
 
 RenderMode = Literal["human", "rgb_array", "ansi"]
-MaskedAction = Literal["raise", "stay"]
-OPTION_KEYS = ("roles", "n_collectors", "positions", "requests", "faults")
+MaskedAction = Literal["stay", "warn", "raise"]
 _INT_TYPES = frozenset(
     {int, np.int64, np.int32, np.int16, np.int8, np.uint8, np.uint16, np.uint32, np.uint64, np.intp}
 )
@@ -213,8 +255,9 @@ class DataGatheringEnv(ParallelEnv):
         scenario: Scenario | str | Path = "tiny",
         render_mode: RenderMode | None = None,
         *,
-        masked_action: MaskedAction = "raise",
+        masked_action: MaskedAction = "stay",
         max_cycles: int | None = None,
+        mask_in_infos: bool = False,
         **overrides: Any,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -223,7 +266,11 @@ class DataGatheringEnv(ParallelEnv):
                 f"{self.metadata['render_modes']}"
             )
         if masked_action not in get_args(MaskedAction):
-            raise ValueError(f"masked_action {masked_action!r}: expected 'raise' or 'stay'")
+            raise ValueError(
+                f"masked_action {masked_action!r}: expected one of {list(get_args(MaskedAction))}"
+            )
+        if not isinstance(mask_in_infos, bool):
+            raise ValueError(f"mask_in_infos {mask_in_infos!r}: expected True or False")
         if max_cycles is not None and (
             isinstance(max_cycles, bool) or not isinstance(max_cycles, int) or max_cycles < 1
         ):
@@ -233,6 +280,7 @@ class DataGatheringEnv(ParallelEnv):
         self.render_mode = render_mode
         self.masked_action: MaskedAction = masked_action
         self.max_cycles = max_cycles
+        self.mask_in_infos = mask_in_infos
         self.layout: Layout = get_layout(sc.grid, sc.oc, float(sc.d_com), sc.window_radius)
         t_ref = (
             sc.t_ref if sc.t_ref is not None else default_t_ref(self.layout.oc_time_max, sc.speed)
@@ -243,6 +291,7 @@ class DataGatheringEnv(ParallelEnv):
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
         self._agent_set = frozenset(self.possible_agents)
+        self._options = ResetOptionParser(sc, self.layout, self.possible_agents)
         self._ar = np.arange(n)
         self.obs_spec = ObservationSpec(radius=sc.window_radius, k_requests=sc.k_requests)
         self._obs_spaces = {a: observation_space(self.obs_spec) for a in self.possible_agents}
@@ -251,6 +300,7 @@ class DataGatheringEnv(ParallelEnv):
         self._root: np.random.SeedSequence | None = None
         self._started = False
         self._masks = np.zeros((n, 9), dtype=np.int8)
+        self._masked_counts = np.zeros(n, dtype=np.int64)
         self._renderer: Any = None
 
     # ------------------------------------------------------------------------------ spaces
@@ -277,7 +327,7 @@ class DataGatheringEnv(ParallelEnv):
             isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0
         ):
             raise OptionError(f"reset seed {seed!r}: expected None or an integer >= 0")
-        roles, positions, requests, faults = self._parse_options(options)
+        roles, positions, requests, faults = self._options.parse(options)
         if seed is not None:
             self._root = np.random.SeedSequence(int(seed))
         elif self._root is None:
@@ -293,125 +343,9 @@ class DataGatheringEnv(ParallelEnv):
         self.world.reset(rng, roles, positions, requests, faults)
         self.agents = self.possible_agents[:]
         self._started = True
+        self._masked_counts[:] = 0
         obs = self._observe()
-        metrics = self.world.metrics()
-        return obs, {a: dict(metrics) for a in self.agents}
-
-    def _parse_options(
-        self, options: Mapping[str, Any] | None
-    ) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]], np.ndarray]:
-        sc = self.scenario
-        n = sc.n_agents
-        if options is None:
-            options = {}
-        if not isinstance(options, Mapping):
-            raise OptionError(f"reset options: expected a dict or None, got {type(options)}")
-        unknown = sorted(str(k) for k in options if k not in OPTION_KEYS)
-        if unknown:
-            warnings.warn(
-                f"reset options {unknown} are not used by {ENV_ID}; known: {list(OPTION_KEYS)}",
-                UserWarning,
-                stacklevel=3,
-            )
-        roles = np.zeros(n, dtype=np.int8)
-        if "roles" in options and "n_collectors" in options:
-            raise OptionError("reset options 'roles' and 'n_collectors': give one, not both")
-        if "roles" in options:
-            roles = self._parse_roles(options["roles"])
-        else:
-            k = options.get("n_collectors", sc.n_collectors or 0)
-            if isinstance(k, bool) or not isinstance(k, int | np.integer) or not 0 <= k < n:
-                raise OptionError(
-                    f"reset option 'n_collectors' = {k!r}: expected an integer in [0, {n - 1}]"
-                )
-            roles[n - int(k) :] = Role.COLLECTOR
-        if not np.any(roles == Role.WORKER):
-            raise OptionError("reset option 'roles': expected at least one worker")
-        positions = np.tile(np.asarray(sc.oc, dtype=np.int64), (n, 1))
-        if "positions" in options:
-            for i, cell in self._per_agent("positions", options["positions"]):
-                positions[i] = self._cell("positions", cell)
-        requests = []
-        if "requests" in options:
-            raw = options["requests"]
-            if isinstance(raw, str | bytes) or not isinstance(raw, Sequence | np.ndarray):
-                raise OptionError("reset option 'requests': expected a sequence of (row, col)")
-            requests = [self._cell("requests", c) for c in raw]
-            first = requests[: sc.n_goals]
-            if len(set(first)) != len(first):
-                raise OptionError(
-                    "reset option 'requests': the first M (initial) cells must be distinct"
-                )
-        faults = np.full(n, np.inf)
-        if "faults" in options:
-            raw = options["faults"]
-            items = raw.items() if isinstance(raw, Mapping) else raw
-            try:
-                pairs = [(a, t) for a, t in items]
-            except (TypeError, ValueError):
-                raise OptionError(
-                    "reset option 'faults': expected {agent: time_s} or [(agent, time_s), ...]"
-                ) from None
-            for a, t in pairs:
-                i = self._agent_id("faults", a)
-                ok = isinstance(t, int | float | np.number) and not isinstance(t, bool)
-                if not ok or not np.isfinite(t) or t < 0:
-                    raise OptionError(
-                        f"reset option 'faults' for {a!r}: time {t!r}, expected seconds >= 0"
-                    )
-                faults[i] = float(t)
-        return roles, positions, requests, faults
-
-    def _agent_id(self, option: str, agent: Any) -> int:
-        if agent not in self._index:
-            raise OptionError(
-                f"reset option {option!r}: unknown agent {agent!r}; expected one of "
-                f"{self.possible_agents}"
-            )
-        return self._index[agent]
-
-    def _per_agent(self, option: str, raw: Any) -> list[tuple[int, Any]]:
-        if isinstance(raw, Mapping):
-            return [(self._agent_id(option, a), v) for a, v in raw.items()]
-        if isinstance(raw, str | bytes) or not isinstance(raw, Sequence | np.ndarray):
-            raise OptionError(
-                f"reset option {option!r}: expected a sequence of N = {len(self._index)} "
-                f"values or a dict {{agent: value}}, got {type(raw).__name__}"
-            )
-        if len(raw) != len(self._index):
-            raise OptionError(
-                f"reset option {option!r}: expected {len(self._index)} values (one per "
-                f"agent), got {len(raw)}"
-            )
-        return list(enumerate(raw))
-
-    def _parse_roles(self, raw: Any) -> np.ndarray:
-        roles = np.zeros(len(self._index), dtype=np.int8)
-        for i, v in self._per_agent("roles", raw):
-            if isinstance(v, Role):
-                roles[i] = v
-            elif isinstance(v, str) and v.lower() in ("worker", "collector"):
-                roles[i] = Role[v.upper()]
-            else:
-                raise OptionError(
-                    f"reset option 'roles' for agent_{i}: {v!r}, expected 'worker' or 'collector'"
-                )
-        return roles
-
-    def _cell(self, option: str, cell: Any) -> tuple[int, int]:
-        try:
-            r, c = cell
-            ok = all(isinstance(x, int | np.integer) and not isinstance(x, bool) for x in (r, c))
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise OptionError(f"reset option {option!r}: cell {cell!r}, expected (row, col) ints")
-        if not self.layout.in_mission((int(r), int(c))):
-            raise OptionError(
-                f"reset option {option!r}: cell {(int(r), int(c))} is not a free cell of the "
-                f"mission space of {self.scenario.map!r} ({self.layout.rows}x{self.layout.cols})"
-            )
-        return int(r), int(c)
+        return obs, self._infos(self.agents)
 
     # -------------------------------------------------------------------------------- step
     def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
@@ -430,11 +364,9 @@ class DataGatheringEnv(ParallelEnv):
         rewards = dict.fromkeys(agents, reward)
         terms = dict.fromkeys(agents, False)
         truncs = dict.fromkeys(agents, trunc)
-        metrics = world.metrics()
+        infos = self._infos(agents)
         if trunc:
-            metrics["summary"] = world.summary()
             self.agents = []
-        infos = {a: dict(metrics) for a in agents}
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terms, truncs, infos
@@ -470,22 +402,46 @@ class DataGatheringEnv(ParallelEnv):
             masked = np.flatnonzero(self._masks[self._ar, acts] == 0)
             if self.masked_action == "raise":
                 raise ActionError(self._masked_message(int(masked[0]), int(acts[masked[0]])))
-            warnings.warn(
-                "masked actions replaced by stay: "
-                + "; ".join(self._masked_message(int(i), int(acts[i])) for i in masked),
-                UserWarning,
-                stacklevel=3,
-            )
+            if self.masked_action == "warn":
+                warnings.warn(
+                    "masked actions replaced by stay: "
+                    + "; ".join(self._masked_message(int(i), int(acts[i])) for i in masked),
+                    UserWarning,
+                    stacklevel=3,
+                )
             acts[masked] = Action.STAY
+            self._masked_counts[masked] += 1
         return acts
 
+    def _infos(self, agents: list[str]) -> dict[str, dict[str, Any]]:
+        """Each agent's info: the team metrics, its masked-action count, maybe its mask."""
+        metrics = self.world.metrics()
+        counts = self._masked_counts.tolist()
+        idx = self._index
+        if self.mask_in_infos:
+            masks = self._masks
+            return {
+                a: {
+                    **metrics,
+                    "masked_actions": counts[idx[a]],
+                    "action_mask": masks[idx[a]].copy(),
+                }
+                for a in agents
+            }
+        return {a: {**metrics, "masked_actions": counts[idx[a]]} for a in agents}
+
     def _as_int(self, agent: str, v: Any) -> int:
-        if isinstance(v, np.ndarray) and v.shape == () and np.issubdtype(v.dtype, np.integer):
-            return int(v)
+        if (
+            isinstance(v, np.ndarray)
+            and v.shape in ((), (1,))
+            and np.issubdtype(v.dtype, np.integer)
+        ):
+            return int(v.reshape(()))
         if isinstance(v, int | np.integer) and not isinstance(v, bool | np.bool_):
             return int(v)
         raise ActionError(
-            f"actions[{agent!r}] = {v!r} ({type(v).__name__}): expected an integer in [0, 8]"
+            f"actions[{agent!r}] = {v!r} ({type(v).__name__}): expected an integer in [0, 8] "
+            "(an int, a numpy integer or an integer array of size 1)"
         )
 
     def _masked_message(self, i: int, a: int) -> str:
@@ -522,9 +478,17 @@ class DataGatheringEnv(ParallelEnv):
             raise EpisodeEndedError("snapshot() called before reset()")
         return self.world.snapshot()
 
-    def summary(self) -> dict[str, Any]:
-        """The episode summary so far (the final one is also in the last step's infos)."""
-        return self.world.summary()
+    def episode_summary(self) -> dict[str, Any]:
+        """The summary of the episode so far, ``ended`` says whether it is over (see the module
+        docstring, "Episode summary"); callable at any time after ``reset()``."""
+        if not self._started:
+            raise EpisodeEndedError("episode_summary() called before reset()")
+        out = {"ended": not self.agents}
+        out.update(self.world.summary())
+        counts = self._masked_counts
+        out["masked_actions"] = tuple(counts.tolist())
+        out["masked_actions_total"] = int(counts.sum())
+        return out
 
     # ------------------------------------------------------------------------------ render
     def render(self) -> np.ndarray | str | None:

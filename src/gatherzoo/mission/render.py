@@ -145,7 +145,7 @@ def ansi(world: World) -> str:
         ch = "x" if not world.enabled[i] else ("c" if world.role[i] == Role.COLLECTOR else "w")
         grid[cell] = ch.upper() if (world.held[i] > 0 and ch != "x") else ch
     m = world.metrics()
-    mean = "-" if m["mean_refresh"] is None else f"{m['mean_refresh']:.1f}s"
+    mean = f"{m['mean_refresh']:.1f}s" if m["deliveries"] else "-"
     head = (
         f"t={m['t']:.1f}s step={m['step']} deliveries={m['deliveries']} mean_refresh={mean} "
         f"held={m['held_total']} in_flight={m['in_flight']}"

@@ -395,21 +395,22 @@ class World:
         )
 
     def metrics(self) -> dict[str, Any]:
-        """Team metrics at the current instant (see the env docstring, "Metrics")."""
+        """Team metrics at the current instant (see the env docstring, "Metrics"): the same keys
+        at every instant, Python numbers and one int64 array, 0.0 for a mean over nothing."""
         md = len(self.ledger["tau"])
         n_open, t_open, t_all, flying = rules.tally(self.slot_state, self.slot_t, self.tx_slot)
         t = self.t
-        held = tuple(self.held.tolist())
+        held = self.held.astype(np.int64)
         return {
             "t": t,
             "step": self.k,
             "deliveries": md,
-            "mean_refresh": self._tau_sum / md if md else None,
+            "mean_refresh": self._tau_sum / md if md else 0.0,
             "open_requests": n_open,
-            "open_age_mean": t - t_open / n_open if n_open else None,
+            "open_age_mean": t - t_open / n_open if n_open else 0.0,
             "outstanding_age_mean": t - t_all / self.m,
             "held": held,
-            "held_total": sum(held),
+            "held_total": int(held.sum()),
             "in_flight": flying,
         }
 

@@ -106,7 +106,7 @@ def run_episode(
             env.world.check_invariants()
         if on_step is not None:
             on_step(env)
-    summary = env.summary()
+    summary = env.episode_summary()
     summary["policy"] = policy.name
     summary["return_collected"] = total
     return summary
