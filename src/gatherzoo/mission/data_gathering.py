@@ -483,7 +483,7 @@ class DataGatheringEnv(ParallelEnv):
         docstring, "Episode summary"); callable at any time after ``reset()``."""
         if not self._started:
             raise EpisodeEndedError("episode_summary() called before reset()")
-        out = {"ended": not self.agents}
+        out: dict[str, Any] = {"ended": not self.agents}
         out.update(self.world.summary())
         counts = self._masked_counts
         out["masked_actions"] = tuple(counts.tolist())
