@@ -42,7 +42,7 @@ def parallel_env(
 ) -> DataGatheringEnv:
     """The ``DataGathering-v0`` ``ParallelEnv`` of a scenario; ``overrides`` are scenario
     fields (``map=``, ``oc=``, ``n_agents=`` ...) or env arguments (``masked_action=``,
-    ``max_cycles=``)."""
+    ``mask_in_infos=``, ``max_cycles=``)."""
     from gatherzoo.data_gathering_v0 import parallel_env as _make
 
     return _make(scenario=scenario, render_mode=render_mode, **overrides)

@@ -7,7 +7,8 @@ communication range. The paper's planner runs in it as an expert policy and lear
 are scored under the same reward.
 
 =====================  ==================================================================
-Import                 ``gatherzoo.parallel_env(scenario="tiny", **overrides)``,
+Import                 ``gatherzoo.data_gathering_v0.parallel_env(scenario="tiny", **kw)``
+                       (``env()`` AEC, ``raw_env``), ``gatherzoo.parallel_env(...)``,
                        ``pettingzoo.make("parallel", "gatherzoo/DataGathering-v0")``
 Agents                 ``agent_0`` ... ``agent_{N-1}`` (N = ``n_agents``), all act every step
 Actions                ``Discrete(9)``: 0 stay, 1..8 moves N, NE, E, SE, S, SW, W, NW
@@ -193,6 +194,14 @@ Determinism
 and the seeds of the agents' action and observation spaces; ``reset()`` without a seed spawns
 the next episode of the same sequence (the first one uses the scenario's ``seed``). Same seed
 and actions, same episode, step for step.
+
+Clients
+-------
+PettingZoo's test utilities pass on default settings. Stable-Baselines3 runs through
+:mod:`gatherzoo.sb3` (parameter sharing, ``action_masks()`` for MaskablePPO; plain PPO too),
+RLlib through :mod:`gatherzoo.rllib` (RLlib's observation keys, a masked PPO config), TorchRL's
+``PettingZooWrapper`` on the ``ParallelEnv`` and Tianshou's ``PettingZooEnv`` on the AEC
+``env()`` as they are (README, "Using gatherzoo with ...").
 
 Version history
 ---------------
@@ -416,19 +425,17 @@ class DataGatheringEnv(ParallelEnv):
     def _infos(self, agents: list[str]) -> dict[str, dict[str, Any]]:
         """Each agent's info: the team metrics, its masked-action count, maybe its mask."""
         metrics = self.world.metrics()
+        metrics["masked_actions"] = 0  # every key in the template: each copy is a plain copy
         counts = self._masked_counts.tolist()
         idx = self._index
-        if self.mask_in_infos:
-            masks = self._masks
-            return {
-                a: {
-                    **metrics,
-                    "masked_actions": counts[idx[a]],
-                    "action_mask": masks[idx[a]].copy(),
-                }
-                for a in agents
-            }
-        return {a: {**metrics, "masked_actions": counts[idx[a]]} for a in agents}
+        out = {}
+        for a in agents:
+            info = metrics.copy()
+            info["masked_actions"] = counts[idx[a]]
+            if self.mask_in_infos:
+                info["action_mask"] = self._masks[idx[a]].copy()
+            out[a] = info
+        return out
 
     def _as_int(self, agent: str, v: Any) -> int:
         if (

@@ -400,7 +400,7 @@ class World:
         md = len(self.ledger["tau"])
         n_open, t_open, t_all, flying = rules.tally(self.slot_state, self.slot_t, self.tx_slot)
         t = self.t
-        held = self.held.astype(np.int64)
+        held = self.held.copy()  # int64, a fresh array each call
         return {
             "t": t,
             "step": self.k,
@@ -410,7 +410,7 @@ class World:
             "open_age_mean": t - t_open / n_open if n_open else 0.0,
             "outstanding_age_mean": t - t_all / self.m,
             "held": held,
-            "held_total": int(held.sum()),
+            "held_total": sum(held.tolist()),
             "in_flight": flying,
         }
 
