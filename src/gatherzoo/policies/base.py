@@ -85,9 +85,10 @@ def run_episode(
     ``options`` are merged over :meth:`Policy.reset_options` (the caller wins). ``on_step`` is
     called after the reset and after every step (e.g. to record frames).
     ``check_invariants`` verifies the env's ledger after every step (for tests). ``max_steps``
-    stops early; the summary then covers the steps run. The summary is the env's (deliveries,
-    mean refresh time, return ...) plus ``policy`` and ``return_collected`` (the shared reward
-    summed over the steps run).
+    stops early; the summary then covers the steps run (its ``ended`` is False). The summary is
+    the env's :meth:`~gatherzoo.mission.data_gathering.DataGatheringEnv.episode_summary`
+    (deliveries, mean refresh time, return, masked actions ...) plus ``policy`` and
+    ``return_collected`` (the shared reward summed over the steps run).
     """
     opts = dict(policy.reset_options(env.scenario))
     opts.update(options or {})
