@@ -3,7 +3,6 @@ pygame window on a dummy display."""
 
 from __future__ import annotations
 
-import math
 import re
 from types import SimpleNamespace
 
@@ -110,7 +109,7 @@ def test_hud_numbers_match_the_episode():
         assert t == pytest.approx(m["t"], abs=0.051) and t_mission == e.scenario.t_mission
         assert items[1] == f"deliveries {m['deliveries']}"
         mean = m["mean_refresh"]
-        if mean is None or math.isnan(mean):
+        if m["deliveries"] == 0:  # the infos' mean is 0.0 until the first delivery
             assert items[2] == "mean refresh -"
         else:
             assert float(re.fullmatch(r"mean refresh (\S+) s", items[2])[1]) == pytest.approx(
