@@ -1,4 +1,4 @@
-"""Maps (issue 2 Sect. 3 and 7): parsers, writers, downsampling, mission space, generators.
+"""Maps (paper Sect. 3.1 and 7): parsers, writers, downsampling, mission space, generators.
 
 Hand-placed cases first (tiny hand-written maps of every format, non-square so that a row/col
 mix-up fails), then the real maps of ``../shared/maps`` against their MANIFEST, then property
@@ -355,7 +355,10 @@ def test_mission_space_of_an_empty_map():
 # --------------------------------------------------------------------------- project maps
 
 PROJECT_MAPS = sorted(p.stem for p in MAPS_DIR.glob("*.map"))
-STATED_SIZES = {"paper-a": (220, 300), "paper-d": (250, 350)}  # issue 2: about 300x220, 350x250
+STATED_SIZES = {
+    "paper-a": (220, 300),
+    "paper-d": (250, 350),
+}  # the sizes aimed at: about 300x220, 350x250
 
 
 def test_project_maps_exist():
@@ -475,3 +478,23 @@ def test_generator_errors(call, match):
 def test_project_maps_are_the_generator_output(name: str) -> None:
     on_disk = load_map(MAPS_DIR / f"{name}.map")
     assert np.array_equal(mapgen.project_map(name).free, on_disk.free)
+
+
+def test_mapgen_writes_into_the_checkouts_maps_by_default(tmp_path, monkeypatch, capsys):
+    from gatherzoo import project_files
+
+    monkeypatch.setattr(mapgen, "PROJECT_MAPS", {"tiny": mapgen.PROJECT_MAPS["tiny"]})
+    (tmp_path / "maps").mkdir()
+    monkeypatch.setattr(project_files, "checkout_root", lambda: tmp_path)
+    assert mapgen.main([]) == 0
+    assert capsys.readouterr().out.split() == [str(tmp_path / "maps" / "tiny.map")]
+    assert (tmp_path / "maps" / "tiny.map").read_bytes() == (MAPS_DIR / "tiny.map").read_bytes()
+    assert mapgen.main([str(tmp_path / "elsewhere")]) == 0
+    assert (tmp_path / "elsewhere" / "tiny.map").read_bytes() == (
+        MAPS_DIR / "tiny.map"
+    ).read_bytes()
+    monkeypatch.setattr(project_files, "checkout_root", lambda: None)
+    assert mapgen.main([]) == 2
+    assert "not run from a source checkout: give an output folder" in capsys.readouterr().err
+    assert mapgen.main(["--out", "x"]) == 2
+    assert "usage: python -m gatherzoo.mapgen [OUT_DIR]" in capsys.readouterr().err

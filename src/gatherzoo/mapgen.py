@@ -19,6 +19,8 @@ Same arguments and seed, same map: all randomness comes from one ``numpy`` Gener
 from __future__ import annotations
 
 import itertools
+import sys
+from pathlib import Path
 from typing import Literal
 
 import numpy as np
@@ -27,7 +29,7 @@ from scipy.sparse.csgraph import minimum_spanning_tree
 
 from gatherzoo.maps import GridMap
 
-__all__ = ["MapKind", "generate", "halls", "rooms"]
+__all__ = ["MapKind", "generate", "halls", "rooms", "write_project_maps"]
 
 MapKind = Literal["rooms", "halls"]
 
@@ -228,8 +230,41 @@ def project_map(name: str) -> GridMap:
     return GridMap(grid.free, name=name)
 
 
-if __name__ == "__main__":  # pragma: no cover
-    from gatherzoo.maps import MAPS_DIR, save_map
+def write_project_maps(out: str | Path | None = None) -> list[Path]:
+    """Write every map of :data:`PROJECT_MAPS` as ``NAME.map`` into ``out``.
 
-    for map_name in PROJECT_MAPS:
-        print(save_map(project_map(map_name), MAPS_DIR / f"{map_name}.map"))
+    ``out`` defaults to the repository's ``maps/``, which exists only in a source checkout
+    (an editable install or ``PYTHONPATH=src``); an installed wheel's copies are not rewritten.
+    """
+    from gatherzoo.maps import save_map
+    from gatherzoo.project_files import checkout_root
+
+    if out is None:
+        root = checkout_root()
+        if root is None:
+            raise FileNotFoundError(
+                "the project maps are written into the repository's maps/, and this gatherzoo "
+                "is not run from a source checkout: give an output folder"
+            )
+        out = root / "maps"
+    return [save_map(project_map(name), Path(out) / f"{name}.map") for name in PROJECT_MAPS]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m gatherzoo.mapgen [OUT_DIR]``: rewrite the project maps (default maps/)."""
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) > 1 or any(a.startswith("-") for a in args):
+        print("usage: python -m gatherzoo.mapgen [OUT_DIR]", file=sys.stderr)
+        return 2
+    try:
+        paths = write_project_maps(args[0] if args else None)
+    except FileNotFoundError as exc:
+        print(f"gatherzoo.mapgen: error: {exc}", file=sys.stderr)
+        return 2
+    for p in paths:
+        print(p)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -45,6 +45,8 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+from gatherzoo.project_files import project_folder
+
 __all__ = [
     "MAPS_DIR",
     "GridMap",
@@ -56,8 +58,9 @@ __all__ = [
     "save_map",
 ]
 
-#: Maps made by this project (top-level ``maps/`` of the repository).
-MAPS_DIR = Path(__file__).resolve().parents[2] / "maps"
+#: Maps made by this project: the top-level ``maps/`` of the repository, or its copy inside an
+#: installed package (see :mod:`gatherzoo.project_files`).
+MAPS_DIR = project_folder("maps")
 
 _FOUR = ndimage.generate_binary_structure(2, 1)
 _MAP_SUFFIXES = (".map", ".yaml", ".yml", ".png", ".pgm", ".bmp", ".txt")

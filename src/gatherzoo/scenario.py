@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from gatherzoo.maps import GridMap, load_map, mission_space, resolve_map_path
+from gatherzoo.project_files import project_folder
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -38,8 +39,9 @@ else:  # pragma: no cover
 
 __all__ = ["ENVS_DIR", "Scenario", "ScenarioError", "list_scenarios", "load_scenario"]
 
-#: Scenario files shipped with the project (top-level ``envs/``).
-ENVS_DIR = Path(__file__).resolve().parents[2] / "envs"
+#: Scenario files shipped with the project: the top-level ``envs/`` of the repository, or its
+#: copy inside an installed package (see :mod:`gatherzoo.project_files`).
+ENVS_DIR = project_folder("envs")
 
 
 class ScenarioError(ValueError):
