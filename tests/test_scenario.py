@@ -1,4 +1,5 @@
-"""Scenarios (issue 2 Sect. 5): one frozen, keyword-only, validated config; TOML files in envs/."""
+"""Scenarios (paper Sect. 3.1 and 7): one frozen, keyword-only config, validated when built;
+TOML files in envs/."""
 
 from __future__ import annotations
 
@@ -112,6 +113,12 @@ BAD = [
     ({"map": ""}, ["'map'", "''", "a path to a map file"]),
     ({"map": "no-such-map"}, ["'map'", "'no-such-map'", "not found"]),
     ({"name": ""}, ["'name'", "non-empty string"]),
+    # Checks that combine fields or read the map (tiny: speed 2 cells/s, 606 mission cells).
+    ({"dt": 10.0}, ["'dt' = 10.0", "at most 1/speed = 0.5 s", "one cell per step"]),
+    ({"dt": 0.6}, ["'dt' = 0.6", "at most 1/speed = 0.5 s"]),
+    ({"speed": 4.0, "dt": 0.5}, ["'dt' = 0.5", "at most 1/speed = 0.25 s", "4 cells/s"]),
+    ({"n_goals": 607}, ["'n_goals' = 607", "at most the 606 cells of the mission space"]),
+    ({"n_agents": 607}, ["'n_agents' = 607", "at most the 606 cells", "N_c = 0"]),
 ]
 
 
@@ -127,8 +134,40 @@ def test_oc_in_a_one_cell_region_is_rejected(tmp_path):
     m = tmp_path / "island.map"
     m.write_text("type octile\nheight 3\nwidth 5\nmap\n..@@@\n..@.@\n..@@@\n")
     with pytest.raises(ScenarioError, match="at least 2 cells"):
-        Scenario(map=str(m), oc=(1, 3))
-    assert Scenario(map=str(m), oc=(1, 1)).mission[0].sum() == 6
+        Scenario(map=str(m), oc=(1, 3), n_agents=1, n_goals=1)
+    assert Scenario(map=str(m), oc=(1, 1), n_agents=2, n_goals=6).mission[0].sum() == 6
+
+
+def test_limits_at_the_boundary_are_accepted(tmp_path):
+    m = tmp_path / "island.map"
+    m.write_text("type octile\nheight 3\nwidth 5\nmap\n..@@@\n..@.@\n..@@@\n")
+    s = Scenario(map=str(m), oc=(1, 1), n_agents=6, n_goals=6, speed=2.0, dt=0.5)
+    assert (s.n_agents, s.n_goals, s.step_seconds) == (6, 6, 0.5)
+    # The defaults (20 agents, 100 goals) do not fit the 6 cells: the goals are named first.
+    with pytest.raises(ScenarioError, match=r"'n_goals' = 100: expected at most the 6 cells"):
+        Scenario(map=str(m), oc=(1, 1))
+    with pytest.raises(ScenarioError, match=r"'n_agents' = 7: expected at most the 6 cells"):
+        Scenario(map=str(m), oc=(1, 1), n_agents=7, n_goals=1)
+    # Only the mission space counts: the free cells cut off from the OC hold no request.
+    m.write_text("type octile\nheight 3\nwidth 5\nmap\n..@..\n..@..\n..@..\n")
+    with pytest.raises(ScenarioError, match=r"'n_goals' = 7: expected at most the 6 cells"):
+        Scenario(map=str(m), oc=(1, 1), n_agents=1, n_goals=7)
+
+
+def test_a_map_file_that_cannot_be_read_names_the_field(tmp_path):
+    m = tmp_path / "broken.map"
+    m.write_text("type octile\nheight 3\nwidth 5\nmap\n..@@@\n")
+    with pytest.raises(ScenarioError, match=r"scenario field 'map' = '.*broken\.map': .*broken"):
+        Scenario(map=str(m), oc=(0, 0), n_agents=1, n_goals=1)
+
+
+def test_a_scenario_the_env_refuses_fails_when_built():
+    import gatherzoo
+
+    with pytest.raises(ScenarioError, match="'dt' = 10"):
+        gatherzoo.parallel_env("tiny", dt=10.0)
+    with pytest.raises(ScenarioError, match="'n_goals' = 1000"):
+        load_scenario("tiny").replace(n_goals=1000)
 
 
 def test_unknown_fields_in_overrides_and_files(tmp_path):
@@ -150,8 +189,13 @@ def test_bad_files_and_names(tmp_path):
     p.write_text("map = \n")
     with pytest.raises(ScenarioError, match=r"broken\.toml: invalid TOML"):
         load_scenario(p)
-    with pytest.raises(ScenarioError, match=r"missing\.toml"):
+    with pytest.raises(ScenarioError, match=r"scenario file '.*missing\.toml' not found"):
         load_scenario(tmp_path / "missing.toml")
+    with pytest.raises(ScenarioError, match=r"scenario file 'nowhere\.toml' not found \(looked"):
+        load_scenario("nowhere.toml")
+    (tmp_path / "folder.toml").mkdir()
+    with pytest.raises(ScenarioError, match=r"folder\.toml' is not a file"):
+        load_scenario(tmp_path / "folder.toml")
 
 
 def test_map_path_relative_to_the_toml_file(tmp_path):

@@ -6,6 +6,15 @@ cells, 2 cells/s, 5 s of gathering per goal, 1 s of transmission per package, a 
 keys; :func:`load_scenario` reads one by name or path and applies keyword overrides. A bad
 value raises :class:`ScenarioError`, which names the field, the value and what is allowed.
 
+Every check that depends only on the scenario runs when it is built, so that ``gatherzoo plan``
+and the env refuse the same scenarios: types and ranges of the fields, ``alpha + beta = 1``,
+``dt <= 1 / speed`` (an agent moves at most one cell a step), the map file (found and
+readable), the OC (inside the map, on a free cell, in a region of at least 2 cells), at most
+one request per mission cell (``n_goals``) and at most one worker segment per mission cell
+(``n_agents``: Alg. 3 always evaluates ``N_c = 0``). A pinned ``n_collectors`` that leaves
+Alg. 3 no feasible row (``N_c > (N - 1) / 2``) is allowed: the env can run such a team, and the
+planner says so when asked for a plan.
+
 Fields that the paper does not fix, and our defaults:
 
 * ``dt`` -- seconds per env step; ``None`` means ``1 / speed`` (one orthogonal cell a step).
@@ -29,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.maps import GridMap, load_map, mission_space, resolve_map_path
+from gatherzoo.maps import GridMap, MapFormatError, load_map, mission_space, resolve_map_path
 from gatherzoo.project_files import project_folder
 
 if sys.version_info >= (3, 11):
@@ -42,6 +51,10 @@ __all__ = ["ENVS_DIR", "Scenario", "ScenarioError", "list_scenarios", "load_scen
 #: Scenario files shipped with the project: the top-level ``envs/`` of the repository, or its
 #: copy inside an installed package (see :mod:`gatherzoo.project_files`).
 ENVS_DIR = project_folder("envs")
+
+
+#: Slack of the checks on sums and products of float fields (alpha + beta, dt * speed).
+_TOLERANCE = 1e-9
 
 
 class ScenarioError(ValueError):
@@ -149,7 +162,7 @@ class Scenario:
             number("dt", 0.0, strict=True)
         number("alpha", 0.0, strict=False, hi=1.0)
         number("beta", 0.0, strict=False, hi=1.0)
-        if abs(self.alpha + self.beta - 1.0) > 1e-9:
+        if abs(self.alpha + self.beta - 1.0) > _TOLERANCE:
             raise ScenarioError(
                 f"scenario fields 'alpha' = {self.alpha!r} and 'beta' = {self.beta!r}: "
                 "expected alpha + beta = 1 (eq. 5)"
@@ -161,14 +174,37 @@ class Scenario:
             integer("obs_radius", 1, 64)
         integer("k_requests", 0, 64)
         integer("downsample", 1, 64)
-        grid = self.grid  # loads the map: a missing file fails here, naming the field
+        if self.dt is not None and self.dt * self.speed > 1.0 + _TOLERANCE:
+            raise bad(
+                "dt",
+                f"at most 1/speed = {1.0 / self.speed:g} s (an agent moves at most one cell "
+                f"per step at speed {self.speed:g} cells/s)",
+            )
+        # The checks against the map: it loads here, so a missing or unreadable file fails
+        # at construction, naming the field.
+        try:
+            grid = self.grid
+        except MapFormatError as exc:
+            raise ScenarioError(f"scenario field 'map' = {self.map!r}: {exc}") from None
         r, c = oc
         if not (0 <= r < grid.rows and 0 <= c < grid.cols):
             raise bad("oc", f"a cell inside the {grid.rows}x{grid.cols} map {self.map!r}")
         if not grid.free[r, c]:
             raise bad("oc", f"a free cell of map {self.map!r} (this one is an obstacle)")
-        if int(self.mission[0].sum()) < 2:
+        cells = int(self.mission[0].sum())
+        if cells < 2:
             raise bad("oc", "a cell whose 4-connected free region has at least 2 cells")
+        if self.n_goals > cells:
+            raise bad(
+                "n_goals",
+                f"at most the {cells} cells of the mission space (one open request per cell)",
+            )
+        if self.n_agents > cells:
+            raise bad(
+                "n_agents",
+                f"at most the {cells} cells of the mission space (Alg. 3 always tries "
+                "N_c = 0, and Alg. 1 gives each of the N workers a segment of its own)",
+            )
 
     # ---------------------------------------------------------------- derived
     @property
@@ -240,13 +276,17 @@ def load_scenario(name_or_path: str | Path | Scenario = "tiny", **overrides: Any
     if isinstance(name_or_path, Scenario):
         return name_or_path.replace(**overrides) if overrides else name_or_path
     p = Path(name_or_path)
-    if p.suffix != ".toml":
+    if p.suffix == ".toml":
+        if not p.is_file():
+            what = "is not a file" if p.exists() else "not found"
+            raise ScenarioError(f"scenario file {str(p)!r} {what} (looked at {p.absolute()})")
+    else:
         p = ENVS_DIR / f"{name_or_path}.toml"
-    if not p.is_file():
-        raise ScenarioError(
-            f"scenario {str(name_or_path)!r} not found: expected a .toml path or one of "
-            f"{list_scenarios()}"
-        )
+        if not p.is_file():
+            raise ScenarioError(
+                f"scenario {str(name_or_path)!r} not found: expected a .toml path or one of "
+                f"{list_scenarios()} (the scenarios in {ENVS_DIR})"
+            )
     try:
         data = tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as exc:
