@@ -1,8 +1,9 @@
-"""Smoke runs of the foundation's commands (issue 2 Sect. 6) through ``gatherzoo.cli.main``."""
+"""Smoke runs of the commands through ``gatherzoo.cli.main``, and how it reports errors."""
 
 from __future__ import annotations
 
 import json
+import sys
 
 import numpy as np
 import pytest
@@ -69,7 +70,14 @@ def test_errors_exit_2_with_a_message(capsys, argv, message):
     assert message in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("argv", [["map", "info", "tiny", "--oc", "1;2"], ["map", "show", "tiny"]])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["map", "info", "tiny", "--oc", "1;2"],
+        ["map", "show", "tiny"],
+        ["map", "info", "tiny", "--no-such-flag"],
+    ],
+)
 def test_bad_arguments_are_usage_errors(capsys, argv):
     with pytest.raises(SystemExit) as info:
         cli.main(argv)
@@ -125,3 +133,68 @@ def test_bench_fmm_quick_table(capsys):
     assert cli.main(["bench", "fmm", "--quick"]) == 0
     text = capsys.readouterr().out
     assert "part/tt" in text and "rooms-128" in text and "targets:" in text
+
+
+# --------------------------------------------------------------------------- error reporting
+def test_a_scenario_check_exits_2_naming_the_field(tmp_path, capsys):
+    out = tmp_path / "plan"
+    assert cli.main(["plan", "--scenario", "tiny", "--set", "dt=10", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("gatherzoo plan: error: scenario field 'dt' = 10.0: expected at most")
+    assert not out.exists()
+    missing = tmp_path / "missing.toml"
+    assert cli.main(["plan", "--scenario", str(missing), "--out", str(out)]) == 2
+    assert f"scenario file {str(missing)!r} not found" in capsys.readouterr().err
+    bad = tmp_path / "bad.map"
+    bad.write_text("type octile\nheight 2\nwidth 2\nmap\n..\n")
+    assert cli.main(["map", "info", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("gatherzoo map: error: ") and "bad.map" in err
+
+
+def _command_module(tmp_path, monkeypatch, name: str, source: str) -> None:
+    (tmp_path / f"{name}.py").write_text(source)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setitem(cli.COMMANDS, "extra", (name, "a command for this test"))
+    monkeypatch.delitem(sys.modules, name, raising=False)
+
+
+def test_a_command_that_fails_to_import_is_reported_not_dropped(tmp_path, monkeypatch, capsys):
+    _command_module(tmp_path, monkeypatch, "gz_cmd_broken", "raise RuntimeError('boom')\n")
+    assert cli.main(["extra", "--any", "args"]) == 1
+    err = capsys.readouterr().err
+    assert "gatherzoo extra: error: cannot import gz_cmd_broken: RuntimeError: boom" in err
+    assert "Traceback" in err  # a bug in a command: its traceback is shown
+    with pytest.raises(SystemExit) as info:
+        cli.main(["--help"])
+    assert info.value.code == 0
+    help_text = " ".join(capsys.readouterr().out.split())
+    assert "extra a command for this test [unavailable: cannot import gz_cmd_broken]" in help_text
+    assert cli.main(["map", "info", "tiny", "--json"]) == 0  # the other commands still work
+
+
+def test_a_missing_dependency_of_a_command_names_the_package(tmp_path, monkeypatch, capsys):
+    _command_module(tmp_path, monkeypatch, "gz_cmd_needs", "import gz_no_such_package\n")
+    assert cli.main(["extra"]) == 1
+    err = capsys.readouterr().err
+    assert (
+        "cannot import gz_cmd_needs: ModuleNotFoundError: No module named 'gz_no_such_package'"
+        in err
+    )
+    assert "install the package, or the gatherzoo extra that provides it" in err
+    assert "Traceback" not in err
+
+
+def test_a_command_module_without_its_hooks_is_reported(tmp_path, monkeypatch, capsys):
+    _command_module(tmp_path, monkeypatch, "gz_cmd_hookless", "def configure(parser):\n    pass\n")
+    assert cli.main(["extra"]) == 1
+    assert "AttributeError: module 'gz_cmd_hookless' has no function run()" in (
+        capsys.readouterr().err
+    )
+
+
+def test_a_bug_in_a_command_is_not_an_input_error(tmp_path, monkeypatch):
+    source = "def configure(parser):\n    pass\n\ndef run(args):\n    raise RuntimeError('bug')\n"
+    _command_module(tmp_path, monkeypatch, "gz_cmd_buggy", source)
+    with pytest.raises(RuntimeError, match="bug"):
+        cli.main(["extra"])

@@ -1,7 +1,17 @@
 """The ``gatherzoo`` console script.
 
 Each command lives in ``gatherzoo.commands.<name>`` with ``configure(parser)`` and
-``run(args) -> int``; a command whose module is not installed is simply not offered.
+``run(args) -> int``. Exit codes:
+
+* 0 -- done;
+* 2 -- bad input: a usage error (argparse), or one of :data:`INPUT_ERRORS` raised by the
+  command (a scenario field, a map file, an option, a path), printed as
+  ``gatherzoo CMD: error: MESSAGE`` without a traceback;
+* 1 -- the command's module could not be imported. The other commands stay usable; ``--help``
+  marks the broken one, and running it says why (with the traceback, unless the cause is a
+  missing third-party package).
+
+Any other exception is a bug and propagates with its traceback.
 """
 
 from __future__ import annotations
@@ -9,6 +19,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import traceback
+from dataclasses import dataclass
+from types import ModuleType
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("gatherzoo.commands.demo", "run the main job on the embedded default scenario"),
@@ -20,17 +33,64 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("gatherzoo.commands.bench", "print benchmark figures"),
 }
 
+#: Exceptions that mean bad input rather than a bug. The project's own input errors
+#: (``ScenarioError``, ``MapFormatError``, the env's ``OptionError`` and ``ActionError``) are
+#: ValueError subclasses whose message names the field or file and what was expected, as are
+#: the planner's and the commands' checks; the others are file-system errors on a path given.
+INPUT_ERRORS: tuple[type[Exception], ...] = (
+    ValueError,
+    FileNotFoundError,
+    FileExistsError,
+    IsADirectoryError,
+    NotADirectoryError,
+    PermissionError,
+)
+
+
+@dataclass(frozen=True)
+class BrokenCommand:
+    """A command whose module failed to import: the error, kept to report when it is run."""
+
+    module: str
+    error: BaseException
+
+    @property
+    def missing_package(self) -> str | None:
+        """The third-party package whose absence caused the failure, if that was the cause."""
+        e = self.error
+        if isinstance(e, ModuleNotFoundError) and e.name and not e.name.startswith("gatherzoo"):
+            return e.name
+        return None
+
+    def report(self, command: str) -> str:
+        head = f"gatherzoo {command}: error: cannot import {self.module}: "
+        head += f"{type(self.error).__name__}: {self.error}"
+        if self.missing_package is not None:
+            return head + "\n(install the package, or the gatherzoo extra that provides it)"
+        trace = "".join(traceback.format_exception(self.error))
+        return f"{trace}{head}"
+
+
+def _load(module: str) -> ModuleType | BrokenCommand:
+    try:
+        mod = importlib.import_module(module)
+        for hook in ("configure", "run"):
+            if not callable(getattr(mod, hook, None)):
+                raise AttributeError(f"module {module!r} has no function {hook}()")
+    except Exception as exc:  # any failure of an in-tree command is reported, not dropped
+        return BrokenCommand(module, exc)
+    return mod
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="gatherzoo", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module, help_text) in COMMANDS.items():
-        try:
-            mod = importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name == module:
-                continue
-            raise
+        mod = _load(module)
+        if isinstance(mod, BrokenCommand):
+            p = sub.add_parser(name, help=f"{help_text} [unavailable: cannot import {module}]")
+            p.set_defaults(_broken=mod)
+            continue
         p = sub.add_parser(name, help=help_text, description=help_text)
         mod.configure(p)
         p.set_defaults(_run=mod.run)
@@ -39,10 +99,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    broken: BrokenCommand | None = getattr(args, "_broken", None)
+    if broken is not None:  # whatever its arguments: they cannot be checked
+        print(broken.report(args.command), file=sys.stderr)
+        return 1
+    if unknown:
+        parser.error(f"unrecognized arguments: {' '.join(unknown)}")
     try:
         return int(args._run(args) or 0)
-    except (ValueError, FileNotFoundError) as exc:
+    except INPUT_ERRORS as exc:
         print(f"gatherzoo {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
