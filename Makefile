@@ -6,9 +6,9 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEMO_OUT ?= out/demo
 
-.PHONY: demo test lint venv clean bench
+.PHONY: demo test lint venv clean bench dist
 
-$(STAMP): pyproject.toml constraints.txt
+$(STAMP): pyproject.toml setup.py constraints.txt
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[train,ray,clients,video,human,dev]"
@@ -32,5 +32,10 @@ bench: $(STAMP)
 	$(BIN)/gatherzoo bench plan
 	$(BIN)/gatherzoo bench expert
 
+# A wheel and an sdist in dist/ (they carry envs/ and maps/): pip install dist/gatherzoo-*.whl
+dist: $(STAMP)
+	rm -rf dist
+	$(BIN)/python -m build --outdir dist
+
 clean:
-	rm -rf $(VENV) out .pytest_cache
+	rm -rf $(VENV) out .pytest_cache build dist
