@@ -230,6 +230,11 @@ class Scenario:
     def step_seconds(self) -> float:
         return float(self.dt) if self.dt is not None else 1.0 / float(self.speed)
 
+    def steps(self, seconds: float) -> int:
+        """Whole steps of ``dt`` that cover ``seconds`` (rounded up, 0 for 0 s): the env's timing
+        rule for gathering, transmission and the mission's end, which plans follow too."""
+        return max(0, math.ceil(seconds / self.step_seconds - _TOLERANCE))
+
     @property
     def window_radius(self) -> int:
         return int(self.obs_radius) if self.obs_radius is not None else math.ceil(self.d_com)

@@ -24,7 +24,6 @@ request at that instant. :meth:`World.check_invariants` verifies this bookkeepin
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any
@@ -39,7 +38,7 @@ from gatherzoo.mission.rules import NOBODY, OC
 from gatherzoo.roles import Role
 from gatherzoo.scenario import Scenario
 
-__all__ = ["OC", "Action", "RequestState", "Role", "Snapshot", "World", "steps_for"]
+__all__ = ["OC", "Action", "RequestState", "Role", "Snapshot", "World"]
 
 
 class RequestState(IntEnum):
@@ -59,11 +58,6 @@ class Action(IntEnum):
     SW = 6
     W = 7
     NW = 8
-
-
-def steps_for(seconds: float, dt: float) -> int:
-    """Whole steps needed to cover ``seconds`` (rounded up; 0 for 0 s)."""
-    return max(0, math.ceil(seconds / dt - EPS))
 
 
 # ------------------------------------------------------------------------------------ state
@@ -106,20 +100,10 @@ class World:
         self.n = int(scenario.n_agents)
         self.m = int(scenario.n_goals)
         self.dt = float(scenario.step_seconds)
-        if self.dt * scenario.speed > 1.0 + EPS:
-            raise ValueError(
-                f"scenario field 'dt' = {scenario.dt!r}: expected at most 1/speed = "
-                f"{1.0 / scenario.speed:g} s (an agent moves at most one cell per step)"
-            )
-        if len(layout.free_cells) < self.m:
-            raise ValueError(
-                f"scenario field 'n_goals' = {self.m}: expected at most the "
-                f"{len(layout.free_cells)} free mission cells (one open request per cell)"
-            )
         self.t_ref = float(t_ref)
-        self.gather_steps = steps_for(scenario.t_gather, self.dt)
-        self.tx_steps = steps_for(scenario.t_tx, self.dt)
-        self.n_steps = max(1, steps_for(scenario.t_mission, self.dt))
+        self.gather_steps = scenario.steps(scenario.t_gather)
+        self.tx_steps = scenario.steps(scenario.t_tx)
+        self.n_steps = max(1, scenario.steps(scenario.t_mission))
         self._d_com = float(scenario.d_com)
         self._inv_speed = 1.0 / float(scenario.speed)
         n, m = self.n, self.m

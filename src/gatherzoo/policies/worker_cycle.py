@@ -37,7 +37,6 @@ from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 
-from gatherzoo.mission.world import steps_for
 from gatherzoo.planner.routing import route, route_tw
 from gatherzoo.policies.navigation import FullField, WorkArea, greedy_step
 from gatherzoo.policies.sync import CollectorTrack, SyncEvent, SyncMode, choose_mode, contact_time
@@ -125,12 +124,12 @@ class CycleSettings:
         cls, scenario: Scenario, *, switch: int, refill: bool, lost_after: float, strikes: int
     ) -> CycleSettings:
         dt = float(scenario.step_seconds)
-        tx_steps = steps_for(scenario.t_tx, dt)
+        tx_steps = scenario.steps(scenario.t_tx)
         return cls(
             dt=dt,
             speed=float(scenario.speed),
             d_com=float(scenario.d_com),
-            t_gather=steps_for(scenario.t_gather, dt) * dt,
+            t_gather=scenario.steps(scenario.t_gather) * dt,
             tx_steps=tx_steps,
             t_tx=tx_steps * dt,
             switch=switch,
