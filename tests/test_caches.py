@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from gatherzoo.caching import LRUCache
 from gatherzoo.planner import cache, configurations
-from gatherzoo.planner.cache import LRUCache
 from gatherzoo.policies import planned
 from gatherzoo.scenario import load_scenario
 

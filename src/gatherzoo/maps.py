@@ -53,7 +53,6 @@ __all__ = [
     "MapFormatError",
     "from_ascii",
     "load_map",
-    "map_summary",
     "mission_space",
     "resolve_map_path",
     "save_map",
@@ -386,29 +385,3 @@ def save_map(grid: GridMap, path: str | Path) -> Path:
         )
     tmp.replace(p)
     return p
-
-
-def map_summary(grid: GridMap, oc: tuple[int, int] | None = None) -> dict[str, object]:
-    """The figures of ``gatherzoo map info`` for ``grid`` (and its mission space from ``oc``):
-    size, free cells, 4-connected free regions, mission and dropped cells and, with an OC, the
-    largest FMM distance (cells) from it."""
-    from gatherzoo import fmm
-
-    _, regions = ndimage.label(grid.free)  # default structure: 4-connectivity
-    mask, dropped = mission_space(grid.free, oc)
-    out: dict[str, object] = {
-        "name": grid.name,
-        "path": None if grid.source is None else str(grid.source),
-        "rows": grid.rows,
-        "cols": grid.cols,
-        "resolution": grid.resolution,
-        "free_cells": grid.free_cells,
-        "regions": int(regions),
-        "oc": None if oc is None else [int(oc[0]), int(oc[1])],
-        "mission_cells": int(mask.sum()),
-        "dropped_cells": int(dropped),
-    }
-    if oc is not None:
-        t = fmm.travel_time(mask, oc)
-        out["max_distance"] = round(float(t[np.isfinite(t)].max()), 3)
-    return out

@@ -22,7 +22,8 @@ from typing import Any
 from gatherzoo import fmm
 from gatherzoo.commands.common import parse_cell, positive_int
 from gatherzoo.io import print_json
-from gatherzoo.maps import GridMap, load_map, map_summary, mission_space, resolve_map_path
+from gatherzoo.mapinfo import map_summary
+from gatherzoo.maps import GridMap, load_map, mission_space, resolve_map_path
 
 __all__ = ["configure", "load_for_command", "map_summary", "run"]
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from gatherzoo import fmm
 from gatherzoo.io import fmt
-from gatherzoo.maps import map_summary
+from gatherzoo.mapinfo import map_summary
 from gatherzoo.planner.plan import Plan
 from gatherzoo.scenario import Scenario
 

@@ -1,4 +1,5 @@
-"""Process-wide caches of planning results, each owned by one bounded :class:`LRUCache`.
+"""Process-wide caches of planning results, each owned by one bounded
+:class:`~gatherzoo.caching.LRUCache`.
 
 Alg. 3 (Sect. 5.2) draws no random numbers, so its result for a scenario can be kept and
 shared: policies that plan at reset (:mod:`gatherzoo.policies.expert`), the evaluation of
@@ -29,12 +30,11 @@ when a new one would exceed its size. ``clear()`` empties one (tests use it).
 from __future__ import annotations
 
 import json
-from collections import OrderedDict
-from collections.abc import Callable, Hashable
-from typing import TYPE_CHECKING, Generic, TypeVar
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from gatherzoo.caching import LRUCache
 from gatherzoo.planner.plan import Plan
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -44,65 +44,10 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "SEARCHES",
     "SEARCH_CACHE_SIZE",
-    "LRUCache",
     "plan_for",
     "scenario_key",
     "search_for",
 ]
-
-K = TypeVar("K", bound=Hashable)
-V = TypeVar("V")
-
-
-class LRUCache(Generic[K, V]):
-    """At most ``maxsize`` values by key; a new entry evicts the least recently used one.
-
-    ``name`` says what the cache holds (in errors and ``repr``). Not thread-safe: each process
-    owns its own caches.
-    """
-
-    def __init__(self, maxsize: int, name: str) -> None:
-        if isinstance(maxsize, bool) or not isinstance(maxsize, int) or maxsize < 1:
-            raise ValueError(f"LRUCache {name!r} maxsize {maxsize!r}: expected an integer >= 1")
-        self.maxsize = maxsize
-        self.name = name
-        self._entries: OrderedDict[K, V] = OrderedDict()
-
-    def __len__(self) -> int:
-        return len(self._entries)
-
-    def __contains__(self, key: object) -> bool:
-        return key in self._entries
-
-    def __repr__(self) -> str:
-        return f"LRUCache({self.name!r}, {len(self)}/{self.maxsize})"
-
-    def get(self, key: K) -> V | None:
-        """The value of ``key`` (now the most recently used), or None."""
-        if key not in self._entries:
-            return None
-        self._entries.move_to_end(key)
-        return self._entries[key]
-
-    def put(self, key: K, value: V) -> None:
-        """Store ``value`` under ``key``, evicting the least recently used entry if full."""
-        self._entries[key] = value
-        self._entries.move_to_end(key)
-        while len(self._entries) > self.maxsize:
-            self._entries.popitem(last=False)
-
-    def get_or_compute(self, key: K, compute: Callable[[], V]) -> V:
-        """The value of ``key``, computed by ``compute()`` and stored when absent."""
-        if key in self._entries:
-            self._entries.move_to_end(key)
-            return self._entries[key]
-        value = compute()
-        self.put(key, value)
-        return value
-
-    def clear(self) -> None:
-        self._entries.clear()
-
 
 #: Alg. 3 searches kept per process (see the module docstring for the memory they take).
 SEARCH_CACHE_SIZE = 8

@@ -37,9 +37,9 @@ from typing import Any
 import numpy as np
 
 from gatherzoo import fmm
+from gatherzoo.caching import LRUCache
 from gatherzoo.maps import GridMap
 from gatherzoo.parallel import Backend, parallel_map
-from gatherzoo.planner.cache import LRUCache
 from gatherzoo.planner.collectors import (
     WEIGHTINGS,
     CollectorPlan,

@@ -23,7 +23,7 @@ import json
 from abc import abstractmethod
 from typing import TYPE_CHECKING
 
-from gatherzoo.planner.cache import LRUCache
+from gatherzoo.caching import LRUCache
 from gatherzoo.policies import POLICIES, make_policy, policy_names
 from gatherzoo.policies.base import Policy
 
