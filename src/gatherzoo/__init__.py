@@ -13,14 +13,19 @@ published module is :mod:`gatherzoo.data_gathering_v0` (``env``, ``parallel_env`
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from gatherzoo.maps import GridMap, load_map
 from gatherzoo.mission import ENV_ID, register
 from gatherzoo.scenario import Scenario, ScenarioError, list_scenarios, load_scenario
 
 if TYPE_CHECKING:  # pragma: no cover
+    import numpy as np
+    from pettingzoo import AECEnv
+    from typing_extensions import Unpack
+
     from gatherzoo.mission.data_gathering import DataGatheringEnv
+    from gatherzoo.mission.records import AgentObservation, EnvArguments, RenderMode
 
 __version__ = "0.1.0"
 
@@ -38,7 +43,9 @@ __all__ = [
 
 
 def parallel_env(
-    scenario: Scenario | str | Path = "tiny", render_mode: str | None = None, **overrides: Any
+    scenario: Scenario | str | Path = "tiny",
+    render_mode: RenderMode | None = None,
+    **overrides: Unpack[EnvArguments],
 ) -> DataGatheringEnv:
     """The ``DataGathering-v0`` ``ParallelEnv`` of a scenario; ``overrides`` are scenario
     fields (``map=``, ``oc=``, ``n_agents=`` ...) or env arguments (``masked_action=``,
@@ -49,8 +56,10 @@ def parallel_env(
 
 
 def env(
-    scenario: Scenario | str | Path = "tiny", render_mode: str | None = None, **overrides: Any
-) -> Any:
+    scenario: Scenario | str | Path = "tiny",
+    render_mode: RenderMode | None = None,
+    **overrides: Unpack[EnvArguments],
+) -> AECEnv[str, AgentObservation, np.int64 | None]:
     """The AEC version of :func:`parallel_env`."""
     from gatherzoo.data_gathering_v0 import env as _make
 

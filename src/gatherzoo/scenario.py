@@ -32,21 +32,34 @@ import dataclasses
 import functools
 import math
 import sys
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, TypedDict, cast
 
 import numpy as np
 
+from gatherzoo.arrays import BoolArray
 from gatherzoo.maps import GridMap, MapFormatError, load_map, mission_space, resolve_map_path
 from gatherzoo.project_files import project_folder
+
+if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions for 3.10
+    from typing_extensions import Unpack
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["ENVS_DIR", "Scenario", "ScenarioError", "list_scenarios", "load_scenario"]
+__all__ = [
+    "ENVS_DIR",
+    "Scenario",
+    "ScenarioError",
+    "ScenarioFields",
+    "ScenarioValue",
+    "list_scenarios",
+    "load_scenario",
+]
 
 #: Scenario files shipped with the project: the top-level ``envs/`` of the repository, or its
 #: copy inside an installed package (see :mod:`gatherzoo.project_files`).
@@ -140,7 +153,7 @@ class Scenario:
         if not isinstance(self.name, str) or self.name == "":
             raise bad("name", "a non-empty string")
         try:
-            items = list(self.oc)  # type: ignore[call-overload]
+            items = list(self.oc)
         except TypeError:
             raise bad("oc", "a (row, col) pair of integers") from None
         if len(items) != 2 or not all(
@@ -222,7 +235,7 @@ class Scenario:
         return _load_grid(str(p), p.stat().st_mtime, self.downsample)
 
     @property
-    def mission(self) -> tuple[np.ndarray, int]:
+    def mission(self) -> tuple[BoolArray, int]:
         """``(mask, dropped)``: the free region 4-connected to the OC, and cells left out."""
         return _mission(self.grid, self.oc)
 
@@ -239,19 +252,21 @@ class Scenario:
     def window_radius(self) -> int:
         return int(self.obs_radius) if self.obs_radius is not None else math.ceil(self.d_com)
 
-    def replace(self, **overrides: Any) -> Scenario:
+    def replace(self, **overrides: Unpack[ScenarioFields]) -> Scenario:
         """A copy with fields changed (validated again); unknown fields are rejected."""
         _check_names(overrides)
         return dataclasses.replace(self, **overrides)
 
-    def to_dict(self) -> dict[str, Any]:
-        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "source"}
+    def to_dict(self) -> dict[str, ScenarioValue]:
+        d: dict[str, ScenarioValue] = {
+            f.name: getattr(self, f.name) for f in fields(self) if f.name != "source"
+        }
         d["oc"] = list(self.oc)
         return d
 
 
 @functools.lru_cache(maxsize=32)
-def _mission(grid: GridMap, oc: tuple[int, int]) -> tuple[np.ndarray, int]:
+def _mission(grid: GridMap, oc: tuple[int, int]) -> tuple[BoolArray, int]:
     mask, dropped = mission_space(grid.free, oc)
     mask.setflags(write=False)
     return mask, dropped
@@ -259,8 +274,36 @@ def _mission(grid: GridMap, oc: tuple[int, int]) -> tuple[np.ndarray, int]:
 
 FIELD_NAMES = tuple(f.name for f in fields(Scenario) if f.name != "source")
 
+#: A field's value as ``to_dict`` and ``parse_override`` give it (``oc`` as a list or tuple).
+ScenarioValue = str | float | tuple[int, ...] | list[int] | None
 
-def _check_names(values: dict[str, Any]) -> None:
+
+class ScenarioFields(TypedDict, total=False):
+    """The scenario fields as keyword overrides (``load_scenario(..., n_agents=12)``), typed
+    as the fields of :class:`Scenario` (a test keeps the two lists equal)."""
+
+    map: str
+    oc: tuple[int, int]
+    name: str
+    n_agents: int
+    n_goals: int
+    n_collectors: int | None
+    d_com: float
+    speed: float
+    t_gather: float
+    t_tx: float
+    t_mission: float
+    dt: float | None
+    alpha: float
+    beta: float
+    seed: int
+    t_ref: float | None
+    obs_radius: int | None
+    k_requests: int
+    downsample: int
+
+
+def _check_names(values: Mapping[str, object]) -> None:
     unknown = sorted(set(values) - set(FIELD_NAMES))
     if unknown:
         raise ScenarioError(
@@ -273,7 +316,9 @@ def list_scenarios() -> list[str]:
     return sorted(p.stem for p in ENVS_DIR.glob("*.toml"))
 
 
-def load_scenario(name_or_path: str | Path | Scenario = "tiny", **overrides: Any) -> Scenario:
+def load_scenario(
+    name_or_path: str | Path | Scenario = "tiny", **overrides: Unpack[ScenarioFields]
+) -> Scenario:
     """A scenario by name (``envs/NAME.toml``) or TOML path, with fields overridden.
 
     ``map`` paths in a TOML file are relative to that file, else names in ``maps/``.
@@ -303,14 +348,14 @@ def load_scenario(name_or_path: str | Path | Scenario = "tiny", **overrides: Any
     return Scenario(**data, source=p.resolve())
 
 
-def parse_override(text: str) -> tuple[str, Any]:
+def parse_override(text: str) -> tuple[str, ScenarioValue]:
     """Parse a command-line ``FIELD=VALUE`` (``oc=120,80``, ``n_collectors=none``)."""
     if "=" not in text:
         raise ScenarioError(f"--set {text!r}: expected FIELD=VALUE")
     key, raw = (s.strip() for s in text.split("=", 1))
     _check_names({key: None})
     kind = {f.name: str(f.type) for f in fields(Scenario)}[key]
-    value: Any
+    value: ScenarioValue
     if raw.lower() in ("none", "null") and "None" in kind:
         value = None
     elif key == "oc":
@@ -331,3 +376,10 @@ def parse_override(text: str) -> tuple[str, Any]:
     else:
         value = raw
     return key, value
+
+
+def parse_overrides(texts: Iterable[str]) -> ScenarioFields:
+    """Repeated command-line ``FIELD=VALUE`` (:func:`parse_override`) as keyword overrides."""
+    values = dict(parse_override(t) for t in texts)
+    # Names are checked by parse_override and values when the scenario is built.
+    return cast(ScenarioFields, values)

@@ -14,9 +14,12 @@ from __future__ import annotations
 import os
 import platform
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from gatherzoo.mission.records import Observations
 
 CASES = (("paper-a", 20), ("tiny", 4))
 
@@ -29,7 +32,7 @@ def measure(scenario: str, n_agents: int, seconds: float, warmup: int = 50) -> d
     rng = np.random.default_rng(0)
     agents = env.possible_agents
 
-    def sample(o: dict) -> dict[str, int]:
+    def sample(o: Observations) -> dict[str, int]:
         masks = np.stack([o[a]["action_mask"] for a in agents])
         return dict(zip(agents, np.argmax(rng.random(masks.shape) * masks, axis=1).tolist()))
 

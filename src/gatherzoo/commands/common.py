@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from gatherzoo.io import fmt  # noqa: F401 - the commands' table formatter lives in io
-from gatherzoo.scenario import Scenario, load_scenario, parse_override
+from gatherzoo.io import fmt as fmt  # the commands' table formatter lives in io
+from gatherzoo.scenario import Scenario, load_scenario, parse_overrides
 
 
 def add_scenario_args(parser: argparse.ArgumentParser, default: str = "tiny") -> None:
@@ -24,8 +24,7 @@ def add_scenario_args(parser: argparse.ArgumentParser, default: str = "tiny") ->
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    overrides = dict(parse_override(t) for t in args.overrides)
-    return load_scenario(args.scenario, **overrides)
+    return load_scenario(args.scenario, **parse_overrides(args.overrides))
 
 
 def parse_cell(text: str, what: str = "--oc") -> tuple[int, int]:

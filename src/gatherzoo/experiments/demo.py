@@ -33,6 +33,7 @@ from gatherzoo import fmm
 from gatherzoo.io import fmt
 from gatherzoo.maps import map_summary
 from gatherzoo.planner.plan import Plan
+from gatherzoo.policies.base import RunSummary
 from gatherzoo.scenario import Scenario
 
 __all__ = ["DemoResult", "run_demo", "scenario_summary"]
@@ -62,7 +63,7 @@ class DemoResult:
 
     scenario: Scenario
     plan: Plan
-    episode: dict[str, Any]
+    episode: RunSummary
     """The episode summary (:func:`gatherzoo.policies.run_episode`)."""
     summary: dict[str, Any]
     """What ``summary.json`` holds."""

@@ -12,13 +12,13 @@ step and after the last step.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gatherzoo.mission.overlay import overlay_from_plan
 from gatherzoo.planner.plan import Plan
-from gatherzoo.policies.base import Policy, run_episode
+from gatherzoo.policies.base import Policy, RunSummary, run_episode
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -31,7 +31,7 @@ class Recording:
     """The frames of one episode and its summary (:func:`gatherzoo.policies.run_episode`)."""
 
     frames: list[np.ndarray]
-    summary: dict[str, Any]
+    summary: RunSummary
     overlay: bool
     """Whether the frames carry a plan overlay."""
 

@@ -3,7 +3,8 @@
 :mod:`.data_gathering` is the ``ParallelEnv`` and its documentation page; :mod:`.world` the
 numpy state and package ledger, :mod:`.rules` the numba kernels, :mod:`.layout` the static
 per-map data, :mod:`.observation` observations and state, :mod:`.reward` the reward and
-:mod:`.render` the frames (imported lazily), :mod:`.options` the reset options. Users import
+:mod:`.render` the frames (imported lazily), :mod:`.options` the reset options, :mod:`.records`
+the typed records (observation, info, episode summary). Users import
 the published, versioned module :mod:`gatherzoo.data_gathering_v0` (``env()``,
 ``parallel_env()``, ``raw_env``) or the shortcuts ``gatherzoo.parallel_env`` /
 ``gatherzoo.env``.

@@ -178,7 +178,9 @@ report, written to JSON, not an info), ``return`` and its two terms ``delivery_t
 ``open_at_end``, ``n_collectors``, ``disabled`` agents, ``masked_actions`` (per agent) and
 ``masked_actions_total``. Infos never carry it (a key present only on the last step breaks
 clients that fix the info layout at reset). (Nothing is named ``episode``: that key means
-Monitor statistics to SB3 and Gymnasium.)
+Monitor statistics to SB3 and Gymnasium.) The records are typed in
+:mod:`gatherzoo.mission.records` (``AgentObservation``, ``Info``, ``InfoWithMask``,
+``EpisodeSummary``).
 
 What policies may read besides observations
 -------------------------------------------
@@ -219,13 +221,15 @@ from __future__ import annotations
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, ClassVar, Literal, get_args
+from typing import TYPE_CHECKING, get_args
 
 import numba
 import numpy as np
+import numpy.typing as npt
 from gymnasium import spaces
-from pettingzoo import ParallelEnv
+from pettingzoo import AECEnv, ParallelEnv
 
+from gatherzoo.arrays import Float32Array, Int8Array, IntArray
 from gatherzoo.mission import ENV_ID
 from gatherzoo.mission.errors import ActionError, EpisodeEndedError, OptionError
 from gatherzoo.mission.layout import Layout, get_layout
@@ -238,27 +242,45 @@ from gatherzoo.mission.observation import (
 )
 from gatherzoo.mission.options import ResetOptionParser
 from gatherzoo.mission.overlay import Overlay, check_overlay
+from gatherzoo.mission.records import (
+    ActionLike,
+    AgentObservation,
+    EnvArguments,
+    EpisodeSummary,
+    Info,
+    Infos,
+    InfoWithMask,
+    MaskedAction,
+    Observations,
+    RenderMode,
+)
 from gatherzoo.mission.reward import default_t_ref
 from gatherzoo.mission.world import Action, Snapshot, World
-from gatherzoo.scenario import Scenario, load_scenario
+from gatherzoo.scenario import Scenario, ScenarioFields, load_scenario
+
+if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions for 3.10
+    from typing_extensions import Unpack
+
+    from gatherzoo.mission.render import HumanWindow
 
 __all__ = ["ENV_ID", "DataGatheringEnv", "env", "parallel_env"]
 
-RenderMode = Literal["human", "rgb_array", "ansi"]
-MaskedAction = Literal["stay", "warn", "raise"]
 _INT_TYPES = frozenset(
     {int, np.int64, np.int32, np.int16, np.int8, np.uint8, np.uint16, np.uint32, np.uint64, np.intp}
 )
 _ACTION_NAMES = [a.name for a in Action]
+_RENDER_MODES: list[RenderMode] = list(get_args(RenderMode))
+_RENDER_FPS = 10
 
 
-class DataGatheringEnv(ParallelEnv):
+class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
     """The data-gathering mission as a PettingZoo ``ParallelEnv``; see the module docstring."""
 
-    metadata: ClassVar[dict[str, Any]] = {
+    # An instance attribute in pettingzoo's ParallelEnv, so not a ClassVar here.
+    metadata: dict[str, object] = {  # noqa: RUF012
         "name": "gatherzoo/DataGathering-v0",
-        "render_modes": list(get_args(RenderMode)),
-        "render_fps": 10,
+        "render_modes": _RENDER_MODES,
+        "render_fps": _RENDER_FPS,
         "is_parallelizable": True,
     }
 
@@ -271,12 +293,11 @@ class DataGatheringEnv(ParallelEnv):
         max_cycles: int | None = None,
         render_scale: int | None = None,
         mask_in_infos: bool = False,
-        **overrides: Any,
+        **overrides: Unpack[ScenarioFields],
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+        if render_mode is not None and render_mode not in _RENDER_MODES:
             raise ValueError(
-                f"render_mode {render_mode!r}: expected None or one of "
-                f"{self.metadata['render_modes']}"
+                f"render_mode {render_mode!r}: expected None or one of {_RENDER_MODES}"
             )
         if masked_action not in get_args(MaskedAction):
             raise ValueError(
@@ -294,7 +315,7 @@ class DataGatheringEnv(ParallelEnv):
             raise ValueError(f"render_scale {render_scale!r}: expected None or an integer >= 1")
         sc = load_scenario(scenario, **overrides)
         self.scenario: Scenario = sc
-        self.render_mode = render_mode
+        self.render_mode: RenderMode | None = render_mode
         self.masked_action: MaskedAction = masked_action
         self.max_cycles = max_cycles
         self.mask_in_infos = mask_in_infos
@@ -312,21 +333,24 @@ class DataGatheringEnv(ParallelEnv):
         self._ar = np.arange(n)
         self.obs_spec = ObservationSpec(radius=sc.window_radius, k_requests=sc.k_requests)
         self._obs_spaces = {a: observation_space(self.obs_spec) for a in self.possible_agents}
-        self._act_spaces = {a: spaces.Discrete(9) for a in self.possible_agents}
+        self._act_spaces: dict[str, spaces.Discrete[np.int64]] = {
+            a: spaces.Discrete(9) for a in self.possible_agents
+        }
         self.state_space = state_space(n, sc.n_goals)
         self._root: np.random.SeedSequence | None = None
         self._started = False
         self._masks = np.zeros((n, 9), dtype=np.int8)
         self._masked_counts = np.zeros(n, dtype=np.int64)
-        self._renderer: Any = None
+        self._renderer: HumanWindow | None = None
         self.render_scale = render_scale
         self._overlay: Overlay | None = None
 
     # ------------------------------------------------------------------------------ spaces
-    def observation_space(self, agent: str) -> spaces.Dict:
+    # gymnasium's Dict space is typed as sampling dict[str, Any], not our AgentObservation.
+    def observation_space(self, agent: str) -> spaces.Dict:  # type: ignore[override]
         return self._obs_spaces[self._check_agent(agent)]
 
-    def action_space(self, agent: str) -> spaces.Discrete:
+    def action_space(self, agent: str) -> spaces.Discrete[np.int64]:
         return self._act_spaces[self._check_agent(agent)]
 
     def _check_agent(self, agent: str) -> str:
@@ -338,10 +362,16 @@ class DataGatheringEnv(ParallelEnv):
     def t_ref(self) -> float:
         return self.world.t_ref
 
+    @property
+    def unwrapped(self) -> DataGatheringEnv:  # typed: env.unwrapped.episode_summary() checks
+        return self
+
     # ------------------------------------------------------------------------------- reset
-    def reset(
-        self, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict[str, Any]]]:
+    # PettingZoo declares infos as dict[str, dict[str, Any]]; ours are the Info TypedDict (a
+    # Mapping, not a dict subtype), hence the ignores of reset and step.
+    def reset(  # type: ignore[override]
+        self, seed: int | None = None, options: Mapping[str, object] | None = None
+    ) -> tuple[Observations, Infos]:
         if seed is not None and (
             isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0
         ):
@@ -367,7 +397,9 @@ class DataGatheringEnv(ParallelEnv):
         return obs, self._infos(self.agents)
 
     # -------------------------------------------------------------------------------- step
-    def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
+    def step(  # type: ignore[override]
+        self, actions: Mapping[str, ActionLike]
+    ) -> tuple[Observations, dict[str, float], dict[str, bool], dict[str, bool], Infos]:
         if not self._started:
             raise EpisodeEndedError("step() called before reset()")
         if not self.agents:
@@ -390,7 +422,7 @@ class DataGatheringEnv(ParallelEnv):
             self.render()
         return obs, rewards, terms, truncs, infos
 
-    def _parse_actions(self, actions: Any) -> np.ndarray:
+    def _parse_actions(self, actions: object) -> IntArray:
         if not isinstance(actions, Mapping):
             raise ActionError(f"actions: expected a dict {{agent: action}}, got {type(actions)}")
         if actions.keys() != self._agent_set:
@@ -432,22 +464,23 @@ class DataGatheringEnv(ParallelEnv):
             self._masked_counts[masked] += 1
         return acts
 
-    def _infos(self, agents: list[str]) -> dict[str, dict[str, Any]]:
+    def _infos(self, agents: list[str]) -> Infos:
         """Each agent's info: the team metrics, its masked-action count, maybe its mask."""
-        metrics = self.world.metrics()
-        metrics["masked_actions"] = 0  # every key in the template: each copy is a plain copy
+        # every key in the template: each copy is a plain copy
+        template: Info = {**self.world.metrics(), "masked_actions": 0}
         counts = self._masked_counts.tolist()
         idx = self._index
-        out = {}
+        out: Infos = {}
         for a in agents:
-            info = metrics.copy()
+            info = template.copy()
             info["masked_actions"] = counts[idx[a]]
             if self.mask_in_infos:
-                info["action_mask"] = self._masks[idx[a]].copy()
+                with_mask: InfoWithMask = {**info, "action_mask": self._masks[idx[a]].copy()}
+                info = with_mask
             out[a] = info
         return out
 
-    def _as_int(self, agent: str, v: Any) -> int:
+    def _as_int(self, agent: str, v: object) -> int:
         if (
             isinstance(v, np.ndarray)
             and v.shape in ((), (1,))
@@ -475,7 +508,7 @@ class DataGatheringEnv(ParallelEnv):
             f"{(r, c)} is masked: {why}"
         )
 
-    def _observe(self) -> dict[str, dict[str, np.ndarray]]:
+    def _observe(self) -> Observations:
         obs, masks = build_observations(self.world, self.obs_spec)
         self._masks = masks
         return {
@@ -484,7 +517,7 @@ class DataGatheringEnv(ParallelEnv):
         }
 
     # ------------------------------------------------------------------------ read access
-    def state(self) -> np.ndarray:
+    def state(self) -> Float32Array:
         if not self._started:
             raise EpisodeEndedError("state() called before reset()")
         return build_state(self.world)
@@ -495,20 +528,21 @@ class DataGatheringEnv(ParallelEnv):
             raise EpisodeEndedError("snapshot() called before reset()")
         return self.world.snapshot()
 
-    def episode_summary(self) -> dict[str, Any]:
+    def episode_summary(self) -> EpisodeSummary:
         """The summary of the episode so far, ``ended`` says whether it is over (see the module
         docstring, "Episode summary"); callable at any time after ``reset()``."""
         if not self._started:
             raise EpisodeEndedError("episode_summary() called before reset()")
-        out: dict[str, Any] = {"ended": not self.agents}
-        out.update(self.world.summary())
         counts = self._masked_counts
-        out["masked_actions"] = tuple(counts.tolist())
-        out["masked_actions_total"] = int(counts.sum())
-        return out
+        return {
+            "ended": not self.agents,
+            **self.world.summary(),
+            "masked_actions": tuple(counts.tolist()),
+            "masked_actions_total": int(counts.sum()),
+        }
 
     # ------------------------------------------------------------------------------ render
-    def render(self) -> np.ndarray | str | None:
+    def render(self) -> npt.NDArray[np.uint8] | str | None:
         if self.render_mode is None:
             warnings.warn(
                 "render() called with render_mode None; pass render_mode='rgb_array', 'ansi' "
@@ -527,7 +561,7 @@ class DataGatheringEnv(ParallelEnv):
         if self.render_mode == "rgb_array":
             return frame
         if self._renderer is None:
-            self._renderer = _render.HumanWindow(self.metadata["render_fps"])
+            self._renderer = _render.HumanWindow(_RENDER_FPS)
         self._renderer.show(frame)
         return None
 
@@ -542,7 +576,7 @@ class DataGatheringEnv(ParallelEnv):
 
 
 @numba.njit(cache=True)
-def _check_actions(acts: np.ndarray, masks: np.ndarray) -> tuple[int, int]:
+def _check_actions(acts: IntArray, masks: Int8Array) -> tuple[int, int]:
     """(first out-of-range index or -1, number of masked actions)."""
     masked = 0
     for i in range(acts.shape[0]):
@@ -554,14 +588,21 @@ def _check_actions(acts: np.ndarray, masks: np.ndarray) -> tuple[int, int]:
 
 
 def parallel_env(
-    scenario: Scenario | str | Path = "tiny", render_mode: RenderMode | None = None, **kw: Any
+    scenario: Scenario | str | Path = "tiny",
+    render_mode: RenderMode | None = None,
+    **kw: Unpack[EnvArguments],
 ) -> DataGatheringEnv:
     """A :class:`DataGatheringEnv`; ``kw`` takes env arguments and scenario field overrides."""
     return DataGatheringEnv(scenario, render_mode, **kw)
 
 
-def env(scenario: Scenario | str | Path = "tiny", render_mode: RenderMode | None = None, **kw: Any):
+def env(
+    scenario: Scenario | str | Path = "tiny",
+    render_mode: RenderMode | None = None,
+    **kw: Unpack[EnvArguments],
+) -> AECEnv[str, AgentObservation, np.int64 | None]:
     """The AEC version, through PettingZoo's ``parallel_to_aec``."""
     from pettingzoo.utils.conversions import parallel_to_aec
 
-    return parallel_to_aec(parallel_env(scenario, render_mode, **kw))
+    # pettingzoo types the converter's input as taking None actions (the AEC's dead steps).
+    return parallel_to_aec(parallel_env(scenario, render_mode, **kw))  # type: ignore[arg-type]

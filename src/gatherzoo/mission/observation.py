@@ -32,6 +32,7 @@ import numba
 import numpy as np
 from gymnasium import spaces
 
+from gatherzoo.arrays import BoolArray, Float32Array, FloatArray, Int8Array, IntArray
 from gatherzoo.mission.layout import Layout
 from gatherzoo.mission.world import OC, RequestState, World
 
@@ -152,37 +153,37 @@ def state_space(n_agents: int, n_goals: int) -> spaces.Box:
 
 @numba.njit(cache=True)
 def _observe(
-    out,
-    masks,
-    radius,
-    k_req,
-    pos,
-    role,
-    enabled,
-    move_left,
-    held,
-    gather_slot,
-    gather_count,
-    tx_slot,
-    tx_to,
-    tx_count,
-    link,
-    slot_cell,
-    slot_state,
-    slot_claim,
-    slot_t,
-    planes,
-    oc_link,
-    oc_dir,
-    oc_time,
-    move_mask,
-    inv_m,
-    g_need,
-    tx_need,
-    t,
-    t_mission,
-    oc_tmax,
-):
+    out: Float32Array,
+    masks: Int8Array,
+    radius: int,
+    k_req: int,
+    pos: IntArray,
+    role: Int8Array,
+    enabled: BoolArray,
+    move_left: FloatArray,
+    held: IntArray,
+    gather_slot: IntArray,
+    gather_count: IntArray,
+    tx_slot: IntArray,
+    tx_to: IntArray,
+    tx_count: IntArray,
+    link: BoolArray,
+    slot_cell: IntArray,
+    slot_state: Int8Array,
+    slot_claim: IntArray,
+    slot_t: FloatArray,
+    planes: Float32Array,
+    oc_link: BoolArray,
+    oc_dir: Float32Array,
+    oc_time: FloatArray,
+    move_mask: BoolArray,
+    inv_m: float,
+    g_need: int,
+    tx_need: int,
+    t: float,
+    t_mission: float,
+    oc_tmax: float,
+) -> None:
     n = pos.shape[0]
     m = slot_state.shape[0]
     rows = planes.shape[1] - 2 * radius
@@ -282,7 +283,7 @@ def _observe(
             f[b : b + 3] = 0.0
 
 
-def build_observations(world: World, spec: ObservationSpec) -> tuple[np.ndarray, np.ndarray]:
+def build_observations(world: World, spec: ObservationSpec) -> tuple[Float32Array, Int8Array]:
     """``(obs, masks)``: ``(N, spec.size)`` float32 observations and ``(N, 9)`` int8 action
     masks of every agent (fresh arrays)."""
     lay: Layout = world.layout
@@ -323,7 +324,7 @@ def build_observations(world: World, spec: ObservationSpec) -> tuple[np.ndarray,
     return out, masks
 
 
-def build_state(world: World) -> np.ndarray:
+def build_state(world: World) -> Float32Array:
     """The global state vector (see the module docstring)."""
     lay = world.layout
     sc = world.scenario

@@ -27,6 +27,7 @@ import numba
 import numpy as np
 
 from gatherzoo import fmm
+from gatherzoo.arrays import BoolArray, FloatArray, Int8Array, IntArray
 
 __all__ = [
     "DELIVERED",
@@ -51,8 +52,18 @@ EPS = fmm.EPS
 
 @numba.njit(cache=True)
 def motion(
-    actions, pos, target, move_left, credit, enabled, dt, inv_speed, moves, lengths, arrived
-):
+    actions: IntArray,
+    pos: IntArray,
+    target: IntArray,
+    move_left: FloatArray,
+    credit: FloatArray,
+    enabled: BoolArray,
+    dt: float,
+    inv_speed: float,
+    moves: IntArray,
+    lengths: FloatArray,
+    arrived: BoolArray,
+) -> None:
     for i in range(pos.shape[0]):
         arrived[i] = False
         if not enabled[i]:
@@ -77,23 +88,23 @@ def motion(
 
 @numba.njit(cache=True)
 def gather(
-    pos,
-    role,
-    enabled,
-    move_left,
-    arrived,
-    gather_slot,
-    gather_count,
-    need,
-    req_at,
-    slot_state,
-    slot_claim,
-    slot_holder,
-    slot_by,
-    slot_t_gathered,
-    held,
-    t_now,
-):
+    pos: IntArray,
+    role: Int8Array,
+    enabled: BoolArray,
+    move_left: FloatArray,
+    arrived: BoolArray,
+    gather_slot: IntArray,
+    gather_count: IntArray,
+    need: int,
+    req_at: IntArray,
+    slot_state: Int8Array,
+    slot_claim: IntArray,
+    slot_holder: IntArray,
+    slot_by: IntArray,
+    slot_t_gathered: FloatArray,
+    held: IntArray,
+    t_now: float,
+) -> int:
     n = pos.shape[0]
     released = np.zeros(slot_state.shape[0], dtype=np.bool_)
     for i in range(n):
@@ -135,7 +146,15 @@ def gather(
 
 
 @numba.njit(cache=True)
-def _receiver(i, pos, role, enabled, oc_link, link, d2):
+def _receiver(
+    i: int,
+    pos: IntArray,
+    role: Int8Array,
+    enabled: BoolArray,
+    oc_link: BoolArray,
+    link: BoolArray,
+    d2: IntArray,
+) -> int:
     if oc_link[pos[i, 0], pos[i, 1]]:
         return OC
     best = NOBODY
@@ -150,8 +169,18 @@ def _receiver(i, pos, role, enabled, oc_link, link, d2):
 
 @numba.njit(cache=True)
 def _hand_over(
-    i, nd, held, tx_slot, tx_to, tx_count, slot_state, slot_holder, slot_hops, out_slot, out_sender
-):
+    i: int,
+    nd: int,
+    held: IntArray,
+    tx_slot: IntArray,
+    tx_to: IntArray,
+    tx_count: IntArray,
+    slot_state: Int8Array,
+    slot_holder: IntArray,
+    slot_hops: IntArray,
+    out_slot: IntArray,
+    out_sender: IntArray,
+) -> int:
     s = tx_slot[i]
     j = tx_to[i]
     held[i] -= 1
@@ -173,24 +202,24 @@ def _hand_over(
 
 @numba.njit(cache=True)
 def transmit(
-    pos,
-    role,
-    enabled,
-    held,
-    tx_slot,
-    tx_to,
-    tx_count,
-    need,
-    oc_link,
-    link,
-    d2,
-    slot_state,
-    slot_holder,
-    slot_t,
-    slot_hops,
-    out_slot,
-    out_sender,
-):
+    pos: IntArray,
+    role: Int8Array,
+    enabled: BoolArray,
+    held: IntArray,
+    tx_slot: IntArray,
+    tx_to: IntArray,
+    tx_count: IntArray,
+    need: int,
+    oc_link: BoolArray,
+    link: BoolArray,
+    d2: IntArray,
+    slot_state: Int8Array,
+    slot_holder: IntArray,
+    slot_t: FloatArray,
+    slot_hops: IntArray,
+    out_slot: IntArray,
+    out_sender: IntArray,
+) -> int:
     n = pos.shape[0]
     m = slot_state.shape[0]
     sent = np.zeros(n, dtype=np.bool_)
@@ -259,7 +288,9 @@ def transmit(
 
 
 @numba.njit(cache=True)
-def tally(slot_state, slot_t, tx_slot):
+def tally(
+    slot_state: Int8Array, slot_t: FloatArray, tx_slot: IntArray
+) -> tuple[int, float, float, int]:
     n_open = 0
     t_open = 0.0
     t_all = 0.0

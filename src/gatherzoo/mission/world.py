@@ -33,6 +33,7 @@ import numpy as np
 from gatherzoo.fmm import EPS, MOVE_LENGTHS, MOVES, link_matrix
 from gatherzoo.mission import rules
 from gatherzoo.mission.layout import Layout
+from gatherzoo.mission.records import Metrics, WorldSummary
 from gatherzoo.mission.reward import delivery_reward
 from gatherzoo.mission.rules import NOBODY, OC
 from gatherzoo.roles import Role
@@ -375,7 +376,7 @@ class World:
             request_claimed_by=ro(self.slot_claim),
         )
 
-    def metrics(self) -> dict[str, Any]:
+    def metrics(self) -> Metrics:
         """Team metrics at the current instant (see the env docstring, "Metrics"): the same keys
         at every instant, Python numbers and one int64 array, 0.0 for a mean over nothing."""
         md = len(self.ledger["tau"])
@@ -395,7 +396,7 @@ class World:
             "in_flight": flying,
         }
 
-    def summary(self) -> dict[str, Any]:
+    def summary(self) -> WorldSummary:
         """The episode summary: deliveries, refresh times, return and its eq. (5) terms."""
         led = self.ledger
         md = len(led["tau"])
@@ -410,7 +411,11 @@ class World:
             "max_refresh": max(led["tau"]) if md else None,
             "return": float(sum(led["reward"])),
             "delivery_term": sc.beta * md / self.m,
-            "refresh_term": (sc.alpha * md / self.m * (1.0 - mean_tau / self.t_ref)) if md else 0.0,
+            "refresh_term": (
+                (sc.alpha * md / self.m * (1.0 - mean_tau / self.t_ref))
+                if mean_tau is not None
+                else 0.0
+            ),
             "t_ref": self.t_ref,
             "relayed": int(sum(1 for h in led["hops"] if h > 0)),
             "gathered_by_agent": tuple(int(g) for g in gathered),

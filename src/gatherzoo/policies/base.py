@@ -38,17 +38,25 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
-import numpy as np
+from gatherzoo.mission.records import AgentObservation, EpisodeSummary, Info
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
     from gatherzoo.scenario import Scenario
 
-__all__ = ["Observations", "Policy", "run_episode"]
+__all__ = ["Observations", "Policy", "RunSummary", "run_episode"]
 
-Observations = Mapping[str, Mapping[str, np.ndarray]]
+Observations = Mapping[str, AgentObservation]
+
+
+class RunSummary(EpisodeSummary):
+    """What :func:`run_episode` returns: the env's episode summary, the policy's name and the
+    shared reward summed over the steps run."""
+
+    policy: str
+    return_collected: float
 
 
 class Policy(ABC):
@@ -56,7 +64,7 @@ class Policy(ABC):
 
     name: ClassVar[str] = "policy"
 
-    def reset_options(self, scenario: Scenario) -> dict[str, Any]:
+    def reset_options(self, scenario: Scenario) -> dict[str, object]:
         """Reset options this policy needs (e.g. ``{"roles": [...]}``); default none."""
         return {}
 
@@ -64,9 +72,7 @@ class Policy(ABC):
         """Called after ``env.reset``: read ``env.scenario``/``env.layout``, plan, seed."""
 
     @abstractmethod
-    def act(
-        self, observations: Observations, infos: Mapping[str, Mapping[str, Any]]
-    ) -> dict[str, int]:
+    def act(self, observations: Observations, infos: Mapping[str, Info]) -> dict[str, int]:
         """One action (an int in 0..8 allowed by the agent's mask) per live agent."""
 
 
@@ -75,11 +81,11 @@ def run_episode(
     policy: Policy,
     seed: int | None = None,
     *,
-    options: Mapping[str, Any] | None = None,
+    options: Mapping[str, object] | None = None,
     max_steps: int | None = None,
     on_step: Callable[[DataGatheringEnv], None] | None = None,
     check_invariants: bool = False,
-) -> dict[str, Any]:
+) -> RunSummary:
     """Run one episode of ``policy`` in ``env``; return the episode summary.
 
     ``options`` are merged over :meth:`Policy.reset_options` (the caller wins). ``on_step`` is
@@ -107,7 +113,4 @@ def run_episode(
             env.world.check_invariants()
         if on_step is not None:
             on_step(env)
-    summary = env.episode_summary()
-    summary["policy"] = policy.name
-    summary["return_collected"] = total
-    return summary
+    return {**env.episode_summary(), "policy": policy.name, "return_collected": total}
