@@ -51,8 +51,11 @@ from typing import TYPE_CHECKING
 
 import numba
 import numpy as np
+import numpy.typing as npt
 import skfmm
 from scipy import ndimage
+
+from gatherzoo.arrays import BoolArray, Cell, FloatArray, Int8Array, IntArray
 
 if TYPE_CHECKING:
     from gatherzoo.maps import GridMap
@@ -92,7 +95,7 @@ EPS = 1e-9
 _FOUR = ((-1, 0), (1, 0), (0, -1), (0, 1))
 
 
-def _as_free(free: np.ndarray | GridMap, what: str = "free") -> np.ndarray:
+def _as_free(free: npt.ArrayLike | GridMap, what: str = "free") -> BoolArray:
     """The boolean mask of ``free`` (an array or anything with a ``.free`` array)."""
     arr = np.asarray(getattr(free, "free", free))
     if arr.ndim != 2 or arr.shape[0] < 1 or arr.shape[1] < 1:
@@ -100,7 +103,7 @@ def _as_free(free: np.ndarray | GridMap, what: str = "free") -> np.ndarray:
     return arr.astype(bool, copy=False)
 
 
-def _as_sources(free: np.ndarray, sources: object) -> np.ndarray:
+def _as_sources(free: BoolArray, sources: npt.ArrayLike) -> IntArray:
     raw = np.asarray(sources)
     if raw.size == 0 or raw.dtype.kind not in "iuf" or raw.ndim not in (1, 2):
         raise ValueError(f"sources: expected a (row, col) pair or an (n, 2) array, got {sources!r}")
@@ -124,7 +127,7 @@ def _as_sources(free: np.ndarray, sources: object) -> np.ndarray:
     return src
 
 
-def _speed_array(free: np.ndarray, speed: float | np.ndarray | None) -> np.ndarray | None:
+def _speed_array(free: BoolArray, speed: float | FloatArray | None) -> FloatArray | None:
     if speed is None:
         return None
     if np.isscalar(speed):
@@ -142,12 +145,12 @@ def _speed_array(free: np.ndarray, speed: float | np.ndarray | None) -> np.ndarr
 
 
 def travel_time(
-    free: np.ndarray | GridMap,
-    sources: object,
-    speed: float | np.ndarray | None = None,
+    free: npt.ArrayLike | GridMap,
+    sources: npt.ArrayLike,
+    speed: float | FloatArray | None = None,
     *,
     narrow: float = 0.0,
-) -> np.ndarray:
+) -> FloatArray:
     """Geodesic distance (cells) or time (s, when ``speed`` is given) to the nearest source.
 
     Returns a float64 array of the grid's shape: 0 on the sources, ``inf`` on obstacles and
@@ -182,7 +185,7 @@ def travel_time(
 
 
 @numba.njit(cache=True)
-def _steepest(t: np.ndarray, r: int, c: int, moves: np.ndarray, lengths: np.ndarray) -> int:
+def _steepest(t: FloatArray, r: int, c: int, moves: IntArray, lengths: FloatArray) -> int:
     """Flat index of the 8-neighbour with the largest drop per unit length; -1 if none drops.
 
     Neighbours must be finite and strictly lower; a diagonal whose two side cells are both
@@ -210,7 +213,7 @@ def _steepest(t: np.ndarray, r: int, c: int, moves: np.ndarray, lengths: np.ndar
 
 
 @numba.njit(cache=True)
-def _parents(t: np.ndarray, moves: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+def _parents(t: FloatArray, moves: IntArray, lengths: FloatArray) -> IntArray:
     """Steepest-descent parent of every cell: itself at a minimum, -1 where ``t`` is inf."""
     rows, cols = t.shape
     parent = np.empty(rows * cols, dtype=np.int64)
@@ -226,8 +229,10 @@ def _parents(t: np.ndarray, moves: np.ndarray, lengths: np.ndarray) -> np.ndarra
 
 
 def partition(
-    free: np.ndarray | GridMap, sources: object, speed: float | np.ndarray | None = None
-) -> tuple[np.ndarray, np.ndarray]:
+    free: npt.ArrayLike | GridMap,
+    sources: npt.ArrayLike,
+    speed: float | FloatArray | None = None,
+) -> tuple[IntArray, FloatArray]:
     """``(labels, times)``: for each cell the index of the source reached first (one pass).
 
     ``labels`` is int64 with ``-1`` on obstacles and unreachable cells; ``times`` is
@@ -252,13 +257,13 @@ def partition(
 
 
 @numba.njit(cache=True)
-def _follow_parents(parent: np.ndarray, root_label: np.ndarray) -> np.ndarray:
+def _follow_parents(parent: IntArray, root_label: IntArray) -> IntArray:
     """Label of the root each cell's parent chain ends at (-1: no parent or a non-source root).
 
     Each chain is walked once and every cell on it labelled (path compression): O(cells).
     """
     n = parent.size
-    labels = root_label.copy()
+    labels: IntArray = root_label.copy()
     done = labels >= 0
     chain = np.empty(n, dtype=np.int64)
     for i in range(n):
@@ -278,7 +283,7 @@ def _follow_parents(parent: np.ndarray, root_label: np.ndarray) -> np.ndarray:
     return labels
 
 
-def _fill_stalled(labels: np.ndarray, times: np.ndarray, todo: np.ndarray) -> None:
+def _fill_stalled(labels: IntArray, times: FloatArray, todo: IntArray) -> None:
     rows, cols = labels.shape
     while len(todo):
         left = []
@@ -298,17 +303,18 @@ def _fill_stalled(labels: np.ndarray, times: np.ndarray, todo: np.ndarray) -> No
         todo = np.array(left, dtype=np.int64).reshape(-1, 2)
 
 
-def obstacle_distance(free: np.ndarray | GridMap) -> np.ndarray:
+def obstacle_distance(free: npt.ArrayLike | GridMap) -> FloatArray:
     """The obstacle field ``D_o`` (paper Fig. 2c): distance (cells) to the nearest obstacle.
 
     The grid border counts as an obstacle; obstacles themselves are 0.
     """
     free = _as_free(free)
     padded = np.pad(free, 1, constant_values=False)
-    return ndimage.distance_transform_edt(padded)[1:-1, 1:-1]
+    d_o: FloatArray = ndimage.distance_transform_edt(padded)
+    return d_o[1:-1, 1:-1]
 
 
-def speed_map(free: np.ndarray | GridMap, d_o: np.ndarray | None = None) -> np.ndarray:
+def speed_map(free: npt.ArrayLike | GridMap, d_o: npt.ArrayLike | None = None) -> FloatArray:
     """RAP's speed map ``F = D_o / max(D_o)``: fast in open areas, slow near walls and doors.
 
     Values lie in (0, 1] on free cells and are 0 on obstacles.
@@ -324,7 +330,7 @@ def speed_map(free: np.ndarray | GridMap, d_o: np.ndarray | None = None) -> np.n
 
 
 @numba.njit(cache=True)
-def _descend(t: np.ndarray, r: int, c: int, moves: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+def _descend(t: FloatArray, r: int, c: int, moves: IntArray, lengths: FloatArray) -> IntArray:
     cols = t.shape[1]
     out = np.empty((256, 2), dtype=np.int64)
     n = 0
@@ -343,16 +349,17 @@ def _descend(t: np.ndarray, r: int, c: int, moves: np.ndarray, lengths: np.ndarr
             break
         r = arg // cols
         c = arg % cols
-    return out[:n].copy()
+    path: IntArray = out[:n].copy()
+    return path
 
 
 def descend(
-    times: np.ndarray,
-    start: tuple[int, int],
+    times: npt.ArrayLike,
+    start: Cell,
     *,
-    free: np.ndarray | GridMap | None = None,
+    free: npt.ArrayLike | GridMap | None = None,
     smooth: bool = False,
-) -> np.ndarray:
+) -> IntArray:
     """The path of cells from ``start`` down ``times`` to a source (a cell with time 0).
 
     Returns a ``(k, 2)`` int64 array from ``start`` to the source; consecutive cells are
@@ -380,7 +387,7 @@ def descend(
     return path
 
 
-def descent_actions(times: np.ndarray) -> np.ndarray:
+def descent_actions(times: npt.ArrayLike) -> Int8Array:
     """The steepest-descent action (1..8: :data:`MOVES` index + 1) at every cell; 0 at minima.
 
     The rule of :func:`descend` as a table (an env action per cell): the largest drop per unit
@@ -410,7 +417,7 @@ def descent_actions(times: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def _string_pull(free: np.ndarray, path: np.ndarray) -> np.ndarray:
+def _string_pull(free: BoolArray, path: IntArray) -> IntArray:
     out = np.empty_like(path)
     n = 0
     i = 0
@@ -427,7 +434,7 @@ def _string_pull(free: np.ndarray, path: np.ndarray) -> np.ndarray:
     return out[:n]
 
 
-def path_length(path: np.ndarray) -> float:
+def path_length(path: npt.ArrayLike) -> float:
     """Euclidean length of a polyline of cells, in cells."""
     p = np.asarray(path, dtype=np.float64)
     if len(p) < 2:
@@ -436,7 +443,7 @@ def path_length(path: np.ndarray) -> float:
 
 
 @numba.njit(cache=True)
-def _los(free: np.ndarray, r0: int, c0: int, r1: int, c1: int) -> bool:
+def _los(free: BoolArray, r0: int, c0: int, r1: int, c1: int) -> bool:
     rows, cols = free.shape
     if r0 < 0 or r0 >= rows or c0 < 0 or c0 >= cols or r1 < 0 or r1 >= rows:
         return False
@@ -477,7 +484,7 @@ def _los(free: np.ndarray, r0: int, c0: int, r1: int, c1: int) -> bool:
     return True
 
 
-def line_of_sight(free: np.ndarray | GridMap, a: tuple[int, int], b: tuple[int, int]) -> bool:
+def line_of_sight(free: npt.ArrayLike | GridMap, a: Cell, b: Cell) -> bool:
     """True when the segment between the centres of cells ``a`` and ``b`` crosses no obstacle.
 
     False when either end is outside the grid or on an obstacle.
@@ -487,14 +494,16 @@ def line_of_sight(free: np.ndarray | GridMap, a: tuple[int, int], b: tuple[int, 
 
 
 @numba.njit(cache=True)
-def _los_many(free: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def _los_many(free: BoolArray, a: IntArray, b: IntArray) -> BoolArray:
     out = np.empty(len(a), dtype=np.bool_)
     for i in range(len(a)):
         out[i] = _los(free, a[i, 0], a[i, 1], b[i, 0], b[i, 1])
     return out
 
 
-def line_of_sight_many(free: np.ndarray | GridMap, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def line_of_sight_many(
+    free: npt.ArrayLike | GridMap, a: npt.ArrayLike, b: npt.ArrayLike
+) -> BoolArray:
     """Batched :func:`line_of_sight` over pairs ``a[i]``, ``b[i]`` (``(k, 2)`` int arrays)."""
     aa = np.ascontiguousarray(np.asarray(a, dtype=np.int64).reshape(-1, 2))
     bb = np.ascontiguousarray(np.asarray(b, dtype=np.int64).reshape(-1, 2))
@@ -510,7 +519,7 @@ def link_range2(d_com: float) -> float:
 
 
 @numba.njit(cache=True)
-def _linked(free: np.ndarray, r0: int, c0: int, r1: int, c1: int, range2: float) -> bool:
+def _linked(free: BoolArray, r0: int, c0: int, r1: int, c1: int, range2: float) -> bool:
     """THE link rule: within range (``d**2 <= range2``) and a clear line of sight."""
     dr = r0 - r1
     dc = c0 - c1
@@ -518,7 +527,7 @@ def _linked(free: np.ndarray, r0: int, c0: int, r1: int, c1: int, range2: float)
 
 
 @numba.njit(cache=True)
-def _linked_many(free: np.ndarray, a: np.ndarray, b: np.ndarray, range2: float) -> np.ndarray:
+def _linked_many(free: BoolArray, a: IntArray, b: IntArray, range2: float) -> BoolArray:
     out = np.empty(len(b), dtype=np.bool_)
     one = len(a) == 1
     for i in range(len(b)):
@@ -529,13 +538,13 @@ def _linked_many(free: np.ndarray, a: np.ndarray, b: np.ndarray, range2: float) 
 
 @numba.njit(cache=True)
 def _link_matrix(
-    free: np.ndarray,
-    pos: np.ndarray,
-    pairs: np.ndarray,
-    active: np.ndarray,
+    free: BoolArray,
+    pos: IntArray,
+    pairs: BoolArray,
+    active: BoolArray,
     range2: float,
-    d2: np.ndarray,
-    link: np.ndarray,
+    d2: IntArray,
+    link: BoolArray,
 ) -> None:
     n = pos.shape[0]
     for i in range(n):
@@ -555,9 +564,7 @@ def _link_matrix(
                 link[j, i] = True
 
 
-def linked(
-    free: np.ndarray | GridMap, a: tuple[int, int], b: tuple[int, int], d_com: float
-) -> bool:
+def linked(free: npt.ArrayLike | GridMap, a: Cell, b: Cell, d_com: float) -> bool:
     """The link rule: cells ``a`` and ``b`` talk when their centres are within ``d_com``
     (``d**2 <= d_com**2 + EPS``) and :func:`line_of_sight` is clear between them."""
     f = np.ascontiguousarray(_as_free(free))
@@ -565,8 +572,8 @@ def linked(
 
 
 def linked_many(
-    free: np.ndarray | GridMap, a: np.ndarray, b: np.ndarray, d_com: float
-) -> np.ndarray:
+    free: npt.ArrayLike | GridMap, a: npt.ArrayLike, b: npt.ArrayLike, d_com: float
+) -> BoolArray:
     """Batched :func:`linked` over pairs ``a[i]``, ``b[i]``; a single cell ``a`` pairs with all."""
     aa = np.ascontiguousarray(np.asarray(a, dtype=np.int64).reshape(-1, 2))
     bb = np.ascontiguousarray(np.asarray(b, dtype=np.int64).reshape(-1, 2))
@@ -577,14 +584,14 @@ def linked_many(
 
 
 def link_matrix(
-    free: np.ndarray,
-    pos: np.ndarray,
+    free: BoolArray,
+    pos: IntArray,
     d_com: float,
     *,
-    pairs: np.ndarray,
-    active: np.ndarray,
-    d2: np.ndarray,
-    link: np.ndarray,
+    pairs: BoolArray,
+    active: BoolArray,
+    d2: IntArray,
+    link: BoolArray,
 ) -> None:
     """The link rule over the pairs of a set of cells, in place (the env's per-step links).
 

@@ -29,13 +29,14 @@ import json
 import math
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from gatherzoo.arrays import BoolArray, FloatArray, IntArray
 from gatherzoo.roles import Role
+from gatherzoo.scenario import ScenarioValue
 
-__all__ = ["PLAN_FILE", "SEGMENTS_FILE", "Plan", "Uploads"]
+__all__ = ["PLAN_FILE", "SEGMENTS_FILE", "ConfigurationRow", "Plan", "Uploads"]
 
 PLAN_FILE = "plan.json"
 SEGMENTS_FILE = "segments.npy"
@@ -43,6 +44,10 @@ FORMAT = 1
 
 _INT_ARRAYS = ("centroids", "delivery", "delivery_cell", "goals", "x_col")
 _FLOAT_ARRAYS = ("goal_share", "t_work", "t_cycle", "t_reach", "delivered", "t_c")
+
+#: One configuration of Alg. 3 as the plan reports it (``partition``, ``n_collectors``,
+#: ``feasible``, ``t_refresh``, ... ``t_c``, ``reason``); None where infeasible or unknown.
+ConfigurationRow = dict[str, str | float | bool | list[float] | None]
 
 
 def _enc(x: float) -> float | str | None:
@@ -54,7 +59,7 @@ def _enc(x: float) -> float | str | None:
     return x
 
 
-def _dec(x: Any) -> float:
+def _dec(x: float | str | None) -> float:
     if x is None:
         return float("nan")
     return float(x)
@@ -69,21 +74,21 @@ class Uploads:
     """
 
     n_collectors: int
-    delivery: np.ndarray
+    delivery: IntArray
     """``(N_w,)`` ``P_cw``: ``-1`` = OC, ``j`` = collector ``j``."""
-    delivery_cell: np.ndarray
+    delivery_cell: IntArray
     """``(N_w, 2)`` where each worker delivers: the OC, or the cell of the collector path."""
-    t_reach: np.ndarray
+    t_reach: FloatArray
     """``(N_w,)`` s from the centroid to within ``d_com`` of the delivery cell."""
-    t_cycle: np.ndarray
+    t_cycle: FloatArray
     """``(N_w,)`` s: a direct worker's period ``T_i``; a collector worker's need ``T_i``."""
-    delivered: np.ndarray
+    delivered: FloatArray
     """``(N_w,)`` estimated packages delivered per cycle ``m_i``."""
-    collector_paths: list[np.ndarray]
+    collector_paths: list[IntArray]
     """Per collector ``(L, 2)`` cells from the OC to ``x_col`` (``pi_c``)."""
-    x_col: np.ndarray
+    x_col: IntArray
     """``(N_c, 2)`` turning points (the contracted path ends)."""
-    t_c: np.ndarray
+    t_c: FloatArray
     """``(N_c,)`` collector periods ``T_c`` = 2 path length / speed, s."""
     direct_level: int
     """Graph level up to which workers upload directly to the OC (-1 when infeasible)."""
@@ -100,25 +105,25 @@ class Plan(Uploads):
     The fields of :class:`Uploads` first, then the configuration, segments and estimates.
     """
 
-    scenario: dict[str, Any]
+    scenario: dict[str, ScenarioValue]
     """The scenario's fields (``Scenario.to_dict()``)."""
     oc: tuple[int, int]
     partition: str
     """``"BAP"``, ``"PAP"`` or ``"RAP"``."""
-    labels: np.ndarray = field(repr=False)
+    labels: IntArray = field(repr=False)
     """``[row, col]`` int64 worker segment per mission cell, ``-1`` elsewhere."""
-    centroids: np.ndarray
+    centroids: IntArray
     """``(N_w, 2)`` segment centroids."""
     edges: list[tuple[int, int]]
     """The segment graph's edges ``(i, j)``, ``i < j``."""
-    goals: np.ndarray
+    goals: IntArray
     """``(N_w,)`` pseudo-goals per segment (apportioned ``M_si``)."""
-    goal_share: np.ndarray
+    goal_share: FloatArray
     """``(N_w,)`` ``M_si = M A_si / A``."""
-    t_work: np.ndarray
+    t_work: FloatArray
     """``(N_w,)`` estimated working time (Sect. 5.1), s."""
     utility: float
-    configurations: list[dict[str, Any]]
+    configurations: list[ConfigurationRow]
     """Every configuration of Alg. 3: ``partition``, ``n_collectors``, ``t_refresh``, ..."""
     chosen: int
     """Index of the chosen row of ``configurations``."""
@@ -155,11 +160,12 @@ class Plan(Uploads):
         a = self._agent(agent)
         return a if a < self.n_workers else None
 
-    def segment_mask(self, agent: int | str) -> np.ndarray:
+    def segment_mask(self, agent: int | str) -> BoolArray:
         s = self.segment_of(agent)
         if s is None:
             raise ValueError(f"agent {agent!r} is a collector: it has no segment")
-        return self.labels == s
+        mask: BoolArray = self.labels == s
+        return mask
 
     def target_of(self, agent: int | str) -> int | None:
         """The agent index a worker delivers to (None: the OC directly)."""
@@ -175,7 +181,7 @@ class Plan(Uploads):
             raise ValueError(f"agent {agent!r} is a worker, not a collector")
         return a - self.n_workers
 
-    def path_of(self, agent: int | str) -> np.ndarray:
+    def path_of(self, agent: int | str) -> IntArray:
         """The collector's path (cells OC -> x_col)."""
         return self.collector_paths[self.collector_index(agent)]
 
@@ -184,8 +190,8 @@ class Plan(Uploads):
         return [int(i) for i in np.flatnonzero(self.delivery == collector)]
 
     # ------------------------------------------------------------------ files
-    def to_json_dict(self) -> dict[str, Any]:
-        d: dict[str, Any] = {"format": FORMAT}
+    def to_json_dict(self) -> dict[str, object]:
+        d: dict[str, object] = {"format": FORMAT}
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name == "labels":
@@ -242,7 +248,7 @@ class Plan(Uploads):
         labels = np.load(sn, allow_pickle=False).astype(np.int64, copy=False)
         if list(labels.shape) != data["shape"]:
             raise ValueError(f"{sn}: shape {labels.shape} does not match plan.json {data['shape']}")
-        kw: dict[str, Any] = {}
+        kw: dict[str, object] = {}
         for f in fields(cls):
             if f.name == "labels":
                 kw[f.name] = labels
@@ -267,7 +273,8 @@ class Plan(Uploads):
                 kw[f.name] = int(v["index"])
             else:
                 kw[f.name] = v
-        return cls(**kw)
+        # Each value was decoded above by its field's rule; the JSON file is the plan's own.
+        return cls(**kw)  # type: ignore[arg-type]
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Plan):
