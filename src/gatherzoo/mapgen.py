@@ -51,7 +51,8 @@ def _largest_region(free: np.ndarray) -> np.ndarray:
     labels, n = ndimage.label(free)
     if n <= 1:
         return free
-    return labels == (np.argmax(np.bincount(labels.ravel())[1:]) + 1)
+    largest: np.ndarray = labels == (np.argmax(np.bincount(labels.ravel())[1:]) + 1)
+    return largest
 
 
 def _door_spans(lo: int, hi: int, every: int | None) -> list[tuple[int, int]]:

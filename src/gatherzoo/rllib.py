@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from pettingzoo.utils import BaseParallelWrapper
+from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 __all__ = ["SHARED_POLICY", "RLlibObservations", "env_creator", "ppo_config", "register"]
 

@@ -57,9 +57,12 @@ class ParallelVecEnv(VecEnv):
         self._first_reset = [True] * n_copies
         num = n_copies * self.n_agents
         obs_space = space["observation"]
-        super().__init__(num, obs_space, self.envs[0].action_space(self.agents[0]))
+        act_space = self.envs[0].action_space(self.agents[0])
+        if not (isinstance(obs_space, spaces.Box) and isinstance(act_space, spaces.Discrete)):
+            raise ValueError("ParallelVecEnv expects a Box 'observation' and Discrete actions")
+        super().__init__(num, obs_space, act_space)
         self._obs = np.zeros((num, *obs_space.shape), dtype=obs_space.dtype)
-        self._masks = np.ones((num, self.action_space.n), dtype=bool)
+        self._masks = np.ones((num, int(act_space.n)), dtype=bool)
         self._actions = np.zeros(num, dtype=np.int64)
 
     def _store(self, c: int, obs: Mapping[str, Any]) -> None:
@@ -83,7 +86,8 @@ class ParallelVecEnv(VecEnv):
             self.reset_infos[c * self.n_agents : (c + 1) * self.n_agents] = self._reset_copy(c)
         self._reset_seeds()
         self._reset_options()
-        return self._obs.copy()
+        obs: np.ndarray = self._obs.copy()
+        return obs
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions).reshape(self.num_envs)
@@ -127,7 +131,8 @@ class ParallelVecEnv(VecEnv):
 
     def action_masks(self) -> np.ndarray:
         """``(num_envs, n_actions)`` bool masks of the current observations."""
-        return self._masks.copy()
+        masks: np.ndarray = self._masks.copy()
+        return masks
 
     # ------------------------------------------------------------------ VecEnv plumbing
     def _copies(self, indices: Any) -> list[int]:
@@ -143,7 +148,7 @@ class ParallelVecEnv(VecEnv):
         for c in sorted(set(self._copies(indices))):
             setattr(self.envs[c], attr_name, value)
 
-    def env_method(self, method_name: str, *args: Any, indices: Any = None, **kw: Any) -> list:
+    def env_method(self, method_name: str, *args: Any, indices: Any = None, **kw: Any) -> list[Any]:
         if method_name == "action_masks":
             return [self._masks[k].copy() for k in self._get_indices(indices)]
         return [getattr(self.envs[c], method_name)(*args, **kw) for c in self._copies(indices)]

@@ -23,6 +23,7 @@ read, never test assertions.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import platform
@@ -80,7 +81,9 @@ def _warm_up() -> None:
     fmm.line_of_sight_many(free, np.array([[0, 0]]), np.array([[7, 8]]))
 
 
-def measure(name: str, grid: GridMap, *, repeats: int, n_paths: int, seed: int = 0) -> dict:
+def measure(
+    name: str, grid: GridMap, *, repeats: int, n_paths: int, seed: int = 0
+) -> dict[str, Any]:
     """All figures of one map (see the module docstring)."""
     rng = np.random.default_rng(seed)
     mask, _ = mission_space(grid.free)
@@ -99,7 +102,7 @@ def measure(name: str, grid: GridMap, *, repeats: int, n_paths: int, seed: int =
 
     sources = cells[rng.choice(len(cells), size=min(N_SOURCES, len(cells)), replace=False)]
     part_ms = _median_ms(lambda: fmm.partition(mask, sources), repeats)
-    single_ms = sum(_median_ms(lambda s=s: fmm.travel_time(mask, s), 1) for s in sources)
+    single_ms = sum(_median_ms(functools.partial(fmm.travel_time, mask, s), 1) for s in sources)
 
     field = fmm.travel_time(mask, src)
     starts = cells[rng.choice(len(cells), size=n_paths)]
@@ -140,7 +143,7 @@ def _cases(quick: bool) -> tuple[list[tuple[str, Callable[[], GridMap]]], list[s
     for name in real:
         path = SHARED_MAPS / f"{name}.yaml"
         if path.is_file():
-            cases.append((name, lambda p=path: load_map(p)))
+            cases.append((name, functools.partial(load_map, path)))
         else:
             notes.append(f"skipped {name}: {path} not found")
     if quick:
@@ -148,8 +151,8 @@ def _cases(quick: bool) -> tuple[list[tuple[str, Callable[[], GridMap]]], list[s
         cases.append(("rooms-128", lambda: mapgen.rooms(128, 128, 0)))
     else:
         for n in (512, 1024):
-            cases.append((f"rooms-{n}", lambda n=n: mapgen.rooms(n, n, 0)))
-            cases.append((f"halls-{n}", lambda n=n: mapgen.halls(n, n, 0)))
+            cases.append((f"rooms-{n}", functools.partial(mapgen.rooms, n, n, 0)))
+            cases.append((f"halls-{n}", functools.partial(mapgen.halls, n, n, 0)))
     return cases, notes
 
 
@@ -192,7 +195,7 @@ _COLUMNS = (
 )
 
 
-def _table(rows: list[dict]) -> str:
+def _table(rows: list[dict[str, Any]]) -> str:
     head = [h for _, h, _ in _COLUMNS]
     body = [[fmt.format(r[k]) for k, _, fmt in _COLUMNS] for r in rows]
     widths = [max(len(x) for x in col) for col in zip(head, *body)]
@@ -201,7 +204,7 @@ def _table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main(json_out: bool = False, quick: bool = False) -> dict:
+def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
     """Run the benchmark; print a table (or JSON when ``json_out``) and return the figures."""
     from tqdm import tqdm
 
@@ -213,7 +216,7 @@ def main(json_out: bool = False, quick: bool = False) -> dict:
         big = grid.rows * grid.cols > 1_000_000
         repeats = 2 if quick else (3 if big else 5)
         rows.append(measure(name, grid, repeats=repeats, n_paths=200 if quick else 1000))
-    result = {
+    result: dict[str, Any] = {
         "machine": _machine(),
         "targets": {"overhead_pct": 10.0, "part_ratio": 2.0},
         "maps": rows,

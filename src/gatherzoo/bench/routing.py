@@ -10,6 +10,7 @@ reported where BF runs at 8, 10 and 12 goals. Run as ``python -m gatherzoo.bench
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import platform
@@ -29,7 +30,8 @@ TARGET_MS = {"bf": 10.0, "nn2opt": 5.0}  # BF at 12 goals, NN+2O at 100 goals
 
 def _instance(goals: int, seed: int) -> np.ndarray:
     p = np.random.default_rng(seed).uniform(0.0, 100.0, size=(goals + 2, 2))
-    return np.linalg.norm(p[:, None, :] - p[None, :, :], axis=-1)
+    c: np.ndarray = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=-1)
+    return c
 
 
 def _median_ms(fn: Callable[[], object], repeats: int) -> float:
@@ -47,7 +49,7 @@ def _row(method: Method, goals: int, instances: int, repeats: int) -> dict[str, 
     for seed in range(instances):
         c = _instance(goals, 1000 * goals + seed)
         end = goals + 1
-        times.append(_median_ms(lambda c=c, end=end: best_route(c, method, 0, end), repeats))
+        times.append(_median_ms(functools.partial(best_route, c, method, 0, end), repeats))
         if method == "nn2opt" and goals in GAP_GOALS:
             opt = best_route(c, "bf", 0, end)[1]
             gaps.append(100.0 * (best_route(c, "nn2opt", 0, end)[1] - opt) / opt)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -29,6 +29,9 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from gatherzoo.figures import palette
+
+if TYPE_CHECKING:
+    from gatherzoo.planner.segmentation import Partition
 
 __all__ = [
     "PLANNED",
@@ -93,7 +96,7 @@ def _oc(ax: Any, oc: Sequence[int]) -> None:
 
 
 def segmentations_figure(
-    segmentations: Mapping[str, tuple[np.ndarray, np.ndarray]],
+    segmentations: Mapping[Partition, tuple[np.ndarray, np.ndarray]],
     oc: Sequence[int],
     path: str | Path,
     *,

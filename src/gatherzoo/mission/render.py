@@ -225,9 +225,9 @@ def _draw_world(draw: ImageDraw.ImageDraw, world: World, s: int) -> None:
     for k in np.flatnonzero(open_):
         color = _rgb("claimed") if claimed[k] else _rgb("request")
         _square(draw, _xy(world.slot_cell[k], s), sz.request, color)
-    for a in range(world.n):
-        name = "disabled" if not en[a] else ("collector" if col[a] else "worker")
-        _disc(draw, _xy(world.pos[a], s), sz.agent, _rgb(name))
+    for agent in range(world.n):
+        name = "disabled" if not en[agent] else ("collector" if col[agent] else "worker")
+        _disc(draw, _xy(world.pos[agent], s), sz.agent, _rgb(name))
     for i in np.flatnonzero(world.held > 0):
         _disc(draw, _xy(world.pos[i], s), sz.held, _rgb("held"))
     r = sz.agent + 3

@@ -153,7 +153,8 @@ def direct_leads(
 ) -> np.ndarray:
     """First upload of each worker if direct: deploy from the OC, work, come back, transmit."""
     d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
-    return d / speed + work.t_work + reach + t_tx * work.goals
+    first: np.ndarray = d / speed + work.t_work + reach + t_tx * work.goals
+    return first
 
 
 def mission_deliveries(

@@ -62,7 +62,7 @@ def apportion(total: int, weights: np.ndarray) -> np.ndarray:
     if w.ndim != 1 or w.size == 0 or (w < 0).any() or w.sum() <= 0:
         raise ValueError(f"apportion: weights must be non-negative with a positive sum, got {w}")
     quota = total * w / w.sum()
-    base = np.floor(quota).astype(np.int64)
+    base: np.ndarray = np.floor(quota).astype(np.int64)
     left = int(total - base.sum())
     order = np.lexsort((np.arange(w.size), -(quota - base)))
     base[order[:left]] += 1

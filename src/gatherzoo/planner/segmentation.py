@@ -117,7 +117,8 @@ def _ball(region: np.ndarray, origin: tuple[int, int], count: int) -> np.ndarray
     """The ``count`` cells of ``region`` nearest to ``origin`` by FMM (row-major ties)."""
     total = int(region.sum())
     if count >= total:
-        return region.copy()
+        whole: np.ndarray = region.copy()
+        return whole
     box = crop_box(region, pad=0)
     sub = region[box]
     o = (origin[0] - box[0].start, origin[1] - box[1].start)
@@ -141,9 +142,10 @@ def _halve(labels: np.ndarray, seg: int, new: int, origin: tuple[int, int]) -> N
     mask = labels == seg
     box = crop_box(mask, pad=0)
     sub = mask[box]
-    o = (origin[0] - box[0].start, origin[1] - box[1].start)
+    o: tuple[int, int] = (origin[0] - box[0].start, origin[1] - box[1].start)
     if not sub[o]:
-        o = tuple(int(v) for v in np.argwhere(sub)[0])
+        r, c = (int(v) for v in np.argwhere(sub)[0])
+        o = (r, c)
     t = fmm.travel_time(sub, [o])
     t_fin = np.where(np.isfinite(t), t, -1.0)
     far = np.unravel_index(int(np.argmax(t_fin)), sub.shape)

@@ -85,7 +85,8 @@ class WorkArea:
         return self.free.shape
 
     def contains(self, pos: Cell) -> bool:
-        return self.r0 <= pos[0] < self.r1 and self.c0 <= pos[1] < self.c1
+        inside: bool = self.r0 <= pos[0] < self.r1 and self.c0 <= pos[1] < self.c1
+        return inside
 
     def _field(self, target: Cell) -> tuple[np.ndarray, np.ndarray]:
         f = self._fields.get(target)
@@ -115,7 +116,8 @@ class WorkArea:
     def times_to(self, target: Cell, cells: np.ndarray) -> np.ndarray:
         """Cells from each of ``cells`` ``(k, 2)`` (all inside the box) to ``target``."""
         t = self._field(target)[0]
-        return t[cells[:, 0] - self.r0, cells[:, 1] - self.c0]
+        times: np.ndarray = t[cells[:, 0] - self.r0, cells[:, 1] - self.c0]
+        return times
 
     def action(self, pos: Cell, target: Cell) -> int | None:
         """The descent action toward ``target``; None when ``pos`` is outside or cut off."""

@@ -291,7 +291,7 @@ class WorkerCycle:
     def _open_slots(self, view: StepView) -> np.ndarray:
         """Per slot: an open request of this segment that no other robot is gathering."""
         snap = view.snapshot
-        ok = (view.request_segment == self.index) & ~snap.request_taken
+        ok: np.ndarray = (view.request_segment == self.index) & ~snap.request_taken
         ok &= (snap.request_claimed_by < 0) | (snap.request_claimed_by == self.index)
         return ok
 

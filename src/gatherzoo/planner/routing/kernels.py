@@ -142,7 +142,8 @@ def edge_prefix_sums(
     for t in range(order.shape[0] - 1):
         forward[t + 1] = forward[t] + c[order[t], order[t + 1]]
         backward[t + 1] = backward[t] + c[order[t + 1], order[t]]
-    return 1e-12 * (1.0 + abs(forward[order.shape[0] - 1]))
+    tol: float = 1e-12 * (1.0 + abs(forward[order.shape[0] - 1]))
+    return tol
 
 
 @njit(cache=True)

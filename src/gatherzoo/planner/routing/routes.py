@@ -205,7 +205,8 @@ def solve(
         return [start, *goals[seq[::-1]].tolist(), *tail]
     loc, nodes = local_matrix(c, start, goals, end, closed)
     r = two_opt_in_place(loc, nearest_neighbour_order(loc))
-    return nodes[r[: nodes.size]].tolist()
+    route: list[int] = nodes[r[: nodes.size]].tolist()
+    return route
 
 
 # --------------------------------------------------------------------------- public API

@@ -73,7 +73,7 @@ def _check_time(name: str, value: float, allow_inf: bool = False) -> float:
 
 def _gather_times(gather_time: float | ArrayLike, n: int) -> FloatArray:
     try:
-        g = np.broadcast_to(np.asarray(gather_time, dtype=np.float64), (n,)).copy()
+        g: FloatArray = np.broadcast_to(np.asarray(gather_time, dtype=np.float64), (n,)).copy()
     except (TypeError, ValueError):
         g = np.full(n, np.nan)
     if not (np.isfinite(g).all() and (g >= 0).all()):
