@@ -1,5 +1,6 @@
 # Two commands: `make demo` runs the main job on the embedded default, `make test` runs the
-# whole suite (ruff lint + format check, then pytest). Both create or update .venv themselves.
+# whole suite (ruff lint + format check, mypy over src/, then pytest). Both create or update
+# .venv themselves.
 # `make test-fast` leaves out the tests marked slow (each over about 10 s).
 PY ?= python3
 VENV := .venv
@@ -7,7 +8,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 DEMO_OUT ?= out/demo
 
-.PHONY: demo test test-fast lint venv clean bench dist
+.PHONY: demo test test-fast lint typecheck venv clean bench dist
 
 $(STAMP): pyproject.toml setup.py constraints.txt
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -24,10 +25,14 @@ lint: $(STAMP)
 	$(BIN)/ruff check src tests train
 	$(BIN)/ruff format --check src tests train
 
-test: lint
+# mypy's settings are in pyproject.toml ([tool.mypy]): strict over src/gatherzoo.
+typecheck: $(STAMP)
+	$(BIN)/python -m mypy
+
+test: lint typecheck
 	$(BIN)/python -m pytest -q
 
-test-fast: lint
+test-fast: lint typecheck
 	$(BIN)/python -m pytest -q -m "not slow"
 
 bench: $(STAMP)
@@ -42,4 +47,4 @@ dist: $(STAMP)
 	$(BIN)/python -m build --outdir dist
 
 clean:
-	rm -rf $(VENV) out .pytest_cache build dist
+	rm -rf $(VENV) out .pytest_cache .mypy_cache build dist
