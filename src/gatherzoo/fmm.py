@@ -1,8 +1,6 @@
 """The Fast Marching toolkit (paper Sect. 3.2, eq. 4: ``|grad D(x)| F = 1``), on scikit-fmm.
 
-Every planner step (segmentation, collector paths, worker routing) and the environment's
-travel-time features stand on these functions. Conventions, and the choices the paper leaves
-open:
+The planner and the env's travel-time features stand on it. Conventions and open choices:
 
 * Grids are boolean ``free[row, col]`` arrays (a :class:`~gatherzoo.maps.GridMap` is accepted
   too); cells are ``(row, col)`` integer pairs.
@@ -30,7 +28,7 @@ open:
   travel-time field: strictly decreasing, so it always ends, and on an FMM field it ends at a
   source. A diagonal step between two blocked corner cells is never taken (one blocked corner
   is allowed, as in :func:`line_of_sight`). ``smooth=True`` applies line-of-sight string
-  pulling.
+  pulling; :func:`descent_actions` tabulates the rule as the env's move per cell.
 * :func:`line_of_sight` traverses every cell the segment between two cell centres touches
   (exact integer arithmetic, so a->b equals b->a). Passing exactly through a grid corner is
   blocked only when both cells beside the corner are obstacles.
@@ -39,7 +37,6 @@ open:
   distance between cell centres with ``d**2 <= d_com**2 + EPS`` (:func:`link_range2`; ``EPS``
   absorbs the rounding of ``d_com**2``) and a clear :func:`line_of_sight`, which is tested on
   the physical obstacles only. The env, its layout and the policies all call it.
-* :func:`descent_actions` tabulates :func:`descend`'s rule as the env's move per cell.
 * A source outside the grid, on an obstacle, or walled in (none of its 4 neighbours free, so
   the 4-neighbour front cannot leave it) raises ``ValueError`` naming the cell.
 * scikit-fmm holds the GIL: parallelise over processes, not threads.
