@@ -156,11 +156,12 @@ def test_infos_keep_one_layout_of_plain_values_for_the_whole_episode(mask_in_inf
     env = DataGatheringEnv("tiny", t_mission=40.0, mask_in_infos=mask_in_infos)
     obs, infos = env.reset(seed=2)
     keys = {
-        "t", "step", "deliveries", "mean_refresh", "open_requests", "open_age_mean",
+        "t", "step", "deliveries", "t_refresh", "mean_tau", "open_requests", "open_age_mean",
         "outstanding_age_mean", "held", "held_total", "in_flight", "masked_actions",
     } | ({"action_mask"} if mask_in_infos else set())  # fmt: skip
     assert set(infos["agent_0"]) == keys
-    assert infos["agent_0"]["mean_refresh"] == 0.0 and infos["agent_0"]["deliveries"] == 0
+    assert infos["agent_0"]["mean_tau"] == 0.0 and infos["agent_0"]["deliveries"] == 0
+    assert infos["agent_0"]["t_refresh"] == 0.0
     greedy = GreedyPolicy()
     greedy.reset(env, 2)
     deliveries = []
@@ -173,7 +174,7 @@ def test_infos_keep_one_layout_of_plain_values_for_the_whole_episode(mask_in_inf
                 assert info["action_mask"].dtype == np.int8
                 np.testing.assert_array_equal(info["action_mask"], obs[a]["action_mask"])
         d = infos["agent_0"]["deliveries"]
-        assert (infos["agent_0"]["mean_refresh"] > 0) == (d > 0)
+        assert (infos["agent_0"]["mean_tau"] > 0) == (d > 0)
         deliveries.append(d)
         if not env.agents:
             break
@@ -181,7 +182,8 @@ def test_infos_keep_one_layout_of_plain_values_for_the_whole_episode(mask_in_inf
     assert deliveries[0] == 0 < deliveries[-1]
     s = env.episode_summary()
     assert s["ended"] and s["deliveries"] == deliveries[-1]
-    assert s["mean_refresh"] == pytest.approx(infos["agent_0"]["mean_refresh"])
+    assert s["mean_tau"] == pytest.approx(infos["agent_0"]["mean_tau"])
+    assert s["t_refresh"] == pytest.approx(infos["agent_0"]["t_refresh"])
 
 
 def test_episode_summary_at_any_time():
@@ -190,7 +192,8 @@ def test_episode_summary_at_any_time():
         env.episode_summary()
     env.reset(seed=0)
     s = env.episode_summary()
-    assert s["ended"] is False and s["steps"] == 0 and s["mean_refresh"] is None
+    assert s["ended"] is False and s["steps"] == 0 and s["mean_tau"] is None
+    assert s["t_refresh"] is None and s["uploaders"] == ()
     for _ in range(4):
         env.step(dict.fromkeys(env.agents, 0))
     s = env.episode_summary()

@@ -108,23 +108,31 @@ def test_hud_numbers_match_the_episode():
         t, t_mission = (float(v) for v in re.fullmatch(r"t (\S+) s / (\S+) s", items[0]).groups())
         assert t == pytest.approx(m["t"], abs=0.051) and t_mission == e.scenario.t_mission
         assert items[1] == f"deliveries {m['deliveries']}"
-        mean = m["mean_refresh"]
-        if m["deliveries"] == 0:  # the infos' mean is 0.0 until the first delivery
-            assert items[2] == "mean refresh -"
+        period = e.world.t_refresh()
+        if period is None:  # no agent has two upload sessions yet
+            assert items[2] == "T_refresh -" and m["t_refresh"] == 0.0
         else:
-            assert float(re.fullmatch(r"mean refresh (\S+) s", items[2])[1]) == pytest.approx(
+            got = float(re.fullmatch(r"T_refresh (\S+) s", items[2])[1])
+            assert got == pytest.approx(period, abs=0.051)
+            assert got == pytest.approx(m["t_refresh"], abs=0.051)
+        mean = m["mean_tau"]
+        if m["deliveries"] == 0:  # the infos' mean is 0.0 until the first delivery
+            assert items[3] == "mean tau -"
+        else:
+            assert float(re.fullmatch(r"mean tau (\S+) s", items[3])[1]) == pytest.approx(
                 mean, abs=0.051
             )
         held, sending = (
-            int(v) for v in re.fullmatch(r"held (\d+) \((\d+) sending\)", items[3]).groups()
+            int(v) for v in re.fullmatch(r"held (\d+) \((\d+) sending\)", items[4]).groups()
         )
         assert held == m["held_total"] and sending == m["in_flight"]
-        assert items[4] == f"open requests {m['open_requests']} / {e.scenario.n_goals}"
+        assert items[5] == f"open requests {m['open_requests']} / {e.scenario.n_goals}"
 
     summary = run_episode(env, make_policy("greedy"), seed=1, on_step=check)
     assert summary["deliveries"] > 0 and seen[-1][1] == f"deliveries {summary['deliveries']}"
-    assert float(seen[-1][2].split()[2]) == pytest.approx(summary["mean_refresh"], abs=0.051)
-    assert seen[0][2] == "mean refresh -"
+    assert float(seen[-1][3].split()[2]) == pytest.approx(summary["mean_tau"], abs=0.051)
+    assert float(seen[-1][2].split()[1]) == pytest.approx(summary["t_refresh"], abs=0.051)
+    assert seen[0][2] == "T_refresh -" and seen[0][3] == "mean tau -"
     frame = env.render()  # the drawn line changed with the numbers
     top = map_top(frame, rgb_frame(env.world, panels=False))
     env.reset(seed=1)
@@ -231,7 +239,7 @@ def test_ansi_text():
     env.reset(seed=0)
     text = env.render()
     lines = text.splitlines()
-    assert lines[0].startswith("t=0.0s step=0 deliveries=0 mean_refresh=-")
+    assert lines[0].startswith("t=0.0s step=0 deliveries=0 t_refresh=- mean_tau=-")
     assert len(lines) == 1 + 24 and all(len(ln) == 32 for ln in lines[1:])
     assert lines[1 + 2][2] == "4"  # four agents share the OC cell (2, 2)
     assert text.count("*") == env.scenario.n_goals

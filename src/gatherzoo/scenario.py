@@ -24,6 +24,12 @@ Fields that the paper does not fix, and our defaults:
 * ``k_requests`` -- how many nearest open requests the observation lists.
 * ``downsample`` -- coarsening factor applied to the map on load (for large real maps); the OC
   is given in coarse cells.
+* ``tx_mode`` -- how ``t_tx`` reads (Sect. 7: "the time to gather data at one goal is 5
+  seconds and to transmit this data is 1 second"; eq. 6: "t_tx is the time to transmit the
+  data of already collected information"). ``"package"`` (default): one package crosses per
+  ``t_tx`` of unbroken contact. ``"batch"``: everything the sender holds when the
+  transmission starts crosses after one ``t_tx``. :func:`transmission_time` is the time
+  either reading needs for ``k`` packages; the env, the planner and the expert all use it.
 """
 
 from __future__ import annotations
@@ -34,7 +40,7 @@ import math
 import sys
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 
@@ -46,7 +52,32 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["ENVS_DIR", "Scenario", "ScenarioError", "list_scenarios", "load_scenario"]
+__all__ = [
+    "ENVS_DIR",
+    "TX_MODES",
+    "Scenario",
+    "ScenarioError",
+    "TxMode",
+    "list_scenarios",
+    "load_scenario",
+    "transmission_time",
+]
+
+TxMode = Literal["package", "batch"]
+"""The reading of ``t_tx`` (see the module docstring)."""
+TX_MODES: tuple[TxMode, ...] = get_args(TxMode)
+
+
+def transmission_time(packages: float, t_tx: float, tx_mode: TxMode) -> float:
+    """Seconds of unbroken contact that pass ``packages`` packages under ``tx_mode``.
+
+    ``"package"``: ``packages * t_tx``; ``"batch"``: ``t_tx`` when there is anything to pass
+    (0 for no package).
+    """
+    if tx_mode == "batch":
+        return float(t_tx) if packages > 0 else 0.0
+    return float(packages) * float(t_tx)
+
 
 #: Scenario files shipped with the project: the top-level ``envs/`` of the repository, or its
 #: copy inside an installed package (see :mod:`gatherzoo.project_files`).
@@ -89,7 +120,10 @@ class Scenario:
     t_gather: float = 5.0
     """Seconds of staying on a goal to gather its data."""
     t_tx: float = 1.0
-    """Seconds of unbroken contact to transmit one data package."""
+    """Seconds of unbroken contact to transmit one package (``tx_mode="package"``) or all
+    the packages the sender holds (``"batch"``)."""
+    tx_mode: TxMode = "package"
+    """How ``t_tx`` reads: ``"package"`` (one package per ``t_tx``) or ``"batch"``."""
     t_mission: float = 1000.0
     """Mission length in seconds."""
     dt: float | None = None
@@ -157,6 +191,8 @@ class Scenario:
         number("speed", 0.0, strict=True)
         number("t_gather", 0.0, strict=False)
         number("t_tx", 0.0, strict=False)
+        if self.tx_mode not in TX_MODES:
+            raise bad("tx_mode", f"one of {list(TX_MODES)}")
         number("t_mission", 0.0, strict=True)
         if self.dt is not None:
             number("dt", 0.0, strict=True)

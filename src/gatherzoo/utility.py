@@ -1,4 +1,4 @@
-"""The utility of eq. (5) (paper Sect. 5.2), the one definition used by every layer.
+"""The paper's measures: eq. (5) (Sect. 5.2) and the mean ``T_refresh`` (Sect. 3.1), one owner.
 
 Eq. (5) scores each of a set of compared plans (or executed policies) against the others::
 
@@ -22,16 +22,51 @@ Edge cases, decided once:
 * **A single feasible row** is its own maximum: ``U = beta`` when it delivers, else 0.
 * Negative finite values, unequal lengths or non-finite weights raise ``ValueError`` naming
   the argument.
+
+``T_refresh`` (Sect. 3.1: "the mean time of the collectors T_c and of the workers that
+transmit directly to the OC") is a mean over *uploaders* of their upload periods;
+:func:`refresh_time` is that mean for the planner's estimated periods and for the periods the
+env measures (:mod:`gatherzoo.mission.world`), with one weighting option:
+``"uploaders"`` (default, the paper's plain mean) weighs every uploader once, ``"packages"``
+by its packages per period (per upload session in execution). No uploader gives ``inf``.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
 
-__all__ = ["eq5_utilities"]
+__all__ = ["WEIGHTINGS", "Weighting", "eq5_utilities", "refresh_time"]
+
+Weighting = Literal["uploaders", "packages"]
+"""How ``T_refresh`` averages the uploaders' periods (see the module docstring)."""
+WEIGHTINGS: tuple[Weighting, ...] = ("uploaders", "packages")
+
+
+def refresh_time(
+    periods: Sequence[float] | np.ndarray,
+    packages: Sequence[float] | np.ndarray,
+    weighting: Weighting,
+) -> float:
+    """``T_refresh``: the mean of the uploaders' periods (s), weighted as ``weighting`` says.
+
+    ``packages[u]`` is uploader ``u``'s packages per period; with ``"packages"`` and no
+    package at all the plain mean is returned. No uploader: ``inf``.
+    """
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"refresh_time: weighting {weighting!r}: expected one of {WEIGHTINGS}")
+    p = np.asarray(periods, dtype=np.float64)
+    k = np.asarray(packages, dtype=np.float64)
+    if p.shape != k.shape:
+        raise ValueError(f"refresh_time: {p.size} periods but {k.size} package counts")
+    if p.size == 0:
+        return float("inf")
+    if weighting == "packages" and k.sum() > 0:
+        return float((p * k).sum() / k.sum())
+    return float(p.mean())
 
 
 def _column(values: Sequence[float | None] | np.ndarray, name: str) -> np.ndarray:

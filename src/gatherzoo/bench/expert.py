@@ -63,7 +63,8 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
         "env_share": round(t_env / wall, 3) if wall else None,
         "expert_share": round(t_act / wall, 3) if wall else None,
         "deliveries": s["deliveries"],
-        "mean_refresh": s["mean_refresh"],
+        "t_refresh": s["t_refresh"],
+        "mean_tau": s["mean_tau"],
         "route_plans": int(policy.stats["plans"]),
     }
     if json_out:
@@ -81,7 +82,8 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
             f"{t_reset:.2f} s"
         )
         print(
-            f"  {s['deliveries']} deliveries, mean refresh {s['mean_refresh']}, "
+            f"  {s['deliveries']} deliveries, T_refresh {s['t_refresh']}, mean tau "
+            f"{s['mean_tau']}, "
             f"{result['route_plans']} cycle plans ({os.cpu_count()} CPUs on the machine)"
         )
     return result

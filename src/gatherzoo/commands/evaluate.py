@@ -62,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"{'t_refresh (s)':<14} {fmt(s['t_refresh']):>10} {fmt(s.get('estimated_t_refresh')):>10}"
     )
+    print(f"{'mean tau (s)':<14} {fmt(s['mean_tau']):>10}")
     print(f"{'return':<14} {fmt(s['return'], 3):>10}")
     print(f"wrote {csv_path} and {js}")
     return 0

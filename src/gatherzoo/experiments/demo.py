@@ -151,7 +151,8 @@ def run_demo(
 
     say(f"episode (seed {seed}, {scenario.t_mission:g} s, {t_run:.1f} s wall):")
     say(f"  {'':<22} {'estimated':>10} {'executed':>10}")
-    say(f"  {'T_refresh (s)':<22} {fmt(plan.t_refresh):>10} {fmt(ep['mean_refresh']):>10}")
+    say(f"  {'T_refresh (s)':<22} {fmt(plan.t_refresh):>10} {fmt(ep['t_refresh']):>10}")
+    say(f"  {'mean tau (s)':<22} {'':>10} {fmt(ep['mean_tau']):>10}")
     say(f"  {'M_d (deliveries)':<22} {fmt(plan.deliveries):>10} {ep['deliveries']:>10}")
     say(f"  {'return (env reward)':<22} {'':>10} {fmt(ep['return'], 3):>10}")
     say(f"  relayed by collectors {ep['relayed']}, held at the end {ep['held_at_end']}")

@@ -20,8 +20,11 @@ Choices:
 * Episodes are independent tasks for :func:`gatherzoo.parallel.parallel_map` (``local``
   processes or ``ray`` tasks, same code); results come back in episode order, so the output
   does not depend on the backend or the number of processes.
-* ``t_refresh`` is the mean over episodes of each episode's mean refresh time ``tau``
-  (episodes without a delivery are left out of it and counted in ``episodes_without_delivery``).
+* ``t_refresh`` is the mean over episodes of each episode's executed ``T_refresh`` (the
+  paper's mean upload period of the uploaders, the env's page "Refresh time"; episodes
+  without an uploader are left out and counted in ``episodes_without_uploader``);
+  ``mean_tau`` is the mean over episodes of each episode's mean ``tau = t_delivery -
+  t_request`` (episodes without a delivery are counted in ``episodes_without_delivery``).
 """
 
 from __future__ import annotations
@@ -59,8 +62,9 @@ CSV_FIELDS = (
     "partition",
     "n_collectors",
     "deliveries",
-    "mean_refresh",
-    "max_refresh",
+    "t_refresh",
+    "mean_tau",
+    "max_tau",
     "return",
     "relayed",
     "held_at_end",
@@ -120,8 +124,9 @@ def run_task(task: EpisodeTask) -> dict[str, Any]:
         "partition": plan.partition if plan is not None else "",
         "n_collectors": s["n_collectors"],
         "deliveries": s["deliveries"],
-        "mean_refresh": s["mean_refresh"],
-        "max_refresh": s["max_refresh"],
+        "t_refresh": s["t_refresh"],
+        "mean_tau": s["mean_tau"],
+        "max_tau": s["max_tau"],
         "return": s["return"],
         "relayed": s["relayed"],
         "held_at_end": s["held_at_end"],
@@ -154,7 +159,8 @@ def summarise(
 ) -> dict[str, Any]:
     """The summary of ``summary.json`` (means, with min/max/std) of episode rows."""
     d = _stats([r["deliveries"] for r in rows])
-    t = _stats([r["mean_refresh"] for r in rows])
+    t = _stats([r["t_refresh"] for r in rows])
+    tau = _stats([r["mean_tau"] for r in rows])
     g = _stats([r["return"] for r in rows])
     out: dict[str, Any] = {
         "scenario": scenario.name,
@@ -163,11 +169,14 @@ def summarise(
         "seeds": [r["seed"] for r in rows],
         "deliveries": d["mean"],
         "t_refresh": t["mean"],
+        "mean_tau": tau["mean"],
         "return": g["mean"],
         "deliveries_stats": d,
         "t_refresh_stats": t,
+        "mean_tau_stats": tau,
         "return_stats": g,
-        "episodes_without_delivery": sum(1 for r in rows if r["mean_refresh"] is None),
+        "episodes_without_delivery": sum(1 for r in rows if r["mean_tau"] is None),
+        "episodes_without_uploader": sum(1 for r in rows if r["t_refresh"] is None),
         "t_mission": scenario.t_mission,
     }
     if plan is not None:

@@ -56,19 +56,24 @@ between their cell centres is at most ``d_com`` and :func:`gatherzoo.fmm.line_of
 between the centres is clear on the map's obstacles. Disabled agents have no links. Links are
 sampled at step ends (after motion).
 
-**Transmission.** A sender passes one package at a time, the oldest it holds (earliest request
-time, then lowest slot). Receiver choice when a transmission starts: the OC if linked, else
-(workers only) the nearest linked enabled collector (Euclidean, ties to the lowest index).
-Workers send to a collector or the OC, collectors to the OC only, so a package is relayed at
-most once (as in the paper); workers never send to workers. The package crosses after
-``ceil(t_tx / dt)`` further steps in which the same link holds at every step end; a broken
-link resets the transmission and the package stays with its sender, which picks a receiver
-again at the same instant. A transmission in progress is not switched to a better receiver.
-A sender that completes a package may start the next at the same instant; with ``t_tx = 0``
-each sender passes at most one package per step.
+**Transmission.** Scenario field ``tx_mode`` says how ``t_tx`` reads. Under ``"package"``
+(default) a sender passes one package at a time, the oldest it holds (earliest request time,
+then lowest slot). Under ``"batch"`` a transmission carries every package the sender holds
+when it starts: all cross together after one ``t_tx`` of unbroken contact, a broken link
+loses none of them (they all stay with the sender), and packages the sender gets while its
+batch is in flight wait for the next batch. Receiver choice when a transmission starts: the
+OC if linked, else (workers only) the nearest linked enabled collector (Euclidean, ties to
+the lowest index). Workers send to a collector or the OC, collectors to the OC only, so a
+package is relayed at most once (as in the paper); workers never send to workers. The
+package (or batch) crosses after ``ceil(t_tx / dt)`` further steps in which the same link
+holds at every step end; a broken link resets the transmission and the packages stay with
+their sender, which picks a receiver again at the same instant. A transmission in progress is
+not switched to a better receiver. A sender that completes a transmission may start the next
+at the same instant; with ``t_tx = 0`` each sender passes at most one package (one batch) per
+step.
 
-**Delivery.** When the OC receives a package its refresh time ``tau = t_delivery -
-t_request`` is recorded in the ledger and a new request replaces it.
+**Delivery.** When the OC receives a package its ``tau = t_delivery - t_request`` is recorded
+in the ledger and a new request replaces it.
 
 **Faults.** Option ``faults`` disables an agent from a time on: from the first step end at
 or after that time it stops (a move in progress is abandoned; it stays on its cell), does
@@ -82,10 +87,10 @@ It stays in ``agents`` (a live agent whose only allowed action is stay, feature
 
 Reward
 ------
-Each delivery with refresh time ``tau`` pays every agent ``(1/M) * (beta + alpha * max(0, 1 -
-tau / T_ref))``; ``T_ref`` is the scenario field ``t_ref`` (default twice the largest FMM
-travel time from the OC). The episode return is ``beta * M_d / M + alpha * (M_d / M) * (1 -
-mean tau / T_ref)`` whenever no ``tau`` exceeds ``T_ref``. Eq. (5) normalises ``T_c`` and
+Each delivery with ``tau = t_delivery - t_request`` pays every agent ``(1/M) * (beta + alpha
+* max(0, 1 - tau / T_ref))``; ``T_ref`` is the scenario field ``t_ref`` (default twice the
+largest FMM travel time from the OC). The episode return is ``beta * M_d / M + alpha * (M_d /
+M) * (1 - mean tau / T_ref)`` whenever no ``tau`` exceeds ``T_ref``. Eq. (5) normalises ``T_c`` and
 ``M_d`` by their maxima over the *compared plans*; we use the fixed ``T_ref`` and ``M``
 instead so that an episode has a return of its own; :func:`gatherzoo.mission.reward.eq5_utilities`
 recomputes eq. (5) over a set of episode summaries (:mod:`gatherzoo.mission.reward`).
@@ -153,16 +158,39 @@ never a nested dict), so clients that turn infos into tensors (TorchRL) or compa
 =========================  ==============================================================
 ``t``, ``step``            elapsed seconds (float), steps taken (int)
 ``deliveries``             packages received by the OC so far (int)
-``mean_refresh``           mean refresh time ``tau`` of those deliveries, seconds (float;
-                           0.0 while ``deliveries`` is 0)
+``t_refresh``              the executed ``T_refresh`` so far, seconds (float; 0.0 while no
+                           agent has two upload sessions); see "Refresh time" below
+``mean_tau``               mean ``tau = t_delivery - t_request`` of those deliveries, seconds
+                           (float; 0.0 while ``deliveries`` is 0)
 ``open_requests``          requests not yet gathered (int)
 ``open_age_mean``          mean age of those, seconds (float; 0.0 while ``open_requests``
                            is 0)
 ``outstanding_age_mean``   mean age of all M undelivered requests, seconds (float)
 ``held``                   packages held per agent (int64 array of shape ``(N,)``)
 ``held_total``             their sum (int)
-``in_flight``              packages being transmitted (int)
+``in_flight``              transmissions in progress (int; a batch counts once)
 =========================  ==============================================================
+
+**Refresh time.** The paper's ``T_refresh`` (Sect. 3.1) is "the mean time of the collectors
+T_c and of the workers that transmit directly to the OC": a mean of *periods*, not of the
+per-request ``tau`` (which the env reports as ``mean_tau`` and pays in the reward). The env
+measures it from the OC's side, without knowing any plan, so that the planner and learned
+policies are measured alike:
+
+* An **upload session** of agent ``i`` is a maximal run of consecutive step ends at which
+  ``i`` is enabled and inside the OC's link area, in which the OC receives at least one
+  package from ``i``. Its time is that of the last package the OC receives from ``i`` in the
+  run (for a collector that then leaves, its departure from the OC).
+* An **uploader** is an agent with at least two upload sessions in the episode so far; its
+  period is the mean interval between its consecutive sessions, ``(t_last - t_first) /
+  (sessions - 1)``. An agent with one session has no interval yet and does not count. Which
+  agents these are follows from what the team does, with no plan needed: for the expert
+  they are its collectors and its direct workers (plus a collector's worker that reached the
+  OC itself twice, after missing its collector); for a learned policy, whoever uploads.
+* ``t_refresh`` is the mean of the uploaders' periods, each counted once (the planner's
+  default ``weighting="uploaders"``); ``episode_summary(weighting="packages")`` weighs each
+  by its packages per session, as the planner's ``"packages"`` option weighs by packages
+  per cycle.
 
 Per agent: ``masked_actions`` (int), how many of this agent's actions in the episode were
 masked and replaced by stay; with ``mask_in_infos=True`` also ``action_mask`` (int8 array of
@@ -172,10 +200,13 @@ NaN never equals itself and PettingZoo's ``parallel_seed_test`` compares infos w
 **Episode summary.** :meth:`DataGatheringEnv.episode_summary` (reach it through wrappers as
 ``env.unwrapped.episode_summary()``) returns the summary of the episode so far, at any time
 after a reset: ``ended`` (whether the episode is over), ``t``, ``steps``, ``deliveries``,
-``mean_refresh`` and ``max_refresh`` (``None`` before the first delivery: the summary is a
-report, written to JSON, not an info), ``return`` and its two terms ``delivery_term`` and
-``refresh_term``, ``t_ref``, ``relayed`` packages, ``gathered_by_agent``, ``held_at_end``,
-``open_at_end``, ``n_collectors``, ``disabled`` agents, ``masked_actions`` (per agent) and
+``t_refresh`` (``None`` without an uploader) with ``t_refresh_weighting``, ``uploaders``
+(agent indices), ``upload_sessions`` and ``upload_periods`` (per agent; ``None`` for an agent
+that is not an uploader), ``mean_tau`` and ``max_tau`` (``None`` before the first delivery:
+the summary is a report, written to JSON, not an info), ``return`` and its two terms
+``delivery_term`` and ``refresh_term`` (the latter from ``mean_tau``, as the reward pays),
+``t_ref``, ``relayed`` packages, ``gathered_by_agent``, ``held_at_end``, ``open_at_end``,
+``n_collectors``, ``disabled`` agents, ``masked_actions`` (per agent) and
 ``masked_actions_total``. Infos never carry it (a key present only on the last step breaks
 clients that fix the info layout at reset). (Nothing is named ``episode``: that key means
 Monitor statistics to SB3 and Gymnasium.)
@@ -211,7 +242,10 @@ Version history
   no-op by default (``masked_action="stay"``; ``"warn"`` and ``"raise"`` are the noisy and the
   strict options), size-1 action arrays are accepted, infos keep one layout for the whole
   episode (no ``None``, no last-step ``summary``: see :meth:`DataGatheringEnv.episode_summary`,
-  which replaced ``summary()``), optional ``action_mask`` in infos.
+  which replaced ``summary()``), optional ``action_mask`` in infos; scenario field
+  ``tx_mode`` (``"batch"`` transmission); ``t_refresh`` is the paper's period measure (info
+  and summary) and the per-request mean is ``mean_tau`` (was ``mean_refresh``; the summary's
+  ``max_refresh`` is ``max_tau``).
 """
 
 from __future__ import annotations
@@ -241,6 +275,7 @@ from gatherzoo.mission.overlay import Overlay, check_overlay
 from gatherzoo.mission.reward import default_t_ref
 from gatherzoo.mission.world import Action, Snapshot, World
 from gatherzoo.scenario import Scenario, load_scenario
+from gatherzoo.utility import WEIGHTINGS, Weighting
 
 __all__ = ["ENV_ID", "DataGatheringEnv", "env", "parallel_env"]
 
@@ -495,13 +530,17 @@ class DataGatheringEnv(ParallelEnv):
             raise EpisodeEndedError("snapshot() called before reset()")
         return self.world.snapshot()
 
-    def episode_summary(self) -> dict[str, Any]:
+    def episode_summary(self, weighting: Weighting = "uploaders") -> dict[str, Any]:
         """The summary of the episode so far, ``ended`` says whether it is over (see the module
-        docstring, "Episode summary"); callable at any time after ``reset()``."""
+        docstring, "Episode summary"); callable at any time after ``reset()``. ``weighting``
+        averages the uploaders' periods into ``t_refresh`` (``"uploaders"`` or
+        ``"packages"``, the planner's option)."""
         if not self._started:
             raise EpisodeEndedError("episode_summary() called before reset()")
+        if weighting not in WEIGHTINGS:
+            raise ValueError(f"weighting {weighting!r}: expected one of {list(WEIGHTINGS)}")
         out: dict[str, Any] = {"ended": not self.agents}
-        out.update(self.world.summary())
+        out.update(self.world.summary(weighting))
         counts = self._masked_counts
         out["masked_actions"] = tuple(counts.tolist())
         out["masked_actions_total"] = int(counts.sum())

@@ -247,8 +247,10 @@ class Hud:
     t: float
     t_mission: float
     deliveries: int
-    mean_refresh: float
-    """Mean refresh time (s) of the deliveries so far; NaN before the first."""
+    t_refresh: float
+    """The executed ``T_refresh`` (s): mean upload period of the uploaders; NaN without one."""
+    mean_tau: float
+    """Mean ``tau = t_delivery - t_request`` (s) of the deliveries so far; NaN before the first."""
     held: int
     """Packages held by the team (gathered, not yet at the OC)."""
     sending: int
@@ -264,7 +266,8 @@ def hud(world: World) -> Hud:
         t=float(world.t),
         t_mission=float(world.scenario.t_mission),
         deliveries=len(taus),
-        mean_refresh=float(sum(taus) / len(taus)) if taus else math.nan,
+        t_refresh=_nan_if_none(world.t_refresh()),
+        mean_tau=float(sum(taus) / len(taus)) if taus else math.nan,
         held=int(world.held.sum()),
         sending=int((world.tx_slot >= 0).sum()),
         open_requests=int((world.slot_state == RequestState.OPEN).sum()),
@@ -272,13 +275,19 @@ def hud(world: World) -> Hud:
     )
 
 
+def _nan_if_none(x: float | None) -> float:
+    return math.nan if x is None else float(x)
+
+
 def hud_items(h: Hud) -> tuple[str, ...]:
     """The heads-up line's items, in drawing order."""
-    mean = "-" if math.isnan(h.mean_refresh) else f"{h.mean_refresh:.1f} s"
+    period = "-" if math.isnan(h.t_refresh) else f"{h.t_refresh:.1f} s"
+    mean = "-" if math.isnan(h.mean_tau) else f"{h.mean_tau:.1f} s"
     return (
         f"t {h.t:.1f} s / {h.t_mission:g} s",
         f"deliveries {h.deliveries}",
-        f"mean refresh {mean}",
+        f"T_refresh {period}",
+        f"mean tau {mean}",
         f"held {h.held} ({h.sending} sending)",
         f"open requests {h.open_requests} / {h.n_goals}",
     )
@@ -286,7 +295,9 @@ def hud_items(h: Hud) -> tuple[str, ...]:
 
 def _hud_slots(t_mission: float, n_goals: int) -> tuple[str, ...]:
     """The widest text each item can take in an episode (its slot), digits as '0'."""
-    widest = Hud(t_mission, t_mission, 99_999, t_mission, n_goals, n_goals, n_goals, n_goals)
+    widest = Hud(
+        t_mission, t_mission, 99_999, t_mission, t_mission, n_goals, n_goals, n_goals, n_goals
+    )
     return tuple("".join("0" if ch.isdigit() else ch for ch in s) for s in hud_items(widest))
 
 
@@ -469,9 +480,11 @@ def ansi(world: World) -> str:
         ch = "x" if not world.enabled[i] else ("c" if world.role[i] == Role.COLLECTOR else "w")
         grid[cell] = ch.upper() if (world.held[i] > 0 and ch != "x") else ch
     h = hud(world)
-    mean = "-" if math.isnan(h.mean_refresh) else f"{h.mean_refresh:.1f}s"
+    period = "-" if math.isnan(h.t_refresh) else f"{h.t_refresh:.1f}s"
+    mean = "-" if math.isnan(h.mean_tau) else f"{h.mean_tau:.1f}s"
     head = (
-        f"t={h.t:.1f}s step={world.k} deliveries={h.deliveries} mean_refresh={mean} "
+        f"t={h.t:.1f}s step={world.k} deliveries={h.deliveries} t_refresh={period} "
+        f"mean_tau={mean} "
         f"held={h.held} in_flight={h.sending} open={h.open_requests}"
     )
     return head + "\n" + "\n".join("".join(row) for row in grid) + "\n"

@@ -15,7 +15,11 @@ states 0 open / 1 held / 2 delivered, the last only until the world refills the 
    own kernel :func:`gatherzoo.fmm.link_matrix` (one owner of the rule for env and policies).
 4. :func:`transmit` -- transmissions in progress continue or break, complete ones hand the
    package over, idle senders holding packages start their oldest towards the OC or the
-   nearest linked collector.
+   nearest linked collector. Under ``tx_mode = "batch"`` a transmission carries every package
+   its sender holds when it starts (marked in ``slot_tx``); they cross together after
+   ``ceil(t_tx / dt)`` linked steps, a broken link unmarks them (none is lost), and packages
+   received meanwhile wait for the next batch.
+5. :func:`upload_sessions` -- the OC upload sessions behind the executed ``t_refresh``.
 
 The rules themselves, and the choices the paper leaves open, are documented on the env's page
 (:mod:`gatherzoo.mission.data_gathering`).
@@ -37,6 +41,7 @@ __all__ = [
     "motion",
     "tally",
     "transmit",
+    "upload_sessions",
 ]
 
 #: Receiver id of the operation centre in ``tx_to``; ``NOBODY`` means no transmission.
@@ -149,11 +154,8 @@ def _receiver(i, pos, role, enabled, oc_link, link, d2):
 
 
 @numba.njit(cache=True)
-def _hand_over(
-    i, nd, held, tx_slot, tx_to, tx_count, slot_state, slot_holder, slot_hops, out_slot, out_sender
-):
-    s = tx_slot[i]
-    j = tx_to[i]
+def _pass(i, s, j, nd, held, slot_state, slot_holder, slot_hops, out_slot, out_sender):
+    """Package ``s`` of ``i`` crosses to ``j`` (the OC or a collector)."""
     held[i] -= 1
     if j == OC:
         slot_state[s] = DELIVERED
@@ -165,10 +167,48 @@ def _hand_over(
         slot_holder[s] = j
         slot_hops[s] += 1
         held[j] += 1
+    return nd
+
+
+@numba.njit(cache=True)
+def _hand_over(
+    i,
+    nd,
+    held,
+    tx_slot,
+    tx_to,
+    tx_count,
+    slot_state,
+    slot_holder,
+    slot_hops,
+    slot_tx,
+    batch,
+    out_slot,
+    out_sender,
+):
+    j = tx_to[i]
+    if batch:  # every package of the batch (marked when it started) crosses at once
+        for s in range(slot_state.shape[0]):
+            if slot_tx[s] and slot_holder[s] == i:
+                slot_tx[s] = False
+                nd = _pass(
+                    i, s, j, nd, held, slot_state, slot_holder, slot_hops, out_slot, out_sender
+                )
+    else:
+        nd = _pass(
+            i, tx_slot[i], j, nd, held, slot_state, slot_holder, slot_hops, out_slot, out_sender
+        )
     tx_slot[i] = -1
     tx_to[i] = NOBODY
     tx_count[i] = 0
     return nd
+
+
+@numba.njit(cache=True)
+def _drop_batch(i, slot_holder, slot_tx):
+    for s in range(slot_tx.shape[0]):
+        if slot_tx[s] and slot_holder[s] == i:
+            slot_tx[s] = False
 
 
 @numba.njit(cache=True)
@@ -188,6 +228,8 @@ def transmit(
     slot_holder,
     slot_t,
     slot_hops,
+    slot_tx,
+    batch,
     out_slot,
     out_sender,
 ):
@@ -205,7 +247,9 @@ def transmit(
             ok = enabled[i] and enabled[j] and link[i, j]
         if ok:
             tx_count[i] += 1
-        else:
+        else:  # a broken link: the packages stay with the sender, nothing is lost
+            if batch:
+                _drop_batch(i, slot_holder, slot_tx)
             tx_slot[i] = -1
             tx_to[i] = NOBODY
             tx_count[i] = 0
@@ -221,11 +265,13 @@ def transmit(
                 slot_state,
                 slot_holder,
                 slot_hops,
+                slot_tx,
+                batch,
                 out_slot,
                 out_sender,
             )
             sent[i] = True
-    for i in range(n):  # start the oldest held package towards the chosen receiver
+    for i in range(n):  # start the oldest held package (or all held: a batch) towards a receiver
         if tx_slot[i] >= 0 or held[i] == 0 or not enabled[i]:
             continue
         j = _receiver(i, pos, role, enabled, oc_link, link, d2)
@@ -234,9 +280,12 @@ def transmit(
         best = -1
         bt = np.inf
         for s in range(m):
-            if slot_state[s] == 1 and slot_holder[s] == i and slot_t[s] < bt:
-                bt = slot_t[s]
-                best = s
+            if slot_state[s] == 1 and slot_holder[s] == i:
+                if batch:
+                    slot_tx[s] = True
+                if slot_t[s] < bt:
+                    bt = slot_t[s]
+                    best = s
         tx_slot[i] = best
         tx_to[i] = j
         tx_count[i] = 0
@@ -251,11 +300,38 @@ def transmit(
                 slot_state,
                 slot_holder,
                 slot_hops,
+                slot_tx,
+                batch,
                 out_slot,
                 out_sender,
             )
             sent[i] = True
     return nd
+
+
+@numba.njit(cache=True)
+def upload_sessions(
+    pos, enabled, oc_link, nd, out_sender, t, in_session, n_sessions, t_first, t_last, packages
+):
+    """Bookkeeping of the OC upload sessions (see the env's page, "Metrics").
+
+    A session of agent ``i`` is a maximal run of step ends at which ``i`` is enabled and in
+    the OC's link area, with at least one package of ``i`` received by the OC in it; its time
+    is that of its last such delivery. Per agent: ``n_sessions``, ``t_first`` (time of the
+    first session), ``t_last`` (of the latest), ``packages`` (delivered in sessions).
+    """
+    for q in range(nd):
+        i = out_sender[q]
+        if not in_session[i]:
+            in_session[i] = True
+            n_sessions[i] += 1
+        if n_sessions[i] == 1:
+            t_first[i] = t
+        t_last[i] = t
+        packages[i] += 1
+    for i in range(pos.shape[0]):
+        if in_session[i] and not (enabled[i] and oc_link[pos[i, 0], pos[i, 1]]):
+            in_session[i] = False
 
 
 @numba.njit(cache=True)

@@ -12,9 +12,12 @@ one per rule, called in this order every step:
 2. ``gather`` -- a resting worker on an open request claims it (one gatherer per
    request, lowest agent index first) and holds its package after ``ceil(t_gather / dt)``
    resting steps there; moving or being disabled drops the claim and the progress.
-3. ``transmit`` -- links are sampled at step ends; a package crosses a link after
-   ``ceil(t_tx / dt)`` steps of unbroken contact, a broken link resets it (it stays with the
-   sender); workers send to the OC or a collector, collectors to the OC only.
+3. ``transmit`` -- links are sampled at step ends; a package (``tx_mode = "package"``) or
+   everything the sender holds when it starts (``"batch"``) crosses a link after
+   ``ceil(t_tx / dt)`` steps of unbroken contact, a broken link resets it (the packages stay
+   with the sender); workers send to the OC or a collector, collectors to the OC only.
+4. ``upload_sessions`` -- each agent's OC upload sessions, from which the executed
+   ``t_refresh`` (the paper's mean period of the uploaders, Sect. 3.1) is measured.
 
 Every request lives in exactly one slot from its issue to its delivery, so the ledger cannot
 lose a package: a slot is OPEN (on the map, maybe being gathered) or HELD (a package held by
@@ -37,6 +40,7 @@ from gatherzoo.mission.reward import delivery_reward
 from gatherzoo.mission.rules import NOBODY, OC
 from gatherzoo.roles import Role
 from gatherzoo.scenario import Scenario
+from gatherzoo.utility import Weighting, refresh_time
 
 __all__ = ["OC", "Action", "RequestState", "Role", "Snapshot", "World"]
 
@@ -103,6 +107,7 @@ class World:
         self.t_ref = float(t_ref)
         self.gather_steps = scenario.steps(scenario.t_gather)
         self.tx_steps = scenario.steps(scenario.t_tx)
+        self.batch = scenario.tx_mode == "batch"
         self.n_steps = max(1, scenario.steps(scenario.t_mission))
         self._d_com = float(scenario.d_com)
         self._inv_speed = 1.0 / float(scenario.speed)
@@ -136,9 +141,18 @@ class World:
         self.slot_by = np.full(m, -1, dtype=np.int64)
         self.slot_t_gathered = np.full(m, np.nan)
         self.slot_hops = np.zeros(m, dtype=np.int64)
+        self.slot_tx = np.zeros(m, dtype=bool)
+        self.in_session = np.zeros(n, dtype=bool)
+        self.sessions = np.zeros(n, dtype=np.int64)
+        self.session_first = np.zeros(n)
+        self.session_last = np.zeros(n)
+        self.session_packages = np.zeros(n, dtype=np.int64)
+        self._t_refresh = 0.0
         self.req_at = np.full((layout.rows, layout.cols), -1, dtype=np.int64)
-        self._out_slot = np.zeros(n, dtype=np.int64)
-        self._out_sender = np.zeros(n, dtype=np.int64)
+        # At most one package per sender a step under "package", every held one under "batch":
+        # never more than the M slots.
+        self._out_slot = np.zeros(max(n, m), dtype=np.int64)
+        self._out_sender = np.zeros(max(n, m), dtype=np.int64)
         self.k = 0
         self.ledger: dict[str, list[Any]] = {}
         self._rng: np.random.Generator = np.random.default_rng(0)
@@ -186,6 +200,13 @@ class World:
         self.slot_by[:] = -1
         self.slot_t_gathered[:] = np.nan
         self.slot_hops[:] = 0
+        self.slot_tx[:] = False
+        self.in_session[:] = False
+        self.sessions[:] = 0
+        self.session_first[:] = 0.0
+        self.session_last[:] = 0.0
+        self.session_packages[:] = 0
+        self._t_refresh = 0.0
         self.ledger = {
             k: []
             for k in (
@@ -246,6 +267,7 @@ class World:
             self.tx_slot[i] = -1
             self.tx_to[i] = NOBODY
             self.tx_count[i] = 0
+            self.slot_tx[self.slot_holder == i] = False
             self.move_left[i] = 0.0
             self.credit[i] = 0.0
             self.target[i] = self.pos[i]
@@ -313,10 +335,25 @@ class World:
             self.slot_holder,
             self.slot_t,
             self.slot_hops,
+            self.slot_tx,
+            self.batch,
             self._out_slot,
             self._out_sender,
         )
         self.k += 1
+        rules.upload_sessions(
+            self.pos,
+            self.enabled,
+            self.layout.oc_link,
+            nd,
+            self._out_sender,
+            self.t,
+            self.in_session,
+            self.sessions,
+            self.session_first,
+            self.session_last,
+            self.session_packages,
+        )
         reward = self._deliver(nd) if nd else 0.0
         if self.t + EPS >= self._next_fault:
             self._apply_faults()
@@ -343,7 +380,24 @@ class World:
             led["hops"].append(int(self.slot_hops[s]))
             led["reward"].append(r)
             self._issue(s)
+        t_ref = self.t_refresh()
+        self._t_refresh = t_ref if t_ref is not None else 0.0
         return total
+
+    def upload_periods(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(uploaders, periods, packages)``: the agents with at least two OC upload sessions,
+        the mean interval between their sessions (s) and their packages per session.
+
+        The mean of consecutive intervals is ``(t_last - t_first) / (sessions - 1)``."""
+        up = np.flatnonzero(self.sessions >= 2)
+        n = self.sessions[up]
+        periods = (self.session_last[up] - self.session_first[up]) / (n - 1)
+        return up, periods, self.session_packages[up] / n
+
+    def t_refresh(self, weighting: Weighting = "uploaders") -> float | None:
+        """The executed ``T_refresh`` (the env's page, "Metrics"); None without an uploader."""
+        up, periods, packages = self.upload_periods()
+        return refresh_time(periods, packages, weighting) if up.size else None
 
     # ------------------------------------------------------------------------------- views
     def action_masks(self) -> np.ndarray:
@@ -386,7 +440,8 @@ class World:
             "t": t,
             "step": self.k,
             "deliveries": md,
-            "mean_refresh": self._tau_sum / md if md else 0.0,
+            "t_refresh": self._t_refresh,
+            "mean_tau": self._tau_sum / md if md else 0.0,
             "open_requests": n_open,
             "open_age_mean": t - t_open / n_open if n_open else 0.0,
             "outstanding_age_mean": t - t_all / self.m,
@@ -395,19 +450,29 @@ class World:
             "in_flight": flying,
         }
 
-    def summary(self) -> dict[str, Any]:
-        """The episode summary: deliveries, refresh times, return and its eq. (5) terms."""
+    def summary(self, weighting: Weighting = "uploaders") -> dict[str, Any]:
+        """The episode summary: deliveries, refresh times, return and its eq. (5) terms;
+        ``weighting`` averages the uploaders' periods into ``t_refresh`` as the planner does."""
         led = self.ledger
         md = len(led["tau"])
         mean_tau = (sum(led["tau"]) / md) if md else None
         sc = self.scenario
         gathered = np.bincount(np.asarray(led["gatherer"], dtype=np.int64), minlength=self.n)
+        up, periods, _ = self.upload_periods()
+        period_of: list[float | None] = [None] * self.n
+        for i, p in zip(up.tolist(), periods.tolist()):
+            period_of[i] = float(p)
         return {
             "t": self.t,
             "steps": self.k,
             "deliveries": md,
-            "mean_refresh": mean_tau,
-            "max_refresh": max(led["tau"]) if md else None,
+            "t_refresh": self.t_refresh(weighting),
+            "t_refresh_weighting": weighting,
+            "uploaders": tuple(int(i) for i in up),
+            "upload_sessions": tuple(int(k) for k in self.sessions),
+            "upload_periods": tuple(period_of),
+            "mean_tau": mean_tau,
+            "max_tau": max(led["tau"]) if md else None,
             "return": float(sum(led["reward"])),
             "delivery_term": sc.beta * md / self.m,
             "refresh_term": (sc.alpha * md / self.m * (1.0 - mean_tau / self.t_ref)) if md else 0.0,
@@ -455,6 +520,12 @@ class World:
                 assert j == OC or (
                     self.role[i] == Role.WORKER and self.role[j] == Role.COLLECTOR
                 ), f"agent {i} transmits to {j}, against the role rules"
+        if self.batch:
+            batch_of = self.slot_holder[self.slot_tx]
+            assert np.all(held_[self.slot_tx]), "a package in a batch is not held"
+            assert np.all(self.tx_slot[batch_of] >= 0), "a batch of a sender that is not sending"
+        else:
+            assert not self.slot_tx.any(), "a batch mark under tx_mode 'package'"
         claims = self.slot_claim[self.slot_claim >= 0]
         assert len(set(claims.tolist())) == len(claims), "one agent claims two requests"
         tg = self.scenario.t_gather - 1e-6
