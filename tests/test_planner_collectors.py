@@ -11,17 +11,20 @@ from gatherzoo import fmm
 from gatherzoo.planner.collectors import (
     OC,
     _first_handover,
+    collector_upload,
     direct_times,
     mission_deliveries,
     plan_collectors,
+    tx_split,
 )
 from gatherzoo.planner.estimate import apportion, estimate_work
 from gatherzoo.planner.regions import graph_levels
 from gatherzoo.planner.segmentation import segment
-from gatherzoo.scenario import load_scenario
+from gatherzoo.planner.steady_state import CYCLES_IN_SYSTEM, steady_deliveries
+from gatherzoo.scenario import load_scenario, transmission_time
 
 
-def _setup(name: str, method: str, n_c: int, **over):
+def _setup(name: str, method: str, n_c: int, model: str = "steady", **over):
     sc = load_scenario(name, n_collectors=None, **over)
     free = sc.mission[0]
     d_oc = fmm.travel_time(free, [sc.oc])
@@ -38,6 +41,8 @@ def _setup(name: str, method: str, n_c: int, **over):
         d_com=sc.d_com,
         t_tx=sc.t_tx,
         t_mission=sc.t_mission,
+        tx_mode=sc.tx_mode,
+        model=model,
     )
     return sc, free, d_oc, seg, work, col
 
@@ -76,7 +81,7 @@ def test_work_estimate_places_goals_inside_segments_and_adds_gather_time(method:
 
 
 def test_without_collectors_every_worker_goes_to_the_oc() -> None:
-    sc, _, d_oc, seg, work, col = _setup("small-halls", "PAP", 0)
+    sc, _, d_oc, seg, work, col = _setup("small-halls", "PAP", 0, model="paper")
     assert col.feasible and (col.delivery == OC).all() and col.collector_paths == []
     t_i, reach = direct_times(seg, work, d_oc, speed=sc.speed, d_com=sc.d_com, t_tx=sc.t_tx)
     d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
@@ -88,6 +93,46 @@ def test_without_collectors_every_worker_goes_to_the_oc() -> None:
     cycles = np.where(first <= sc.t_mission, np.floor((sc.t_mission - first) / t_i) + 1, 0)
     assert col.deliveries == pytest.approx((work.goals * cycles).sum())
     assert col.deliveries < sc.t_mission * (work.goals / t_i).sum()  # below the steady state
+    # The steady-state default: the same first cycles, then fewer goals per cycle.
+    steady = _setup("small-halls", "PAP", 0)[-1]
+    assert steady.t_refresh == col.t_refresh and steady.deliveries < col.deliveries
+    assert steady.deliveries >= (work.goals * (first <= sc.t_mission)).sum()
+
+
+def test_direct_times_under_batch_transmission_count_t_tx_once() -> None:
+    sc, _, d_oc, seg, work, _ = _setup("small-halls", "PAP", 0, tx_mode="batch")
+    t_i, reach = direct_times(
+        seg, work, d_oc, speed=sc.speed, d_com=sc.d_com, t_tx=sc.t_tx, tx_mode="batch"
+    )
+    assert np.allclose(t_i, 2 * reach + work.t_work + sc.t_tx * (work.goals > 0))
+    per_goal, once = tx_split(work.goals, sc.t_tx, "batch")
+    assert (per_goal == 0).all() and np.array_equal(once, sc.t_tx * (work.goals > 0))
+    assert tx_split(work.goals, 2.0, "package")[0].tolist() == [2.0] * seg.n
+
+
+def test_package_upload_at_the_oc_lengthens_the_collector_period_by_hand() -> None:
+    kw = {"speed": 2.0, "t_tx": 1.0}
+    goals, reach, once = np.array([5.0, 5.0]), np.array([10.0, 10.0]), np.zeros(2)
+    # Everything fits (m = k = 10 packages); 2 d_com / v = 10 s in range: no dwell.
+    period, m = collector_upload(
+        100.0, goals, reach, np.full(2, 60.0), once, d_com=10.0, tx_mode="package", **kw
+    )
+    assert period == 100.0 and m.tolist() == [5.0, 5.0]
+    # 2 s in range: 8 s more at the OC.
+    period, _ = collector_upload(
+        100.0, goals, reach, np.full(2, 60.0), once, d_com=2.0, tx_mode="package", **kw
+    )
+    assert period == 108.0
+    # Part of the goals fits, more as the period grows: the fixed point T = 98 + (T - 20) / 9.
+    period, m = collector_upload(
+        100.0, goals, reach, np.full(2, 90.0), once, d_com=2.0, tx_mode="package", **kw
+    )
+    assert period == pytest.approx(107.75) and m.sum() == pytest.approx(9.75)
+    # batch: the never-stopping T_c
+    period, m = collector_upload(
+        100.0, goals, reach, np.full(2, 90.0), once, d_com=2.0, tx_mode="batch", **kw
+    )
+    assert period == 100.0 and m.sum() == pytest.approx(10 * 80 / 90)
 
 
 def test_mission_deliveries_count_whole_cycles_after_the_first() -> None:
@@ -113,7 +158,7 @@ def test_mission_deliveries_count_whole_cycles_after_the_first() -> None:
     ],
 )
 def test_collector_paths_association_and_eq3(name: str, method: str, n_c: int) -> None:
-    sc, free, d_oc, seg, work, col = _setup(name, method, n_c)
+    sc, free, d_oc, seg, work, col = _setup(name, method, n_c, model="paper")
     assert col.feasible
     oc = np.asarray(sc.oc)
     levels = graph_levels(seg.adjacency, seg.segment_of(sc.oc))
@@ -128,8 +173,11 @@ def test_collector_paths_association_and_eq3(name: str, method: str, n_c: int) -
         steps = np.abs(np.diff(path, axis=0))
         assert (steps.max(axis=1) == 1).all(), "a path must move one cell at a time"
         assert free[path[:, 0], path[:, 1]].all()
-        assert col.t_c[j] == pytest.approx(2 * fmm.path_length(path) / sc.speed)
         members = np.flatnonzero(col.delivery == j)
+        # T_c: the never-stopping round trip, plus the upload at the OC under "package"
+        dwell = col.delivered[members].sum() * sc.t_tx - 2 * sc.d_com / sc.speed
+        dwell = max(0.0, dwell) if sc.tx_mode == "package" else 0.0
+        assert col.t_c[j] == pytest.approx(2 * fmm.path_length(path) / sc.speed + dwell)
         assert members.size >= 1  # the segment holding x_col always belongs to j
         cells = {tuple(c) for c in path.tolist()}
         assert all(tuple(col.delivery_cell[i]) in cells for i in members)
@@ -151,12 +199,13 @@ def test_collector_paths_association_and_eq3(name: str, method: str, n_c: int) -
     total = 0.0
     for i in range(seg.n):
         j = int(col.delivery[i])
+        tx = transmission_time(work.goals[i], sc.t_tx, sc.tx_mode)
         if j == OC:
             period, p = col.t_cycle[i], work.goals[i]
-            lead = d_c[i] / sc.speed + work.t_work[i] + col.t_reach[i] + sc.t_tx * work.goals[i]
+            lead = d_c[i] / sc.speed + work.t_work[i] + col.t_reach[i] + tx
         else:
             period, p = col.t_c[j], col.delivered[i]
-            ready = d_c[i] / sc.speed + work.t_work[i] + col.t_reach[i] + sc.t_tx * work.goals[i]
+            ready = d_c[i] / sc.speed + work.t_work[i] + col.t_reach[i] + tx
             path = col.collector_paths[j]
             at = int(np.flatnonzero((path == col.delivery_cell[i]).all(axis=1))[0])
             s_meet = fmm.path_length(path[: at + 1])
@@ -166,6 +215,45 @@ def test_collector_paths_association_and_eq3(name: str, method: str, n_c: int) -
             total += p * (np.floor((sc.t_mission - lead) / period + 1e-9) + 1)
     assert col.deliveries == pytest.approx(total)
     assert col.levels[0][0] in (0, 1)
+
+
+@pytest.mark.parametrize("tx_mode", ["package", "batch"])
+def test_steady_state_estimate_keeps_littles_law(tx_mode: str) -> None:
+    sc, _, _, seg, work, paper = _setup("small-rooms", "PAP", 2, model="paper", tx_mode=tx_mode)
+    steady = _setup("small-rooms", "PAP", 2, tx_mode=tx_mode)[-1]
+    assert steady.t_refresh == paper.t_refresh  # T_refresh keeps the paper's period formula
+    via = paper.delivery >= 0
+    t_col = np.where(via, paper.t_c[np.maximum(paper.delivery, 0)], np.nan)
+    lead = np.zeros(seg.n)  # every stream starts at 0 here: only the steady part is tested
+    est = steady_deliveries(
+        work,
+        paper.t_reach,
+        t_col,
+        paper.delivered,
+        lead,
+        n_goals=sc.n_goals,
+        t_tx=sc.t_tx,
+        tx_mode=sc.tx_mode,
+        t_mission=sc.t_mission,
+    )
+    a = work.share / sc.n_goals
+    # M requests outstanding: c * lambda * sum a_i T_i = M
+    assert CYCLES_IN_SYSTEM * est.rate * (a * est.period).sum() == pytest.approx(sc.n_goals)
+    # direct workers find lambda a_i T_i(n_i) goals a cycle, with T_i(n_i) their period
+    d = ~via
+    assert np.allclose(est.per_cycle[d], est.rate * a[d] * est.period[d])
+    k = work.goals.astype(float)
+    gather = (work.t_work - work.travel) / np.maximum(k, 1)
+    tx = np.array([transmission_time(n, sc.t_tx, sc.tx_mode) for n in est.per_cycle])
+    t_i = 2 * paper.t_reach + work.travel * np.sqrt(est.per_cycle / np.maximum(k, 1))
+    t_i += est.per_cycle * gather + tx
+    assert np.allclose(est.period[d], t_i[d])
+    # collector workers: the collector's period, at most what eq. (6) lets them bring
+    assert np.allclose(est.period[via], t_col[via])
+    assert (est.per_cycle[via] <= est.rate * a[via] * t_col[via] + 1e-9).all()
+    assert (t_i[via] <= t_col[via] + 1e-6).all()
+    later = np.floor(sc.t_mission / est.period + 1e-9)
+    assert est.deliveries == pytest.approx((paper.delivered + est.per_cycle * later).sum())
 
 
 def test_contraction_on_a_corridor_matches_eq3_by_hand() -> None:

@@ -11,6 +11,7 @@ import pytest
 
 from gatherzoo.cli import main as cli_main
 from gatherzoo.planner.configurations import (
+    PlannerOptions,
     choose,
     collector_counts,
     search_configurations,
@@ -23,20 +24,27 @@ from gatherzoo.utility import eq5_utilities
 # small-rooms with N_c free, computed once and pinned (docs/planner.md, "Golden values", has
 # the command that prints them); rows: partition, N_c, T_refresh (s), M_d, U.
 GOLDEN = [
-    ("BAP", 0, 37.809473017572536, 104.0, 0.5268571113979738),
-    ("BAP", 1, 34.21617820953143, 97.23908700224892, 0.5391757606284098),
-    ("BAP", 2, 32.81354955921257, 87.77394484706679, 0.5114793161660698),
+    ("BAP", 0, 37.809473017572536, 70.14149624308311, 0.5146867479999261),
+    ("BAP", 1, 34.21617820953143, 69.97883226628025, 0.5580799466903756),
+    ("BAP", 2, 32.81354955921257, 71.20430236365326, 0.5838954770228826),
     ("BAP", 3, None, None, None),
-    ("PAP", 0, 37.80330733377041, 97.0, 0.4936001581042126),
-    ("PAP", 1, 31.47330371715841, 105.0, 0.6101110176042319),
-    ("PAP", 2, 31.675466975521257, 92.28441828349543, 0.547056244833098),
+    ("PAP", 0, 37.80330733377041, 64.82445232416359, 0.47814440041633804),
+    ("PAP", 1, 31.47330371715841, 72.60006373837885, 0.6101110176042319),
+    ("PAP", 2, 31.675466975521257, 71.45888555792004, 0.5997472869994291),
     ("PAP", 3, None, None, None),
-    ("RAP", 0, 40.36187881453203, 87.0, 0.4142857142857143),
-    ("RAP", 1, 33.20793745809219, 83.3986683913885, 0.4857590179575874),
-    ("RAP", 2, 28.34838223450782, 85.84896012729244, 0.557626888201272),
+    ("RAP", 0, 40.36187881453203, 57.8258440340479, 0.39824926492095625),
+    ("RAP", 1, 33.20793745809219, 55.04963677824044, 0.4677518988332848),
+    ("RAP", 2, 28.34838223450782, 64.24938744071358, 0.5913108219083749),
     ("RAP", 3, None, None, None),
 ]
 GOLDEN_CHOSEN = ("PAP", 1)
+#: M_d of the same table under the paper's estimate (``PlannerOptions(deliveries="paper")``:
+#: every cycle gathers the whole share k_i), the planner's default before the steady state.
+GOLDEN_PAPER_DELIVERIES = [
+    104.0, 97.23908700224892, 87.77394484706679, None,
+    97.0, 105.0, 92.28441828349543, None,
+    87.0, 83.3986683913885, 85.84896012729244, None,
+]  # fmt: skip
 
 
 @pytest.fixture(scope="module")
@@ -80,6 +88,21 @@ def test_golden_table_for_small_rooms(small_rooms) -> None:
                 assert a == pytest.approx(b, rel=1e-9), (g, e)
     plan = small_rooms.plan
     assert (plan.partition, plan.n_collectors) == GOLDEN_CHOSEN
+
+
+def test_the_papers_deliveries_estimate_stays_an_option() -> None:
+    sc = load_scenario("small-rooms", n_collectors=None, n_goals=12)
+    res = search_configurations(
+        sc, processes=1, progress=False, options=PlannerOptions(deliveries="paper")
+    )
+    got = [r["deliveries"] for r in res.plan.configurations]
+    assert [g is None for g in got] == [e is None for e in GOLDEN_PAPER_DELIVERIES]
+    for g, e in zip(got, GOLDEN_PAPER_DELIVERIES):
+        if e is not None:
+            assert g == pytest.approx(e, rel=1e-9)
+    assert [r["t_refresh"] for r in res.plan.configurations] == [g[2] for g in GOLDEN]
+    with pytest.raises(ValueError, match="deliveries"):
+        PlannerOptions(deliveries="mean")  # type: ignore[arg-type]
 
 
 def test_chosen_is_the_argmax_of_eq5_over_the_table(small_rooms) -> None:

@@ -4,7 +4,8 @@ Modules, one per idea: :mod:`~gatherzoo.planner.segmentation` (BAP, PAP, RAP; Se
 :mod:`~gatherzoo.planner.iterative_partition` (Alg. 1 l.2 and Alg. 2),
 :mod:`~gatherzoo.planner.regions`
 (label-map utilities), :mod:`~gatherzoo.planner.estimate` (Sect. 5.1),
-:mod:`~gatherzoo.planner.collectors` (Sect. 5.3), :mod:`~gatherzoo.planner.configurations` (Alg. 3,
+:mod:`~gatherzoo.planner.collectors` (Sect. 5.3), :mod:`~gatherzoo.planner.steady_state` (the
+steady-state ``M_d``), :mod:`~gatherzoo.planner.configurations` (Alg. 3,
 eq. 5), :mod:`~gatherzoo.planner.plan` (the saved plan), :mod:`~gatherzoo.planner.routing`
 (Sect. 6.1) and :mod:`~gatherzoo.figures.plan` (Fig. 3, 4, 7).
 

@@ -29,31 +29,40 @@ OC field ``D_OC`` and ``N_c``. Steps, as in the paper (Fig. 4):
 Formulas (``v`` = speed in cells/s, ``d`` = ``d_com`` in cells, ``k_i`` = pseudo-goals of
 worker ``i``, ``T_work,i`` of Sect. 5.1, ``s(l)`` = arc length of the path up to cell ``l``):
 
-* Collector period: ``T_c = 2 s(end) / v`` (OC -> x_col -> OC without stopping).
-* Direct worker ``i``: ``T_i = 2 max(0, D_OC(c_i) - d) / v + T_work,i + t_tx k_i``.
+* Transmission follows the scenario's reading (``tx_mode``): ``tx(k) = t_tx k`` under
+  ``"package"``, ``t_tx`` under ``"batch"`` (:func:`tx_split`).
+* Collector period: ``T_c = 2 s(end) / v`` (OC -> x_col -> OC without stopping); under
+  ``"package"`` plus the OC upload of the ``P = sum m_i`` packages it carries, ``max(0, P t_tx
+  - 2 d / v)`` (a never-stopping pass is ``2 d / v`` in the OC's link area), a priori and
+  iterated to its fixed point with ``m_i`` (:func:`collector_upload`).
+* Direct worker ``i``: ``T_i = 2 max(0, D_OC(c_i) - d) / v + T_work,i + tx(k_i)``.
 * Collector worker ``i``: its geodesic distance ``D_i`` from its centroid ``c_i`` to the full
   path (one FMM from the path cells), reached at path cell ``l_i``. For the prefix ending at
   ``e``: ``reach_i = max(0, D_i + max(0, s(l_i) - s(e)) - d) / v`` (to the path, then along
   it: an upper bound by the triangle inequality) and its need per cycle is
-  ``T_i = 2 reach_i + T_work,i + t_tx k_i``. Eq. (3): ``T_c >= T_i`` for all its workers.
+  ``T_i = 2 reach_i + T_work,i + tx(k_i)``. Eq. (3): ``T_c >= T_i`` for all its workers.
   Its delivery cell is path cell ``min(l_i, e)``.
 * Packages per cycle: ``m_i = k_i`` for direct workers and for collector workers meeting
   eq. (3); otherwise only the share of its goals that fits:
-  ``m_i = k_i * clip((T_c - 2 reach_i) / (T_work,i + t_tx k_i), 0, 1)``.
+  ``m_i = k_i * clip((T_c - 2 reach_i - once) / (T_work,i + per k_i), 0, 1)`` (``per, once``
+  = ``t_tx, 0`` under ``"package"``, ``0, t_tx`` under ``"batch"``).
 * ``T_refresh`` = mean of the upload periods of the *uploaders*: every collector with at
   least one worker (``T_c``) and every direct worker (``T_i``). ``weighting="uploaders"``
   (default, the paper's "mean time of the collectors T_c and of the workers that transmit
   directly") weighs each uploader once; ``"packages"`` weighs each by its packages per cycle.
 * ``M_d``: the packages the OC receives within ``T_mission``, counting whole cycles and the
-  initial deployment from the OC (every robot starts there). A stream of ``p`` packages whose
-  first delivery comes at ``L`` and then every ``T`` delivers ``p (floor((T_mission - L) / T)
-  + 1)`` when ``L <= T_mission``. Direct worker ``i``: ``p = k_i``, ``T = T_i``,
-  ``L = D_OC(c_i) / v + T_work,i + reach_i + t_tx k_i`` (deploy, work, come back, transmit).
-  Collector worker ``i`` of ``j``: ``p = m_i``, ``T = T_c,j``; it is ready to hand over at
-  ``r_i = D_OC(c_i) / v + T_work,i + reach_i + t_tx k_i`` (deploy, work, reach the path,
-  transmit), the collector takes the packages at its first pass of the delivery cell after
-  ``r_i`` (outbound at ``s / v``, inbound at ``T_c - s / v`` into each period, ``s`` the cell's
-  arc length) and brings them to the OC at the end of that period: ``L`` = that period's end.
+  initial deployment from the OC (every robot starts there). By default (``model="steady"``)
+  the first cycle below is followed by the steady state of
+  :mod:`gatherzoo.planner.steady_state`; ``model="paper"`` repeats it: a stream of ``p``
+  packages whose first delivery comes at ``L`` and then every ``T`` delivers ``p
+  (floor((T_mission - L) / T) + 1)`` when ``L <= T_mission``. Direct worker ``i``: ``p =
+  k_i``, ``T = T_i``, ``L = D_OC(c_i) / v + T_work,i + reach_i + tx(k_i)`` (deploy, work,
+  come back, transmit). Collector worker ``i`` of ``j``: ``p = m_i``, ``T = T_c,j``; it is
+  ready to hand over at ``r_i = D_OC(c_i) / v + T_work,i + reach_i + tx(k_i)`` (deploy,
+  work, reach the path, transmit), the collector takes the packages at its first pass of the
+  delivery cell after ``r_i`` (outbound at ``s / v``, inbound at ``T_c - s / v`` into each
+  period, ``s`` the cell's arc length) and brings them to the OC at the end of that period:
+  ``L`` = that period's end.
 
 Other choices: degree ties go to the centroid farther from the OC, then the lower index;
 non-direct segments that no collector segment reaches (another component of the non-direct
@@ -65,7 +74,7 @@ then fewer remain (``feasible = False``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -75,21 +84,30 @@ from gatherzoo.planner.iterative_partition import StepRule, it_part
 from gatherzoo.planner.plan import Uploads
 from gatherzoo.planner.regions import frontier, graph_levels
 from gatherzoo.planner.segmentation import Segmentation
+from gatherzoo.planner.steady_state import steady_deliveries
+from gatherzoo.scenario import TX_MODES, TxMode
+from gatherzoo.utility import WEIGHTINGS, Weighting, refresh_time
 
 __all__ = [
+    "DELIVERY_MODELS",
     "WEIGHTINGS",
     "CollectorPlan",
+    "DeliveryModel",
     "Uploads",
     "Weighting",
+    "collector_upload",
     "direct_times",
+    "estimate_deliveries",
     "infeasible_plan",
     "mission_deliveries",
     "plan_collectors",
     "refresh_time",
+    "tx_split",
 ]
 
-Weighting = Literal["uploaders", "packages"]
-WEIGHTINGS: tuple[Weighting, ...] = ("uploaders", "packages")
+DeliveryModel = Literal["steady", "paper"]
+"""How ``M_d`` is estimated: the steady state (default) or the paper's ``k_i`` every cycle."""
+DELIVERY_MODELS: tuple[DeliveryModel, ...] = get_args(DeliveryModel)
 OC = -1
 """The delivery target of a direct worker in ``Uploads.delivery``."""
 
@@ -116,6 +134,20 @@ class CollectorPlan(Uploads):
     """``(N_c, 2)`` turning points from ``it_part`` before the contraction."""
 
 
+def tx_split(goals: np.ndarray, t_tx: float, tx_mode: TxMode) -> tuple[np.ndarray, np.ndarray]:
+    """``(per_goal, once)``: a cycle of ``k`` goals transmits for ``k per_goal + once`` seconds
+    under the scenario's reading (:func:`gatherzoo.scenario.transmission_time`)."""
+    k = np.asarray(goals, dtype=np.float64)
+    if tx_mode == "batch":
+        return np.zeros_like(k), np.where(k > 0, float(t_tx), 0.0)
+    return np.full_like(k, float(t_tx)), np.zeros_like(k)
+
+
+def _tx_seconds(goals: np.ndarray, t_tx: float, tx_mode: TxMode) -> np.ndarray:
+    per_goal, once = tx_split(goals, t_tx, tx_mode)
+    return np.asarray(goals, dtype=np.float64) * per_goal + once
+
+
 def direct_times(
     seg: Segmentation,
     work: WorkEstimate,
@@ -124,22 +156,12 @@ def direct_times(
     speed: float,
     d_com: float,
     t_tx: float,
+    tx_mode: TxMode = "package",
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(T_i, reach_i)`` of every worker if it uploaded directly to the OC (s)."""
     d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
     reach = np.maximum(0.0, d - d_com) / speed
-    return 2 * reach + work.t_work + t_tx * work.goals, reach
-
-
-def refresh_time(periods: np.ndarray, packages: np.ndarray, weighting: Weighting) -> float:
-    """``T_refresh`` from the uploaders' periods and packages per cycle."""
-    periods = np.asarray(periods, dtype=np.float64)
-    packages = np.asarray(packages, dtype=np.float64)
-    if periods.size == 0:
-        return float("inf")
-    if weighting == "packages" and packages.sum() > 0:
-        return float((periods * packages).sum() / packages.sum())
-    return float(periods.mean())
+    return 2 * reach + work.t_work + _tx_seconds(work.goals, t_tx, tx_mode), reach
 
 
 def direct_leads(
@@ -150,10 +172,53 @@ def direct_leads(
     *,
     speed: float,
     t_tx: float,
+    tx_mode: TxMode = "package",
 ) -> np.ndarray:
     """First upload of each worker if direct: deploy from the OC, work, come back, transmit."""
     d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
-    return d / speed + work.t_work + reach + t_tx * work.goals
+    return d / speed + work.t_work + reach + _tx_seconds(work.goals, t_tx, tx_mode)
+
+
+def collector_upload(
+    t_c: float,
+    goals: np.ndarray,
+    reach: np.ndarray,
+    scalable: np.ndarray,
+    once: np.ndarray,
+    *,
+    speed: float,
+    d_com: float,
+    t_tx: float,
+    tx_mode: TxMode,
+) -> tuple[float, np.ndarray]:
+    """``(period, m)``: a collector's period with its OC upload, and its workers' packages.
+
+    ``m_i = k_i clip((T - 2 reach_i - once_i) / scalable_i, 0, 1)`` is the share of worker
+    ``i``'s goals that fits a period ``T`` (eq. 6). Under ``"package"`` transmission the
+    collector, in the OC's link area for ``2 d_com / v`` of a never-stopping pass, needs
+    ``sum(m) t_tx`` there: ``T = T_c + max(0, sum(m) t_tx - 2 d_com / v)``, iterated to its
+    fixed point (``m`` grows with ``T``, at most to ``k``). Under ``"batch"``, ``T = T_c``.
+    """
+    k = np.asarray(goals, dtype=np.float64)
+
+    def fits(period: float) -> np.ndarray:
+        frac = np.divide(
+            period - 2 * reach - once, scalable, out=np.ones(k.size), where=scalable > 0
+        )
+        return k * np.clip(frac, 0.0, 1.0)
+
+    period = float(t_c)
+    m = fits(period)
+    if tx_mode == "batch":
+        return period, m
+    in_range = 2.0 * float(d_com) / float(speed)
+    for _ in range(50):
+        nxt = float(t_c) + max(0.0, float(m.sum()) * float(t_tx) - in_range)
+        if abs(nxt - period) <= fmm.EPS:
+            break
+        period = nxt
+        m = fits(period)
+    return period, m
 
 
 def mission_deliveries(
@@ -167,6 +232,36 @@ def mission_deliveries(
     cycles = np.zeros_like(periods)
     cycles[ok] = np.floor((t_mission - leads[ok]) / periods[ok] + fmm.EPS) + 1
     return float((packages * cycles).sum())
+
+
+def estimate_deliveries(
+    model: DeliveryModel,
+    work: WorkEstimate,
+    reach: np.ndarray,
+    collector_period: np.ndarray,
+    period: np.ndarray,
+    first: np.ndarray,
+    lead: np.ndarray,
+    *,
+    t_tx: float,
+    tx_mode: TxMode,
+    t_mission: float,
+) -> float:
+    """``M_d`` from per-worker streams: ``"steady"`` (:mod:`gatherzoo.planner.steady_state`)
+    or ``"paper"`` (``first`` packages every ``period`` from ``lead`` on)."""
+    if model == "paper":
+        return mission_deliveries(period, first, lead, t_mission)
+    return steady_deliveries(
+        work,
+        reach,
+        collector_period,
+        first,
+        lead,
+        n_goals=int(work.goals.sum()),
+        t_tx=t_tx,
+        tx_mode=tx_mode,
+        t_mission=t_mission,
+    ).deliveries
 
 
 def _first_handover(ready: np.ndarray, s_meet: np.ndarray, t_c: float, speed: float) -> np.ndarray:
@@ -273,8 +368,10 @@ def _level(
     speed: float,
     d_com: float,
     t_tx: float,
+    tx_mode: TxMode,
     t_mission: float,
     weighting: Weighting,
+    model: DeliveryModel,
     step: StepRule,
     gamma: float,
     max_iter: int,
@@ -283,7 +380,9 @@ def _level(
 ) -> CollectorPlan:
     """Steps 2-5 with the segments ``direct`` uploading to the OC (direct level ``level``)."""
     n_w = seg.n
-    t_direct, reach_direct = direct_times(seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx)
+    t_direct, reach_direct = direct_times(
+        seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx, tx_mode=tx_mode
+    )
     rest = np.flatnonzero(~direct)
     iterations = 0
     kept = previous.x_far if previous is not None else None
@@ -319,12 +418,12 @@ def _level(
     x_col = np.zeros((n_c, 2), dtype=np.int64)
     periods: list[float] = [float(t) for t in t_direct[delivery == OC]]
     packages: list[float] = [float(k) for k in work.goals[delivery == OC]]
-    # M_d streams (period, packages, first delivery): direct workers first.
-    first = direct_leads(seg, work, d_oc, reach_direct, speed=speed, t_tx=t_tx)
-    mine = delivery == OC
-    streams: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = [
-        (t_direct[mine], work.goals[mine], first[mine])
-    ]
+    # Per worker: its uploader's period, the first delivery of its stream (M_d).
+    w_period = t_direct.copy()
+    w_lead = direct_leads(seg, work, d_oc, reach_direct, speed=speed, t_tx=t_tx, tx_mode=tx_mode)
+    w_collector = np.full(n_w, np.nan)
+    per_goal, once = tx_split(work.goals, t_tx, tx_mode)
+    scalable_all = work.t_work + per_goal * work.goals
     fulls = [fmm.descend(d_oc, tuple(x_far[j]))[::-1].copy() for j in range(n_c)]
     dist_all, near_all = _path_distances(free, fulls, delivery, seg.centroids)
     for j in range(n_c):
@@ -337,7 +436,7 @@ def _level(
             t_c[j] = 2 * arc[-1] / speed
             continue
         dist, near = dist_all[members], near_all[members]
-        fixed = work.t_work[members] + t_tx * work.goals[members]
+        fixed = scalable_all[members] + once[members]
         # reach[m, e] for every prefix end e (closed-form contraction, one path cell a step)
         back = np.maximum(0.0, arc[near][:, None] - arc[None, :])
         reach = np.maximum(0.0, dist[:, None] + back - d_com) / speed
@@ -348,24 +447,41 @@ def _level(
         e = int(np.argmax(ok)) if ok.any() else len(full) - 1
         paths.append(full[: e + 1])
         x_col[j] = full[e]
-        t_c[j] = tc_all[e]
+        t_c[j], delivered[members] = collector_upload(
+            float(tc_all[e]),
+            work.goals[members],
+            reach[:, e],
+            scalable_all[members],
+            once[members],
+            speed=speed,
+            d_com=d_com,
+            t_tx=t_tx,
+            tx_mode=tx_mode,
+        )
         meet[members] = full[np.minimum(near, e)]
         t_reach[members] = reach[:, e]
         t_cycle[members] = need[:, e]
-        frac = np.divide(
-            t_c[j] - 2 * reach[:, e], fixed, out=np.ones(members.size), where=fixed > 0
-        )
-        delivered[members] = work.goals[members] * np.clip(frac, 0.0, 1.0)
         periods.append(float(t_c[j]))
         packages.append(float(delivered[members].sum()))
         c = seg.centroids[members]
         ready = d_oc[c[:, 0], c[:, 1]] / speed + fixed + reach[:, e]
         s_meet = arc[np.minimum(near, e)]
-        lead = _first_handover(ready, s_meet, float(t_c[j]), speed)
-        streams.append((np.full(members.size, t_c[j]), delivered[members], lead))
+        w_lead[members] = _first_handover(ready, s_meet, float(t_c[j]), speed)
+        w_period[members] = t_c[j]
+        w_collector[members] = t_c[j]
     t_refresh = refresh_time(np.array(periods), np.array(packages), weighting)
-    stream_periods, stream_packages, stream_leads = (np.concatenate(p) for p in zip(*streams))
-    deliveries = mission_deliveries(stream_periods, stream_packages, stream_leads, t_mission)
+    deliveries = estimate_deliveries(
+        model,
+        work,
+        t_reach,
+        w_collector,
+        w_period,
+        delivered,
+        w_lead,
+        t_tx=t_tx,
+        tx_mode=tx_mode,
+        t_mission=t_mission,
+    )
     return CollectorPlan(
         n_collectors=n_c,
         delivery=delivery,
@@ -423,7 +539,9 @@ def plan_collectors(
     d_com: float,
     t_tx: float,
     t_mission: float,
+    tx_mode: TxMode = "package",
     weighting: Weighting = "uploaders",
+    model: DeliveryModel = "steady",
     step: StepRule = "geometric",
     gamma: float = 0.4,
     max_iter: int = 50,
@@ -437,6 +555,10 @@ def plan_collectors(
         raise ValueError(
             f"plan_collectors: weighting must be one of {WEIGHTINGS}, got {weighting!r}"
         )
+    if model not in DELIVERY_MODELS:
+        raise ValueError(f"plan_collectors: model must be one of {DELIVERY_MODELS}, got {model!r}")
+    if tx_mode not in TX_MODES:
+        raise ValueError(f"plan_collectors: tx_mode must be one of {TX_MODES}, got {tx_mode!r}")
     if isinstance(start_level, bool) or not isinstance(start_level, int) or start_level < 0:
         raise ValueError(
             f"plan_collectors: start_level must be an integer >= 0, got {start_level!r}"
@@ -445,12 +567,25 @@ def plan_collectors(
     oc_seg = seg.segment_of(oc)
     if oc_seg < 0:
         raise ValueError(f"plan_collectors: the OC {oc} is not in any segment")
-    t_direct, reach = direct_times(seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx)
+    t_direct, reach = direct_times(
+        seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx, tx_mode=tx_mode
+    )
     goals = work.goals.astype(np.float64)
     if n_c == 0:
         t_refresh = refresh_time(t_direct, goals, weighting)
-        first = direct_leads(seg, work, d_oc, reach, speed=speed, t_tx=t_tx)
-        deliveries = mission_deliveries(t_direct, goals, first, t_mission)
+        first = direct_leads(seg, work, d_oc, reach, speed=speed, t_tx=t_tx, tx_mode=tx_mode)
+        deliveries = estimate_deliveries(
+            model,
+            work,
+            reach,
+            np.full(n_w, np.nan),
+            t_direct,
+            goals,
+            first,
+            t_tx=t_tx,
+            tx_mode=tx_mode,
+            t_mission=t_mission,
+        )
         return CollectorPlan(
             n_collectors=0,
             delivery=np.full(n_w, OC, dtype=np.int64),
@@ -490,8 +625,10 @@ def plan_collectors(
             speed=speed,
             d_com=d_com,
             t_tx=t_tx,
+            tx_mode=tx_mode,
             t_mission=t_mission,
             weighting=weighting,
+            model=model,
             step=step,
             gamma=gamma,
             max_iter=max_iter,

@@ -41,8 +41,10 @@ from gatherzoo.maps import GridMap
 from gatherzoo.parallel import Backend, parallel_map
 from gatherzoo.planner.cache import LRUCache
 from gatherzoo.planner.collectors import (
+    DELIVERY_MODELS,
     WEIGHTINGS,
     CollectorPlan,
+    DeliveryModel,
     Weighting,
     infeasible_plan,
     plan_collectors,
@@ -85,6 +87,9 @@ class PlannerOptions:
     """BAP's new-segment threshold, a fraction of ``A_opt``."""
     weighting: Weighting = "uploaders"
     """How ``T_refresh`` averages the uploaders (:mod:`gatherzoo.planner.collectors`)."""
+    deliveries: DeliveryModel = "steady"
+    """How ``M_d`` is estimated: ``"steady"`` (:mod:`gatherzoo.planner.steady_state`) or
+    ``"paper"`` (every cycle gathers the segment's whole share ``k_i``, Sect. 5.1)."""
     start_level: int = 1
     """First graph level of direct-to-OC workers."""
 
@@ -106,6 +111,8 @@ class PlannerOptions:
                 raise bad(name, f"an integer >= {lo}")
         if self.weighting not in WEIGHTINGS:
             raise bad("weighting", f"one of {WEIGHTINGS}")
+        if self.deliveries not in DELIVERY_MODELS:
+            raise bad("deliveries", f"one of {DELIVERY_MODELS}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -253,7 +260,9 @@ def evaluate(
         d_com=scenario.d_com,
         t_tx=scenario.t_tx,
         t_mission=scenario.t_mission,
+        tx_mode=scenario.tx_mode,
         weighting=opt.weighting,
+        model=opt.deliveries,
         step=opt.step,
         gamma=opt.collector_gamma,
         max_iter=opt.max_iter,

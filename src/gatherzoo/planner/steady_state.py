@@ -1,0 +1,177 @@
+"""A steady-state estimate of the deliveries ``M_d`` (Sect. 5.1, 5.3; the planner's default).
+
+The paper's estimate (Sect. 5.1) gives every cycle of segment ``i`` its whole area share
+``k_i = M A_i / A`` of the requests. That holds for the first cycle only: the OC issues m new
+requests when it receives m (Sect. 3.1), so after the first deliveries new requests appear at
+the team's delivery rate ``lambda`` (requests per second), uniformly over the mission space,
+and a segment finds only the requests that arrived since its last cycle. This module
+estimates ``M_d`` a priori (from plan data only) under that steady state:
+
+* **Goals per cycle.** Segment ``i`` receives ``lambda a_i`` requests per second (``a_i =
+  A_i / A``), so a cycle of ``T_i`` seconds finds ``n_i = lambda a_i T_i(n_i)`` of them. A
+  direct worker's period depends on its goals: ``T_i(n) = 2 reach_i + travel_i sqrt(n / k_i)
+  + n t_g + tx(n)``, with ``travel_i`` and ``t_g`` the planner's route time for ``k_i``
+  goals and gathering time per goal (Sect. 5.1) and ``tx(n)`` the scenario's transmission
+  time (``n t_tx`` per package, ``t_tx`` for a batch). The square root is the Beardwood-
+  Halton-Hammersley law: a tour over ``n`` uniform points of a region grows as ``sqrt(n A)``.
+  A collector's worker has the collector's period ``T_c`` and at most the goals that eq. (6)
+  lets it bring to the path in a period, ``cap_i`` (the largest ``n`` with ``2 reach_i +
+  travel_i sqrt(n / k_i) + n t_g + tx(n) <= T_c``): ``n_i = min(lambda a_i T_c, cap_i)``.
+* **The rate, by Little's law.** M requests are always outstanding, so ``M = lambda E[time
+  in system]``. A request that arrives at a uniform phase of its segment's cycle waits for
+  the next cycle to start (half a period on average: the expert routes once per cycle) and
+  is delivered at that cycle's end (one period): ``E[tau_i] = 1.5 T_i``. Hence
+  ``M = c lambda sum_i a_i T_i`` with ``c`` = :data:`CYCLES_IN_SYSTEM` = 1.5, solved for
+  ``lambda`` by bisection (the left side grows with ``lambda``). For a segment capped by
+  eq. (6) the requests beyond ``cap_i`` stay outstanding; they are counted in Little's sum
+  through ``a_i T_c``.
+* **Deliveries.** Each worker's first cycle delivers the paper's first-cycle packages at the
+  paper's first delivery ``L_i`` (:mod:`gatherzoo.planner.collectors`: ``k_i``, or the
+  share ``m_i`` that fits for a collector's worker), then ``n_i`` every ``T_i``:
+  ``M_d = sum_i [L_i <= T_mission] (first_i + n_i floor((T_mission - L_i) / T_i))``.
+
+Assumptions: requests arrive uniformly in space and time at the steady rate from the first
+cycle on (the deployment transient is in ``L_i`` only); a request waits at most one cycle
+(nothing is left behind by a route, beyond eq. (6)'s cap); ``T_refresh`` keeps the paper's
+period formula (a steady-state period measured worse in execution).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gatherzoo import fmm
+from gatherzoo.planner.estimate import WorkEstimate
+from gatherzoo.scenario import TxMode
+
+__all__ = ["CYCLES_IN_SYSTEM", "SteadyState", "steady_deliveries"]
+
+#: Mean time a request spends in the system, in periods of its segment's uploader: half a
+#: period waiting for the next cycle (uniform arrival phase) plus the cycle that serves it.
+CYCLES_IN_SYSTEM = 1.5
+_BISECTIONS = 60
+
+
+@dataclass(frozen=True)
+class SteadyState:
+    """The steady-state estimate: ``M_d``, the rate and each worker's goals and period."""
+
+    deliveries: float
+    rate: float
+    """``lambda``: requests delivered per second in steady state."""
+    per_cycle: np.ndarray
+    """``n_i``: goals per steady cycle of each worker."""
+    period: np.ndarray
+    """``T_i(n_i)`` (direct) or ``T_c`` (a collector's worker), seconds."""
+
+
+def _cycle_time(
+    n: np.ndarray, base: np.ndarray, travel: np.ndarray, k: np.ndarray, per_goal: np.ndarray
+) -> np.ndarray:
+    """``base + travel sqrt(n / k) + n per_goal`` (no route term where ``k = 0``)."""
+    root = np.sqrt(np.divide(n, k, out=np.zeros_like(n), where=k > 0))
+    return base + travel * root + n * per_goal
+
+
+def _largest_fitting(
+    limit: np.ndarray, base: np.ndarray, travel: np.ndarray, k: np.ndarray, per_goal: np.ndarray
+) -> np.ndarray:
+    """Per worker, the largest ``n`` in ``[0, hi]`` with ``_cycle_time(n) <= limit``."""
+    hi = np.maximum(k.astype(np.float64), 1.0) * 64.0
+    lo = np.zeros_like(hi)
+    ok0 = _cycle_time(lo, base, travel, k, per_goal) <= limit
+    full = _cycle_time(hi, base, travel, k, per_goal) <= limit
+    for _ in range(_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        fits = _cycle_time(mid, base, travel, k, per_goal) <= limit
+        lo = np.where(fits, mid, lo)
+        hi = np.where(fits, hi, mid)
+    return np.where(full, hi, np.where(ok0, lo, 0.0))
+
+
+def _direct_goals(
+    rate_share: np.ndarray,
+    base: np.ndarray,
+    travel: np.ndarray,
+    k: np.ndarray,
+    per_goal: np.ndarray,
+    top: float,
+) -> np.ndarray:
+    """Per direct worker, the ``n`` in ``[0, top]`` with ``n = rate_share T(n)`` (else ``top``)."""
+    lo = np.zeros_like(rate_share)
+    hi = np.full_like(rate_share, top)
+    beyond = hi - rate_share * _cycle_time(hi, base, travel, k, per_goal) < 0
+    for _ in range(_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        below = mid - rate_share * _cycle_time(mid, base, travel, k, per_goal) < 0
+        lo = np.where(below, mid, lo)
+        hi = np.where(below, hi, mid)
+    return np.where(beyond, top, 0.5 * (lo + hi))
+
+
+def steady_deliveries(
+    work: WorkEstimate,
+    reach: np.ndarray,
+    collector_period: np.ndarray,
+    first: np.ndarray,
+    lead: np.ndarray,
+    *,
+    n_goals: int,
+    t_tx: float,
+    tx_mode: TxMode,
+    t_mission: float,
+    cycles_in_system: float = CYCLES_IN_SYSTEM,
+) -> SteadyState:
+    """The steady-state ``M_d`` (see the module docstring); arrays are indexed by worker.
+
+    ``reach``: seconds from the centroid to the delivery point; ``collector_period``: the
+    collector's ``T_c`` for a collector's worker, NaN for a direct worker; ``first`` and
+    ``lead``: the paper's first-cycle packages and first delivery time.
+    """
+    if not cycles_in_system > 0:
+        raise ValueError(f"steady_deliveries: cycles_in_system {cycles_in_system!r}: expected > 0")
+    k = work.goals.astype(np.float64)
+    travel = work.travel.astype(np.float64)
+    gather = np.divide(work.t_work - travel, k, out=np.zeros_like(k), where=k > 0)
+    share = work.share.astype(np.float64) / float(n_goals)
+    batch = tx_mode == "batch"
+    per_goal = gather + (0.0 if batch else float(t_tx))
+    base = 2.0 * np.asarray(reach, dtype=np.float64) + (float(t_tx) if batch else 0.0)
+    t_col = np.asarray(collector_period, dtype=np.float64)
+    via = np.isfinite(t_col)
+    cap = np.zeros_like(k)
+    if via.any():
+        cap[via] = _largest_fitting(t_col[via], base[via], travel[via], k[via], per_goal[via])
+    top = float(n_goals)
+
+    def state(rate: float) -> tuple[np.ndarray, np.ndarray]:
+        n = np.zeros_like(k)
+        period = np.where(via, t_col, 0.0)
+        d = ~via
+        if d.any():
+            n[d] = _direct_goals(rate * share[d], base[d], travel[d], k[d], per_goal[d], top)
+            period[d] = _cycle_time(n[d], base[d], travel[d], k[d], per_goal[d])
+        n[via] = np.minimum(rate * share[via] * t_col[via], cap[via])
+        return n, period
+
+    def outstanding(rate: float) -> float:
+        return cycles_in_system * rate * float((share * state(rate)[1]).sum())
+
+    lo, hi = 0.0, 0.01
+    for _ in range(_BISECTIONS):
+        if outstanding(hi) >= n_goals:
+            break
+        lo, hi = hi, 2.0 * hi
+    for _ in range(_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if outstanding(mid) < n_goals else (lo, mid)
+    rate = 0.5 * (lo + hi)
+    n, period = state(rate)
+    lead = np.asarray(lead, dtype=np.float64)
+    ok = (lead <= t_mission) & np.isfinite(lead) & (period > 0)
+    later = np.zeros_like(k)
+    later[ok] = np.floor((t_mission - lead[ok]) / period[ok] + fmm.EPS)
+    total = float((np.asarray(first, dtype=np.float64) * ok + n * later).sum())
+    return SteadyState(total, rate, n, period)
