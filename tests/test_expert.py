@@ -33,10 +33,46 @@ def test_golden_values_on_tiny():
     s = run_episode(env, pol, seed=0)
     assert (tiny_plan.partition, tiny_plan.n_collectors) == ("PAP", 1)
     assert s["deliveries"] == 26
-    assert s["mean_refresh"] == pytest.approx(30.9808, abs=1e-3)
+    assert s["mean_tau"] == pytest.approx(30.9808, abs=1e-3)
     assert s["relayed"] == 24
+    # the collector (agent 3) is the one uploader with two sessions or more
+    assert s["uploaders"] == (3,) and s["t_refresh"] == pytest.approx(18.0)
     again = run_episode(env, ExpertPolicy(tiny_plan), seed=0)
     assert again["deliveries"] == s["deliveries"] and again["return"] == s["return"]
+
+
+def test_golden_values_on_tiny_under_batch_transmission_with_never_stopping_collectors():
+    sc = load_scenario("tiny", n_goals=6, tx_mode="batch")
+    plan = plan_for(sc)
+    env = DataGatheringEnv(sc)
+    pol = ExpertPolicy(plan)
+    stays = []
+
+    def watch(e: DataGatheringEnv) -> None:
+        w = e.world
+        j = plan.n_workers  # the collector
+        stays.append(bool(w.move_left[j] == 0 and not w.arrived[j]))
+
+    s = run_episode(env, pol, seed=0, on_step=watch)
+    assert (plan.partition, plan.n_collectors) == ("PAP", 1)
+    assert s["deliveries"] == 28 and s["relayed"] == 25
+    assert s["mean_tau"] == pytest.approx(30.5893, abs=1e-3)
+    assert s["uploaders"] == (0, 3) and s["t_refresh"] == pytest.approx(23.5)
+    assert not any(stays[1:]), "a collector stopped under batch transmission"
+
+
+def test_the_estimate_is_made_before_and_unchanged_by_executing():
+    sc = load_scenario("tiny", n_goals=6)
+    plan = plan_for(sc)
+    before = (plan.t_refresh, plan.deliveries, plan.t_c.copy(), plan.delivered.copy())
+    run_episode(DataGatheringEnv(sc), ExpertPolicy(plan), seed=3)
+    after = (plan.t_refresh, plan.deliveries, plan.t_c, plan.delivered)
+    assert before[:2] == after[:2]
+    assert np.array_equal(before[2], after[2]) and np.array_equal(before[3], after[3])
+    from gatherzoo.planner.configurations import search_configurations
+
+    fresh = search_configurations(sc, processes=1, progress=False).plan  # no episode at all
+    assert (fresh.t_refresh, fresh.deliveries) == before[:2]
 
 
 def test_plan_is_cached_per_scenario(tiny_plan):

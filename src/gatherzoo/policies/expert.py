@@ -6,7 +6,8 @@ option ``roles`` (agents ``0 .. N_w-1`` workers, agent ``i`` on segment ``i``; t
 ``N_c`` collectors). Then every step:
 
 * **Collectors** ride their planned path OC -> ``x_col`` -> OC without stopping (Sect. 5.1,
-  5.3), except on the OC cell, where they finish uploading (see ``dwell`` below).
+  5.3); under ``tx_mode = "package"`` they finish uploading on the OC cell (see ``dwell``
+  below), under ``"batch"`` they never stop.
 * **Workers** (Sect. 6.1, :class:`~gatherzoo.policies.worker_cycle.WorkerCycle`) deploy to
   their segment and, at the start of every cycle, route over the *open requests of their
   segment*: to the OC with BF (at most 12 goals) or NN+2O
@@ -55,19 +56,24 @@ Choices the paper leaves open
   for the next cycle (the paper plans per gathering cycle).
 * Routing costs are FMM distances (:mod:`gatherzoo.policies.navigation`) over the speed, plus
   one step ``dt`` per leg for the env's discrete timing; the gathering time per goal is the
-  env's ``ceil(t_gather / dt) * dt``; eq. (6)'s ``t_tx`` per package is ``ceil(t_tx / dt) *
-  dt`` and the window's end is brought forward by one step.
+  env's ``ceil(t_gather / dt) * dt``; eq. (6)'s ``t_tx`` is ``ceil(t_tx / dt) * dt`` per
+  package (``tx_mode = "package"``) or once per delivery (``"batch"``), and the window's end
+  is brought forward by one step.
 * Windows: the candidate windows are those of the next collector period whose end comes after
   the earliest arrival; the chosen one has the most goals by eq. (6), ties to the earliest
   window (the most goals is eq. (1), the earliest is the lower refresh time).
-* **Upload at the OC (a deviation, option ``dwell``, default on).** The env passes one
-  package per ``ceil(t_tx / dt)`` steps, and a collector that never stops is within the OC's
-  link area for only about ``2 d_com / speed`` seconds a cycle (10 s in the paper's setting:
-  10 packages), far fewer than its workers hand it. A collector therefore stops on the OC
-  cell until it has uploaded every package and then resumes its path; the OC, which
-  broadcasts the requests, broadcasts its departure, and every worker re-times that
-  collector's planned positions from it (:meth:`CollectorTrack.anchor`). ``dwell=False``
-  gives the strict never-stopping collector (its packages then pile up).
+* **Upload at the OC (under ``tx_mode = "package"`` only: a deviation, option ``dwell``,
+  default on).** The env then passes one package per ``ceil(t_tx / dt)`` steps, and a
+  collector that never stops is within the OC's link area for only about ``2 d_com / speed``
+  seconds a cycle (10 s in the paper's setting: 10 packages), far fewer than its workers hand
+  it. A collector therefore stops on the OC cell until it has uploaded every package and
+  then resumes its path; the OC, which broadcasts the requests, broadcasts its departure, and
+  every worker re-times that collector's planned positions from it
+  (:meth:`CollectorTrack.anchor`). ``dwell=False`` gives the strict never-stopping collector
+  (its packages then pile up). The planner's ``T_c`` counts this upload under ``"package"``
+  (:func:`gatherzoo.planner.collectors.collector_upload`). Under ``"batch"`` everything a
+  collector holds crosses in one ``t_tx``, well within its pass of the OC's area, so it
+  never stops, as the paper's collectors (Sect. 5.1), whatever ``dwell`` says.
 * ``direct`` (:class:`DirectPolicy`): the same expert restricted to ``N_c = 0``: the plan of
   the best Alg. 3 row with no collector (eq. (5) over the whole table), every worker uploads
   to the OC.
@@ -219,6 +225,7 @@ class ExpertPolicy(PlanPolicy):
         self.strikes = strikes
         self.processes = processes
         self.plan: Plan | None = plan
+        self._dwell = self.dwell
         self._plan_key: str | None = None
         self._setups: dict[int, WorkerSetup] = {}
         self._setups_for: tuple[int, int] | None = None
@@ -273,6 +280,7 @@ class ExpertPolicy(PlanPolicy):
                 "policy.reset_options(scenario) (run_episode does)"
             )
         self._env = env
+        self._dwell = self.dwell and scenario.tx_mode == "package"
         self._labels = plan.labels
         settings = CycleSettings.of(
             scenario,
@@ -336,7 +344,7 @@ class ExpertPolicy(PlanPolicy):
                     a = worker.action(view, pos)
                 else:
                     held = int(snap.held[i])
-                    a = self._rides[i].action(pos, view.t, held, env.layout, self.dwell)
+                    a = self._rides[i].action(pos, view.t, held, env.layout, self._dwell)
             mask = observations[agent]["action_mask"]
             if not mask[a]:
                 self.stats["masked"] += 1

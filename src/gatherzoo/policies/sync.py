@@ -31,7 +31,8 @@ Choices the paper leaves open, made here:
   cross half the area while transmitting), ``WAIT`` up to ``W``, ``FOLLOW`` beyond. The contact
   time needed for ``k`` packages is ``(k * ceil(t_tx / dt) + 1) * dt``: the env starts a
   transmission at the first step end with a link and completes each package after
-  ``ceil(t_tx / dt)`` further linked steps.
+  ``ceil(t_tx / dt)`` further linked steps (under ``tx_mode = "batch"`` all ``k`` cross
+  together: ``(ceil(t_tx / dt) + 1) * dt``).
 """
 
 from __future__ import annotations
@@ -57,11 +58,12 @@ class SyncMode(str, Enum):
     FOLLOW = "follow"
 
 
-def contact_time(packages: int, tx_steps: int, dt: float) -> float:
-    """Seconds of unbroken contact the env needs to pass ``packages`` packages."""
+def contact_time(packages: int, tx_steps: int, dt: float, batch: bool = False) -> float:
+    """Seconds of unbroken contact the env needs to pass ``packages`` packages (one per
+    ``tx_steps`` steps, or all of them in one ``tx_steps`` under ``batch`` transmission)."""
     if packages <= 0:
         return 0.0
-    return (packages * tx_steps + 1) * dt
+    return ((1 if batch else packages) * tx_steps + 1) * dt
 
 
 def choose_mode(needed: float, window: float) -> SyncMode:

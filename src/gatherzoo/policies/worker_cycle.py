@@ -19,7 +19,8 @@ the expert's module docstring ("Choices the paper leaves open"); in short:
   cycle wait for the next one, except that a worker still waiting for its collector re-plans
   when new requests come (``refill``);
 * routing costs are FMM distances over the speed plus one step ``dt`` per leg; gathering and
-  transmission times are rounded up to whole steps;
+  transmission times are rounded up to whole steps; eq. (6)'s ``t_tx`` is per package under
+  ``tx_mode = "package"`` and once per delivery under ``"batch"``;
 * the window chosen is the one with the most goals by eq. (6), ties to the earliest; its
   synchronisation mode (intercept, wait, follow) follows :func:`~gatherzoo.policies.sync.
   choose_mode`;
@@ -109,7 +110,9 @@ class CycleSettings:
     tx_steps: int
     """Steps one package's transmission lasts: ``ceil(t_tx / dt)``."""
     t_tx: float
-    """Seconds one package's transmission lasts: ``tx_steps * dt``."""
+    """Seconds one transmission lasts: ``tx_steps * dt``."""
+    batch: bool
+    """``tx_mode = "batch"``: one transmission passes everything held (else one package)."""
     switch: int
     """BF up to this many goals, NN+2O above (Sect. 6.1)."""
     refill: bool
@@ -132,6 +135,7 @@ class CycleSettings:
             t_gather=scenario.steps(scenario.t_gather) * dt,
             tx_steps=tx_steps,
             t_tx=tx_steps * dt,
+            batch=scenario.tx_mode == "batch",
             switch=switch,
             refill=refill,
             lost_steps=max(1, math.ceil(lost_after / dt)),
@@ -408,9 +412,13 @@ class WorkerCycle:
         for enter, exit_ in candidates:
             span = exit_ - enter
             budget = (exit_ - t - s.dt) if np.isfinite(exit_) else _OPEN_BUDGET
-            order = route_tw(cost, 0, end, budget, s.t_tx, s.t_gather, s.switch, held=held)[0]
+            if s.batch:  # eq. (6) with one t_tx for the whole batch: off the budget
+                budget, per_package = max(0.0, budget - s.t_tx), 0.0
+            else:
+                per_package = s.t_tx
+            order = route_tw(cost, 0, end, budget, per_package, s.t_gather, s.switch, held=held)[0]
             k = len(order) - 2
-            mode = choose_mode(contact_time(held + k, s.tx_steps, s.dt), span)
+            mode = choose_mode(contact_time(held + k, s.tx_steps, s.dt, s.batch), span)
             if mode is SyncMode.FOLLOW:  # be there when the area arrives, then follow
                 arrive_by = max(0.0, enter - t)
                 order = route_tw(cost, 0, end, arrive_by, 0.0, s.t_gather, s.switch, held=held)[0]
