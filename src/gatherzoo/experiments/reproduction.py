@@ -7,10 +7,13 @@ N/2``, :func:`gatherzoo.planner.configurations.build_plan`) and executes each wi
 policy in
 ``trials`` episodes of random goals (reset seeds ``0 .. trials-1``; the same seeds for every
 configuration). Per configuration it reports the planner's estimates (``T_refresh``,
-``M_d``) and the executed values (mean, min and max over the trials of each episode's mean
-refresh time and deliveries), and eq. (5) utilities: the estimated ones of Alg. 3's table
-and the executed ones, eq. (5) over the executed means of all configurations
-(:func:`gatherzoo.utility.eq5_utilities`).
+``M_d``) and the executed values (mean, min and max over the trials of each episode's
+``t_refresh`` -- the paper's measure, the mean upload period of the uploaders, averaged with
+the planner's ``weighting`` (the env's page, "Refresh time") -- and deliveries, and the mean
+of the per-request ``mean_tau`` beside them), and eq. (5) utilities: the estimated ones of
+Alg. 3's table and the executed ones, eq. (5) over the executed means of ``t_refresh`` and
+``M_d`` of all configurations (:func:`gatherzoo.utility.eq5_utilities`); ``tau_utility`` is
+the same with ``mean_tau`` in place of ``t_refresh``, for comparison.
 
 Outputs (:func:`write_outputs`): ``results.json`` (everything), ``episodes.csv`` (one row
 per episode), ``table.md`` (the Markdown table), ``fig6.png`` and ``fig7.png`` (the paper's
@@ -105,13 +108,17 @@ def reproduce(
     feas = [r for r in rows_cfg if r["feasible"]]
     for r in feas:
         eps = by_cfg.get(r["index"], [])
-        t = [e["mean_refresh"] for e in eps if e["mean_refresh"] is not None]
+        t = [e["t_refresh"] for e in eps if e["t_refresh"] is not None]
+        tau = [e["mean_tau"] for e in eps if e["mean_tau"] is not None]
         m = [float(e["deliveries"]) for e in eps]
         r.update(
             trials=len(eps),
             t_refresh=_mean(t),
             t_refresh_min=min(t) if t else None,
             t_refresh_max=max(t) if t else None,
+            mean_tau=_mean(tau),
+            mean_tau_min=min(tau) if tau else None,
+            mean_tau_max=max(tau) if tau else None,
             deliveries=_mean(m),
             deliveries_min=min(m) if m else None,
             deliveries_max=max(m) if m else None,
@@ -124,10 +131,23 @@ def reproduce(
         )
         for r, x in zip(ok, u):
             r["executed_utility"] = float(x)
+    with_tau = [r for r in feas if r.get("mean_tau") is not None]
+    if with_tau:
+        u_tau = eq5_utilities(
+            [r["mean_tau"] for r in with_tau],
+            [r["deliveries"] for r in with_tau],
+            sc.alpha,
+            sc.beta,
+        )
+        for r, x in zip(with_tau, u_tau):
+            r["tau_utility"] = float(x)
     gaps_t = [r["t_refresh"] - r["estimated_t_refresh"] for r in ok]
     gaps_m = [r["estimated_deliveries"] - r["deliveries"] for r in ok]
     best_est = max(feas, key=lambda r: r["estimated_utility"]) if feas else None
     best_exe = max(ok, key=lambda r: r["executed_utility"]) if ok else None
+    best_tau = max(with_tau, key=lambda r: r["tau_utility"]) if with_tau else None
+    rows_c = [r for r in ok if r["n_collectors"] in (1, 2, 3)]
+    rows_0 = [r for r in ok if r["n_collectors"] == 0]
 
     def name(r: dict[str, Any] | None) -> str | None:
         return None if r is None else f"{r['partition']} N_c={r['n_collectors']}"
@@ -140,6 +160,12 @@ def reproduce(
         "configurations": rows_cfg,
         "best_estimated": name(best_est),
         "best_executed": name(best_exe),
+        "best_executed_by_tau": name(best_tau),
+        "tx_mode": sc.tx_mode,
+        "mean_executed_utility_nc0": _mean([r["executed_utility"] for r in rows_0]),
+        "mean_executed_utility_nc1_3": _mean([r["executed_utility"] for r in rows_c]),
+        "mean_estimated_utility_nc0": _mean([r["estimated_utility"] for r in rows_0]),
+        "mean_estimated_utility_nc1_3": _mean([r["estimated_utility"] for r in rows_c]),
         "mean_gap_t_refresh": _mean(gaps_t),
         "mean_abs_gap_t_refresh": _mean([abs(x) for x in gaps_t]),
         "mean_gap_deliveries": _mean(gaps_m),
@@ -161,23 +187,27 @@ def table_markdown(results: dict[str, Any]) -> str:
     """The Markdown table: estimated vs executed ``T_refresh``, ``M_d`` and utilities."""
     lines = [
         f"Scenario `{results['scenario']}`, {results['trials']} trials per configuration "
-        f"(seeds 0..{results['trials'] - 1}). Executed: mean [min, max] over the trials.",
+        f"(seeds 0..{results['trials'] - 1}), transmission `{results.get('tx_mode', 'package')}`. "
+        "Executed: mean [min, max] over the trials. `T_refresh` is the paper's measure (mean "
+        "upload period of the uploaders); `mean tau` the per-request t_delivery - t_request, "
+        "and `U tau` eq. (5) with it in place of `T_refresh`.",
         "",
-        "| partition | N_c | T_refresh est. (s) | T_refresh exec. (s) | M_d est. | M_d exec. "
-        "| U est. | U exec. |",
-        "|---|---|---|---|---|---|---|---|",
+        "| partition | N_c | T_refresh est. (s) | T_refresh exec. (s) | mean tau exec. (s) "
+        "| M_d est. | M_d exec. | U est. | U exec. | U tau |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results["configurations"]:
         if not r["feasible"]:
-            lines.append(f"| {r['partition']} | {r['n_collectors']} | infeasible | | | | | |")
+            lines.append(f"| {r['partition']} | {r['n_collectors']} | infeasible | | | | | | | |")
             continue
         lines.append(
             f"| {r['partition']} | {r['n_collectors']} | {_f(r['estimated_t_refresh'])} | "
             f"{_f(r.get('t_refresh'))} [{_f(r.get('t_refresh_min'))}, "
-            f"{_f(r.get('t_refresh_max'))}] | {_f(r['estimated_deliveries'])} | "
+            f"{_f(r.get('t_refresh_max'))}] | {_f(r.get('mean_tau'))} | "
+            f"{_f(r['estimated_deliveries'])} | "
             f"{_f(r.get('deliveries'))} [{_f(r.get('deliveries_min'), 0)}, "
             f"{_f(r.get('deliveries_max'), 0)}] | {_f(r['estimated_utility'], 3)} | "
-            f"{_f(r.get('executed_utility'), 3)} |"
+            f"{_f(r.get('executed_utility'), 3)} | {_f(r.get('tau_utility'), 3)} |"
         )
     lines += [
         "",
@@ -186,7 +216,10 @@ def table_markdown(results: dict[str, Any]) -> str:
         f"{_f(results['mean_gap_t_refresh'])} s (mean |gap| "
         f"{_f(results['mean_abs_gap_t_refresh'])} s); estimated - executed M_d "
         f"{_f(results['mean_gap_deliveries'])} (mean |gap| "
-        f"{_f(results['mean_abs_gap_deliveries'])}).",
+        f"{_f(results['mean_abs_gap_deliveries'])}). Mean executed U of the N_c = 0 rows "
+        f"{_f(results.get('mean_executed_utility_nc0'), 3)}, of the N_c = 1..3 rows "
+        f"{_f(results.get('mean_executed_utility_nc1_3'), 3)}; best by eq. (5) with mean tau: "
+        f"**{results.get('best_executed_by_tau')}**.",
     ]
     return "\n".join(lines) + "\n"
 

@@ -2,7 +2,8 @@
 
 * :func:`estimates_figure` -- Fig. 6: per partition method against ``N_c``, the planner's
   estimates (dashed) and the executed means (solid) of ``T_refresh`` and ``M_d``, with a band
-  from the trials' minimum to their maximum.
+  from the trials' minimum to their maximum; the executed per-request ``mean_tau`` (dotted)
+  beside ``T_refresh`` for comparison.
 * :func:`executed_utilities_figure` -- Fig. 7 with the estimated and the executed utilities,
   drawn by the one Fig. 7 of :func:`gatherzoo.figures.plan.utilities_figure`.
 
@@ -60,7 +61,17 @@ def estimates_figure(results: Mapping[str, Any], path: str | Path) -> Path:
                     label=f"{part[0]}_{tag} ({kind})",
                 )
             ax.fill_between(nc, lo, hi, color=colour, alpha=0.15)
-    axes[0].set_ylabel("T_refresh (s)")
+        taus = [r.get("mean_tau") for r in rs]
+        if all(x is not None for x in taus):
+            axes[0].plot(
+                nc,
+                taus,
+                marker=marker,
+                color=colour,
+                linestyle=palette.SERIES_STYLE["tau"],
+                label=f"{part[0]}_tau (executed mean tau)",
+            )
+    axes[0].set_ylabel("T_refresh (s); dotted: mean tau")
     axes[1].set_ylabel("M_d (packages delivered)")
     for ax in axes:
         ax.set_xlabel("N_c (collectors)")

@@ -43,7 +43,7 @@ def to_rgb(hex_colour: str) -> RGB:
     return (r, g, b)
 
 
-Series = Literal["estimated", "executed"]
+Series = Literal["estimated", "executed", "tau"]
 
 #: Partition method -> (colour, marker).
 METHODS: dict[str, tuple[str, str]] = {
@@ -52,7 +52,7 @@ METHODS: dict[str, tuple[str, str]] = {
     "RAP": ("tab:green", "^"),
 }
 #: Line style of the planner's estimates and of the executed values.
-SERIES_STYLE: dict[Series, str] = {"estimated": "--", "executed": "-"}
+SERIES_STYLE: dict[Series, str] = {"estimated": "--", "executed": "-", "tau": ":"}
 #: Keyword arguments of ``Axes.plot`` for the OC.
 OC_STYLE: dict[str, Any] = {
     "marker": "s",
