@@ -104,6 +104,7 @@ BAD = [
     ({"t_ref": 0}, ["'t_ref'", "= 0", "> 0.0"]),
     ({"obs_radius": 0}, ["'obs_radius'", "= 0", "[1, 64]"]),
     ({"k_requests": 65}, ["'k_requests'", "65", "[0, 64]"]),
+    ({"tx_mode": "stream"}, ["'tx_mode'", "'stream'", "'package'", "'batch'"]),
     ({"downsample": 0}, ["'downsample'", "= 0", "[1, 64]"]),
     ({"oc": (2,)}, ["'oc'", "(2,)", "(row, col) pair"]),
     ({"oc": (2.5, 2)}, ["'oc'", "2.5", "(row, col) pair of integers"]),
@@ -252,3 +253,13 @@ def test_parse_override_errors(text, match):
 def test_overrides_from_the_command_line_form():
     s = load_scenario("tiny", **dict(parse_override(t) for t in ["n_agents=6", "oc=3,4"]))
     assert s.n_agents == 6 and s.oc == (3, 4)
+
+
+def test_tx_mode_defaults_to_package_and_the_paper_scenarios_use_batch():
+    from gatherzoo.scenario import transmission_time
+
+    assert load_scenario("tiny").tx_mode == "package"
+    assert load_scenario("paper-a").tx_mode == load_scenario("paper-d").tx_mode == "batch"
+    assert load_scenario("tiny", tx_mode="batch").tx_mode == "batch"
+    assert transmission_time(4, 1.5, "package") == 6.0
+    assert transmission_time(4, 1.5, "batch") == 1.5 and transmission_time(0, 1.5, "batch") == 0
