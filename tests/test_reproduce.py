@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 
+import pytest
 from PIL import Image
 
 from gatherzoo import cli
@@ -36,7 +37,12 @@ def test_reproduce_smoke_on_tiny(tmp_path, capsys):
     for r in feasible:
         assert r["t_refresh_min"] <= r["t_refresh"] <= r["t_refresh_max"]
         assert r["estimated_deliveries"] > 0 and 0 <= r["executed_utility"] <= 1
+        assert r["mean_tau_min"] <= r["mean_tau"] <= r["mean_tau_max"]
+        assert 0 <= r["tau_utility"] <= 1
     assert res["episodes_run"] == len(feasible)
+    assert res["tx_mode"] == "package"
+    nc0 = [r["executed_utility"] for r in feasible if r["n_collectors"] == 0]
+    assert res["mean_executed_utility_nc0"] == pytest.approx(sum(nc0) / len(nc0))
     # episodes carry the index of their configuration, the key of the grouping
     with (out / "episodes.csv").open() as f:
         episodes = list(csv.DictReader(f))

@@ -475,7 +475,11 @@ class World:
             "max_tau": max(led["tau"]) if md else None,
             "return": float(sum(led["reward"])),
             "delivery_term": sc.beta * md / self.m,
-            "refresh_term": (sc.alpha * md / self.m * (1.0 - mean_tau / self.t_ref)) if md else 0.0,
+            "refresh_term": (
+                (sc.alpha * md / self.m * (1.0 - mean_tau / self.t_ref))
+                if mean_tau is not None
+                else 0.0
+            ),
             "t_ref": self.t_ref,
             "relayed": int(sum(1 for h in led["hops"] if h > 0)),
             "gathered_by_agent": tuple(int(g) for g in gathered),
