@@ -104,12 +104,12 @@ def test_observations_and_infos_are_typed_records(mask_in_infos):
 
 def test_summaries_are_typed_records():
     summary = run_episode(gatherzoo.parallel_env("tiny", t_mission=60.0), GreedyPolicy(), seed=1)
-    assert summary["deliveries"] > 0  # mean_refresh and max_refresh are floats, not None
+    assert summary["deliveries"] > 0  # mean_tau and max_tau are floats, not None
     check_record(summary, RunSummary)
     world = {k: summary[k] for k in typing.get_type_hints(WorldSummary)}
     check_record(world, WorldSummary)
     empty = gatherzoo.parallel_env("tiny")
     empty.reset(seed=0)
     before = empty.episode_summary()
-    assert before["mean_refresh"] is None
+    assert before["mean_tau"] is None and before["t_refresh"] is None
     check_record(before, EpisodeSummary)

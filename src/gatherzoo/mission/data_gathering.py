@@ -56,19 +56,24 @@ between their cell centres is at most ``d_com`` and :func:`gatherzoo.fmm.line_of
 between the centres is clear on the map's obstacles. Disabled agents have no links. Links are
 sampled at step ends (after motion).
 
-**Transmission.** A sender passes one package at a time, the oldest it holds (earliest request
-time, then lowest slot). Receiver choice when a transmission starts: the OC if linked, else
-(workers only) the nearest linked enabled collector (Euclidean, ties to the lowest index).
-Workers send to a collector or the OC, collectors to the OC only, so a package is relayed at
-most once (as in the paper); workers never send to workers. The package crosses after
-``ceil(t_tx / dt)`` further steps in which the same link holds at every step end; a broken
-link resets the transmission and the package stays with its sender, which picks a receiver
-again at the same instant. A transmission in progress is not switched to a better receiver.
-A sender that completes a package may start the next at the same instant; with ``t_tx = 0``
-each sender passes at most one package per step.
+**Transmission.** Scenario field ``tx_mode`` says how ``t_tx`` reads. Under ``"package"``
+(default) a sender passes one package at a time, the oldest it holds (earliest request time,
+then lowest slot). Under ``"batch"`` a transmission carries every package the sender holds
+when it starts: all cross together after one ``t_tx`` of unbroken contact, a broken link
+loses none of them (they all stay with the sender), and packages the sender gets while its
+batch is in flight wait for the next batch. Receiver choice when a transmission starts: the
+OC if linked, else (workers only) the nearest linked enabled collector (Euclidean, ties to
+the lowest index). Workers send to a collector or the OC, collectors to the OC only, so a
+package is relayed at most once (as in the paper); workers never send to workers. The
+package (or batch) crosses after ``ceil(t_tx / dt)`` further steps in which the same link
+holds at every step end; a broken link resets the transmission and the packages stay with
+their sender, which picks a receiver again at the same instant. A transmission in progress is
+not switched to a better receiver. A sender that completes a transmission may start the next
+at the same instant; with ``t_tx = 0`` each sender passes at most one package (one batch) per
+step.
 
-**Delivery.** When the OC receives a package its refresh time ``tau = t_delivery -
-t_request`` is recorded in the ledger and a new request replaces it.
+**Delivery.** When the OC receives a package its ``tau = t_delivery - t_request`` is recorded
+in the ledger and a new request replaces it.
 
 **Faults.** Option ``faults`` disables an agent from a time on: from the first step end at
 or after that time it stops (a move in progress is abandoned; it stays on its cell), does
@@ -82,10 +87,10 @@ It stays in ``agents`` (a live agent whose only allowed action is stay, feature
 
 Reward
 ------
-Each delivery with refresh time ``tau`` pays every agent ``(1/M) * (beta + alpha * max(0, 1 -
-tau / T_ref))``; ``T_ref`` is the scenario field ``t_ref`` (default twice the largest FMM
-travel time from the OC). The episode return is ``beta * M_d / M + alpha * (M_d / M) * (1 -
-mean tau / T_ref)`` whenever no ``tau`` exceeds ``T_ref``. Eq. (5) normalises ``T_c`` and
+Each delivery with ``tau = t_delivery - t_request`` pays every agent ``(1/M) * (beta + alpha
+* max(0, 1 - tau / T_ref))``; ``T_ref`` is the scenario field ``t_ref`` (default twice the
+largest FMM travel time from the OC). The episode return is ``beta * M_d / M + alpha * (M_d /
+M) * (1 - mean tau / T_ref)`` whenever no ``tau`` exceeds ``T_ref``. Eq. (5) normalises ``T_c`` and
 ``M_d`` by their maxima over the *compared plans*; we use the fixed ``T_ref`` and ``M``
 instead so that an episode has a return of its own; :func:`gatherzoo.mission.reward.eq5_utilities`
 recomputes eq. (5) over a set of episode summaries (:mod:`gatherzoo.mission.reward`).
@@ -153,16 +158,39 @@ never a nested dict), so clients that turn infos into tensors (TorchRL) or compa
 =========================  ==============================================================
 ``t``, ``step``            elapsed seconds (float), steps taken (int)
 ``deliveries``             packages received by the OC so far (int)
-``mean_refresh``           mean refresh time ``tau`` of those deliveries, seconds (float;
-                           0.0 while ``deliveries`` is 0)
+``t_refresh``              the executed ``T_refresh`` so far, seconds (float; 0.0 while no
+                           agent has two upload sessions); see "Refresh time" below
+``mean_tau``               mean ``tau = t_delivery - t_request`` of those deliveries, seconds
+                           (float; 0.0 while ``deliveries`` is 0)
 ``open_requests``          requests not yet gathered (int)
 ``open_age_mean``          mean age of those, seconds (float; 0.0 while ``open_requests``
                            is 0)
 ``outstanding_age_mean``   mean age of all M undelivered requests, seconds (float)
 ``held``                   packages held per agent (int64 array of shape ``(N,)``)
 ``held_total``             their sum (int)
-``in_flight``              packages being transmitted (int)
+``in_flight``              transmissions in progress (int; a batch counts once)
 =========================  ==============================================================
+
+**Refresh time.** The paper's ``T_refresh`` (Sect. 3.1) is "the mean time of the collectors
+T_c and of the workers that transmit directly to the OC": a mean of *periods*, not of the
+per-request ``tau`` (which the env reports as ``mean_tau`` and pays in the reward). The env
+measures it from the OC's side, without knowing any plan, so that the planner and learned
+policies are measured alike:
+
+* An **upload session** of agent ``i`` is a maximal run of consecutive step ends at which
+  ``i`` is enabled and inside the OC's link area, in which the OC receives at least one
+  package from ``i``. Its time is that of the last package the OC receives from ``i`` in the
+  run (for a collector that then leaves, its departure from the OC).
+* An **uploader** is an agent with at least two upload sessions in the episode so far; its
+  period is the mean interval between its consecutive sessions, ``(t_last - t_first) /
+  (sessions - 1)``. An agent with one session has no interval yet and does not count. Which
+  agents these are follows from what the team does, with no plan needed: for the expert
+  they are its collectors and its direct workers (plus a collector's worker that reached the
+  OC itself twice, after missing its collector); for a learned policy, whoever uploads.
+* ``t_refresh`` is the mean of the uploaders' periods, each counted once (the planner's
+  default ``weighting="uploaders"``); ``episode_summary(weighting="packages")`` weighs each
+  by its packages per session, as the planner's ``"packages"`` option weighs by packages
+  per cycle.
 
 Per agent: ``masked_actions`` (int), how many of this agent's actions in the episode were
 masked and replaced by stay; with ``mask_in_infos=True`` also ``action_mask`` (int8 array of
@@ -172,10 +200,13 @@ NaN never equals itself and PettingZoo's ``parallel_seed_test`` compares infos w
 **Episode summary.** :meth:`DataGatheringEnv.episode_summary` (reach it through wrappers as
 ``env.unwrapped.episode_summary()``) returns the summary of the episode so far, at any time
 after a reset: ``ended`` (whether the episode is over), ``t``, ``steps``, ``deliveries``,
-``mean_refresh`` and ``max_refresh`` (``None`` before the first delivery: the summary is a
-report, written to JSON, not an info), ``return`` and its two terms ``delivery_term`` and
-``refresh_term``, ``t_ref``, ``relayed`` packages, ``gathered_by_agent``, ``held_at_end``,
-``open_at_end``, ``n_collectors``, ``disabled`` agents, ``masked_actions`` (per agent) and
+``t_refresh`` (``None`` without an uploader) with ``t_refresh_weighting``, ``uploaders``
+(agent indices), ``upload_sessions`` and ``upload_periods`` (per agent; ``None`` for an agent
+that is not an uploader), ``mean_tau`` and ``max_tau`` (``None`` before the first delivery:
+the summary is a report, written to JSON, not an info), ``return`` and its two terms
+``delivery_term`` and ``refresh_term`` (the latter from ``mean_tau``, as the reward pays),
+``t_ref``, ``relayed`` packages, ``gathered_by_agent``, ``held_at_end``, ``open_at_end``,
+``n_collectors``, ``disabled`` agents, ``masked_actions`` (per agent) and
 ``masked_actions_total``. Infos never carry it (a key present only on the last step breaks
 clients that fix the info layout at reset). (Nothing is named ``episode``: that key means
 Monitor statistics to SB3 and Gymnasium.) The records are typed in
@@ -213,7 +244,10 @@ Version history
   no-op by default (``masked_action="stay"``; ``"warn"`` and ``"raise"`` are the noisy and the
   strict options), size-1 action arrays are accepted, infos keep one layout for the whole
   episode (no ``None``, no last-step ``summary``: see :meth:`DataGatheringEnv.episode_summary`,
-  which replaced ``summary()``), optional ``action_mask`` in infos.
+  which replaced ``summary()``), optional ``action_mask`` in infos; scenario field
+  ``tx_mode`` (``"batch"`` transmission); ``t_refresh`` is the paper's period measure (info
+  and summary) and the per-request mean is ``mean_tau`` (was ``mean_refresh``; the summary's
+  ``max_refresh`` is ``max_tau``).
 """
 
 from __future__ import annotations
@@ -223,15 +257,15 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, get_args
 
-import numba
 import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 from pettingzoo import AECEnv, ParallelEnv
 
-from gatherzoo.arrays import Float32Array, Int8Array, IntArray
+from gatherzoo.arrays import Float32Array
 from gatherzoo.mission import ENV_ID
-from gatherzoo.mission.errors import ActionError, EpisodeEndedError, OptionError
+from gatherzoo.mission.actions import ActionParser
+from gatherzoo.mission.errors import EpisodeEndedError, OptionError
 from gatherzoo.mission.layout import Layout, get_layout
 from gatherzoo.mission.observation import (
     ObservationSpec,
@@ -255,8 +289,9 @@ from gatherzoo.mission.records import (
     RenderMode,
 )
 from gatherzoo.mission.reward import default_t_ref
-from gatherzoo.mission.world import Action, Snapshot, World
+from gatherzoo.mission.world import Snapshot, World
 from gatherzoo.scenario import Scenario, ScenarioFields, load_scenario
+from gatherzoo.utility import WEIGHTINGS, Weighting
 
 if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions for 3.10
     from typing_extensions import Unpack
@@ -265,10 +300,6 @@ if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions
 
 __all__ = ["ENV_ID", "DataGatheringEnv", "env", "parallel_env"]
 
-_INT_TYPES = frozenset(
-    {int, np.int64, np.int32, np.int16, np.int8, np.uint8, np.uint16, np.uint32, np.uint64, np.intp}
-)
-_ACTION_NAMES = [a.name for a in Action]
 _RENDER_MODES: list[RenderMode] = list(get_args(RenderMode))
 _RENDER_FPS = 10
 
@@ -316,7 +347,6 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
         sc = load_scenario(scenario, **overrides)
         self.scenario: Scenario = sc
         self.render_mode: RenderMode | None = render_mode
-        self.masked_action: MaskedAction = masked_action
         self.max_cycles = max_cycles
         self.mask_in_infos = mask_in_infos
         self.layout: Layout = get_layout(sc.grid, sc.oc, float(sc.d_com), sc.window_radius)
@@ -328,9 +358,8 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
         self.possible_agents = [f"agent_{i}" for i in range(n)]
         self.agents: list[str] = []
         self._index = {a: i for i, a in enumerate(self.possible_agents)}
-        self._agent_set = frozenset(self.possible_agents)
         self._options = ResetOptionParser(sc, self.layout, self.possible_agents)
-        self._ar = np.arange(n)
+        self._actions = ActionParser(self.possible_agents, masked_action)
         self.obs_spec = ObservationSpec(radius=sc.window_radius, k_requests=sc.k_requests)
         self._obs_spaces = {a: observation_space(self.obs_spec) for a in self.possible_agents}
         self._act_spaces: dict[str, spaces.Discrete[np.int64]] = {
@@ -357,6 +386,19 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
         if agent not in self._index:
             raise KeyError(f"unknown agent {agent!r}; expected one of {self.possible_agents}")
         return agent
+
+    @property
+    def masked_action(self) -> MaskedAction:
+        """What a masked action does: ``"stay"``, ``"warn"`` or ``"raise"`` (settable)."""
+        return self._actions.mode
+
+    @masked_action.setter
+    def masked_action(self, mode: MaskedAction) -> None:
+        if mode not in get_args(MaskedAction):
+            raise ValueError(
+                f"masked_action {mode!r}: expected one of {list(get_args(MaskedAction))}"
+            )
+        self._actions.mode = mode
 
     @property
     def t_ref(self) -> float:
@@ -406,7 +448,9 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
             raise EpisodeEndedError(
                 f"step() called after the episode ended at t = {self.world.t:g} s; call reset()"
             )
-        acts = self._parse_actions(actions)
+        acts = self._actions.parse(
+            actions, self.agents, self._masks, self.world, self._masked_counts
+        )
         reward = self.world.step(acts)
         world = self.world
         trunc = world.done or (self.max_cycles is not None and world.k >= self.max_cycles)
@@ -421,48 +465,6 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terms, truncs, infos
-
-    def _parse_actions(self, actions: object) -> IntArray:
-        if not isinstance(actions, Mapping):
-            raise ActionError(f"actions: expected a dict {{agent: action}}, got {type(actions)}")
-        if actions.keys() != self._agent_set:
-            unknown = [a for a in actions if a not in self._index]
-            if unknown:
-                raise ActionError(
-                    f"actions: unknown agent key(s) {unknown}; expected the agents "
-                    f"{self.possible_agents}"
-                )
-            missing = [a for a in self.agents if a not in actions]
-            raise ActionError(f"actions: no action for live agent(s) {missing}")
-        vals = list(map(actions.__getitem__, self.possible_agents))
-        if not _INT_TYPES.issuperset(map(type, vals)):
-            vals = [self._as_int(a, v) for a, v in zip(self.possible_agents, vals)]
-        try:
-            acts = np.array(vals, dtype=np.int64)
-        except OverflowError:
-            raise ActionError(
-                "actions: an action is out of range; expected integers in [0, 8]"
-            ) from None
-        first_bad, n_masked = _check_actions(acts, self._masks)
-        if first_bad >= 0:
-            raise ActionError(
-                f"actions[{self.possible_agents[first_bad]!r}] = {vals[first_bad]!r}: expected "
-                "an integer in [0, 8] (0 stay, 1..8 N, NE, E, SE, S, SW, W, NW)"
-            )
-        if n_masked:
-            masked = np.flatnonzero(self._masks[self._ar, acts] == 0)
-            if self.masked_action == "raise":
-                raise ActionError(self._masked_message(int(masked[0]), int(acts[masked[0]])))
-            if self.masked_action == "warn":
-                warnings.warn(
-                    "masked actions replaced by stay: "
-                    + "; ".join(self._masked_message(int(i), int(acts[i])) for i in masked),
-                    UserWarning,
-                    stacklevel=3,
-                )
-            acts[masked] = Action.STAY
-            self._masked_counts[masked] += 1
-        return acts
 
     def _infos(self, agents: list[str]) -> Infos:
         """Each agent's info: the team metrics, its masked-action count, maybe its mask."""
@@ -479,34 +481,6 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
                 info = with_mask
             out[a] = info
         return out
-
-    def _as_int(self, agent: str, v: object) -> int:
-        if (
-            isinstance(v, np.ndarray)
-            and v.shape in ((), (1,))
-            and np.issubdtype(v.dtype, np.integer)
-        ):
-            return int(v.reshape(()))
-        if isinstance(v, int | np.integer) and not isinstance(v, bool | np.bool_):
-            return int(v)
-        raise ActionError(
-            f"actions[{agent!r}] = {v!r} ({type(v).__name__}): expected an integer in [0, 8] "
-            "(an int, a numpy integer or an integer array of size 1)"
-        )
-
-    def _masked_message(self, i: int, a: int) -> str:
-        w = self.world
-        if not w.enabled[i]:
-            why = "the agent is disabled (only 0 stay is allowed)"
-        elif w.move_left[i] > 0:
-            why = "the agent is in transit (a diagonal move is not complete; only 0 stay)"
-        else:
-            why = "the move leaves the mission space or cuts a blocked corner"
-        r, c = (int(x) for x in w.pos[i])
-        return (
-            f"actions[{self.possible_agents[i]!r}] = {a} ({_ACTION_NAMES[a]}) at cell "
-            f"{(r, c)} is masked: {why}"
-        )
 
     def _observe(self) -> Observations:
         obs, masks = build_observations(self.world, self.obs_spec)
@@ -528,15 +502,19 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
             raise EpisodeEndedError("snapshot() called before reset()")
         return self.world.snapshot()
 
-    def episode_summary(self) -> EpisodeSummary:
+    def episode_summary(self, weighting: Weighting = "uploaders") -> EpisodeSummary:
         """The summary of the episode so far, ``ended`` says whether it is over (see the module
-        docstring, "Episode summary"); callable at any time after ``reset()``."""
+        docstring, "Episode summary"); callable at any time after ``reset()``. ``weighting``
+        averages the uploaders' periods into ``t_refresh`` (``"uploaders"`` or
+        ``"packages"``, the planner's option)."""
         if not self._started:
             raise EpisodeEndedError("episode_summary() called before reset()")
+        if weighting not in WEIGHTINGS:
+            raise ValueError(f"weighting {weighting!r}: expected one of {list(WEIGHTINGS)}")
         counts = self._masked_counts
         return {
             "ended": not self.agents,
-            **self.world.summary(),
+            **self.world.summary(weighting),
             "masked_actions": tuple(counts.tolist()),
             "masked_actions_total": int(counts.sum()),
         }
@@ -573,18 +551,6 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
-
-
-@numba.njit(cache=True)
-def _check_actions(acts: IntArray, masks: Int8Array) -> tuple[int, int]:
-    """(first out-of-range index or -1, number of masked actions)."""
-    masked = 0
-    for i in range(acts.shape[0]):
-        if acts[i] < 0 or acts[i] > 8:
-            return i, 0
-        if masks[i, acts[i]] == 0:
-            masked += 1
-    return -1, masked
 
 
 def parallel_env(

@@ -3,7 +3,7 @@
 The keys and meanings are the env's documentation page (:mod:`gatherzoo.mission.data_gathering`,
 "Observation", "Metrics" and "Episode summary", after Sect. 7's measures); this module gives
 them types, so that a client that reads ``infos[agent]["deliveries"]`` or
-``env.episode_summary()["mean_refresh"]`` is checked.
+``env.episode_summary()["t_refresh"]`` is checked.
 
 Choices: ``TypedDict`` rather than dataclasses, because the records are the plain dicts that
 PettingZoo's clients (and ``json.dump``) expect; the summary key ``return`` is a Python
@@ -71,7 +71,8 @@ class Metrics(TypedDict):
     t: float
     step: int
     deliveries: int
-    mean_refresh: float
+    t_refresh: float
+    mean_tau: float
     open_requests: int
     open_age_mean: float
     outstanding_age_mean: float
@@ -102,8 +103,13 @@ WorldSummary = TypedDict(
         "t": float,
         "steps": int,
         "deliveries": int,
-        "mean_refresh": float | None,
-        "max_refresh": float | None,
+        "t_refresh": float | None,
+        "t_refresh_weighting": str,
+        "uploaders": tuple[int, ...],
+        "upload_sessions": tuple[int, ...],
+        "upload_periods": tuple[float | None, ...],
+        "mean_tau": float | None,
+        "max_tau": float | None,
         "return": float,
         "delivery_term": float,
         "refresh_term": float,

@@ -26,34 +26,8 @@ OC field ``D_OC`` and ``N_c``. Steps, as in the paper (Fig. 4):
    ``t(pi_c) - mean t(Pi_w)`` because ``T_c`` only falls and worker times only rise as the
    path contracts. When even the full path violates eq. (3) it is kept uncontracted.
 
-Formulas (``v`` = speed in cells/s, ``d`` = ``d_com`` in cells, ``k_i`` = pseudo-goals of
-worker ``i``, ``T_work,i`` of Sect. 5.1, ``s(l)`` = arc length of the path up to cell ``l``):
-
-* Collector period: ``T_c = 2 s(end) / v`` (OC -> x_col -> OC without stopping).
-* Direct worker ``i``: ``T_i = 2 max(0, D_OC(c_i) - d) / v + T_work,i + t_tx k_i``.
-* Collector worker ``i``: its geodesic distance ``D_i`` from its centroid ``c_i`` to the full
-  path (one FMM from the path cells), reached at path cell ``l_i``. For the prefix ending at
-  ``e``: ``reach_i = max(0, D_i + max(0, s(l_i) - s(e)) - d) / v`` (to the path, then along
-  it: an upper bound by the triangle inequality) and its need per cycle is
-  ``T_i = 2 reach_i + T_work,i + t_tx k_i``. Eq. (3): ``T_c >= T_i`` for all its workers.
-  Its delivery cell is path cell ``min(l_i, e)``.
-* Packages per cycle: ``m_i = k_i`` for direct workers and for collector workers meeting
-  eq. (3); otherwise only the share of its goals that fits:
-  ``m_i = k_i * clip((T_c - 2 reach_i) / (T_work,i + t_tx k_i), 0, 1)``.
-* ``T_refresh`` = mean of the upload periods of the *uploaders*: every collector with at
-  least one worker (``T_c``) and every direct worker (``T_i``). ``weighting="uploaders"``
-  (default, the paper's "mean time of the collectors T_c and of the workers that transmit
-  directly") weighs each uploader once; ``"packages"`` weighs each by its packages per cycle.
-* ``M_d``: the packages the OC receives within ``T_mission``, counting whole cycles and the
-  initial deployment from the OC (every robot starts there). A stream of ``p`` packages whose
-  first delivery comes at ``L`` and then every ``T`` delivers ``p (floor((T_mission - L) / T)
-  + 1)`` when ``L <= T_mission``. Direct worker ``i``: ``p = k_i``, ``T = T_i``,
-  ``L = D_OC(c_i) / v + T_work,i + reach_i + t_tx k_i`` (deploy, work, come back, transmit).
-  Collector worker ``i`` of ``j``: ``p = m_i``, ``T = T_c,j``; it is ready to hand over at
-  ``r_i = D_OC(c_i) / v + T_work,i + reach_i + t_tx k_i`` (deploy, work, reach the path,
-  transmit), the collector takes the packages at its first pass of the delivery cell after
-  ``r_i`` (outbound at ``s / v``, inbound at ``T_c - s / v`` into each period, ``s`` the cell's
-  arc length) and brings them to the OC at the end of that period: ``L`` = that period's end.
+The times, periods and deliveries of the estimate (T_c, T_i, m_i, T_refresh, M_d) are
+:mod:`gatherzoo.planner.periods`.
 
 Other choices: degree ties go to the centroid farther from the OC, then the lower index;
 non-direct segments that no collector segment reaches (another component of the non-direct
@@ -65,31 +39,46 @@ then fewer remain (``feasible = False``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Literal
 
 import numpy as np
 
 from gatherzoo import fmm
 from gatherzoo.planner.estimate import WorkEstimate
 from gatherzoo.planner.iterative_partition import StepRule, it_part
+from gatherzoo.planner.periods import (
+    DELIVERY_MODELS,
+    DeliveryModel,
+    collector_upload,
+    direct_leads,
+    direct_times,
+    estimate_deliveries,
+    first_handover,
+    mission_deliveries,
+    tx_split,
+)
 from gatherzoo.planner.plan import Uploads
 from gatherzoo.planner.regions import frontier, graph_levels
 from gatherzoo.planner.segmentation import Segmentation
+from gatherzoo.scenario import TX_MODES, TxMode
+from gatherzoo.utility import WEIGHTINGS, Weighting, refresh_time
 
 __all__ = [
+    "DELIVERY_MODELS",
     "WEIGHTINGS",
     "CollectorPlan",
+    "DeliveryModel",
     "Uploads",
     "Weighting",
+    "collector_upload",
     "direct_times",
+    "estimate_deliveries",
     "infeasible_plan",
     "mission_deliveries",
     "plan_collectors",
     "refresh_time",
+    "tx_split",
 ]
 
-Weighting = Literal["uploaders", "packages"]
-WEIGHTINGS: tuple[Weighting, ...] = ("uploaders", "packages")
 OC = -1
 """The delivery target of a direct worker in ``Uploads.delivery``."""
 
@@ -114,67 +103,6 @@ class CollectorPlan(Uploads):
     """``it_part`` FMM passes (of this level; summed over the levels tried in the result)."""
     x_far: np.ndarray | None = None
     """``(N_c, 2)`` turning points from ``it_part`` before the contraction."""
-
-
-def direct_times(
-    seg: Segmentation,
-    work: WorkEstimate,
-    d_oc: np.ndarray,
-    *,
-    speed: float,
-    d_com: float,
-    t_tx: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(T_i, reach_i)`` of every worker if it uploaded directly to the OC (s)."""
-    d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
-    reach = np.maximum(0.0, d - d_com) / speed
-    return 2 * reach + work.t_work + t_tx * work.goals, reach
-
-
-def refresh_time(periods: np.ndarray, packages: np.ndarray, weighting: Weighting) -> float:
-    """``T_refresh`` from the uploaders' periods and packages per cycle."""
-    periods = np.asarray(periods, dtype=np.float64)
-    packages = np.asarray(packages, dtype=np.float64)
-    if periods.size == 0:
-        return float("inf")
-    if weighting == "packages" and packages.sum() > 0:
-        return float((periods * packages).sum() / packages.sum())
-    return float(periods.mean())
-
-
-def direct_leads(
-    seg: Segmentation,
-    work: WorkEstimate,
-    d_oc: np.ndarray,
-    reach: np.ndarray,
-    *,
-    speed: float,
-    t_tx: float,
-) -> np.ndarray:
-    """First upload of each worker if direct: deploy from the OC, work, come back, transmit."""
-    d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
-    first: np.ndarray = d / speed + work.t_work + reach + t_tx * work.goals
-    return first
-
-
-def mission_deliveries(
-    periods: np.ndarray, packages: np.ndarray, leads: np.ndarray, t_mission: float
-) -> float:
-    """``M_d``: stream ``u`` delivers ``packages[u]`` at ``leads[u] + k periods[u]``, k >= 0."""
-    periods = np.asarray(periods, dtype=np.float64)
-    packages = np.asarray(packages, dtype=np.float64)
-    leads = np.asarray(leads, dtype=np.float64)
-    ok = (leads <= t_mission) & (periods > 0) & np.isfinite(leads)
-    cycles = np.zeros_like(periods)
-    cycles[ok] = np.floor((t_mission - leads[ok]) / periods[ok] + fmm.EPS) + 1
-    return float((packages * cycles).sum())
-
-
-def _first_handover(ready: np.ndarray, s_meet: np.ndarray, t_c: float, speed: float) -> np.ndarray:
-    """End of the first collector period whose pass of the delivery cell comes after ``ready``."""
-    k = np.floor(ready / t_c)
-    late = ready - k * t_c > t_c - s_meet / speed  # after the inbound pass of this period
-    return t_c * (k + 1 + late)
 
 
 def _arc(path: np.ndarray) -> np.ndarray:
@@ -274,8 +202,10 @@ def _level(
     speed: float,
     d_com: float,
     t_tx: float,
+    tx_mode: TxMode,
     t_mission: float,
     weighting: Weighting,
+    model: DeliveryModel,
     step: StepRule,
     gamma: float,
     max_iter: int,
@@ -284,7 +214,9 @@ def _level(
 ) -> CollectorPlan:
     """Steps 2-5 with the segments ``direct`` uploading to the OC (direct level ``level``)."""
     n_w = seg.n
-    t_direct, reach_direct = direct_times(seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx)
+    t_direct, reach_direct = direct_times(
+        seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx, tx_mode=tx_mode
+    )
     rest = np.flatnonzero(~direct)
     iterations = 0
     kept = previous.x_far if previous is not None else None
@@ -320,12 +252,12 @@ def _level(
     x_col = np.zeros((n_c, 2), dtype=np.int64)
     periods: list[float] = [float(t) for t in t_direct[delivery == OC]]
     packages: list[float] = [float(k) for k in work.goals[delivery == OC]]
-    # M_d streams (period, packages, first delivery): direct workers first.
-    first = direct_leads(seg, work, d_oc, reach_direct, speed=speed, t_tx=t_tx)
-    mine = delivery == OC
-    streams: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = [
-        (t_direct[mine], work.goals[mine], first[mine])
-    ]
+    # Per worker: its uploader's period, the first delivery of its stream (M_d).
+    w_period = t_direct.copy()
+    w_lead = direct_leads(seg, work, d_oc, reach_direct, speed=speed, t_tx=t_tx, tx_mode=tx_mode)
+    w_collector = np.full(n_w, np.nan)
+    per_goal, once = tx_split(work.goals, t_tx, tx_mode)
+    scalable_all = work.t_work + per_goal * work.goals
     fulls = [fmm.descend(d_oc, tuple(x_far[j]))[::-1].copy() for j in range(n_c)]
     dist_all, near_all = _path_distances(free, fulls, delivery, seg.centroids)
     for j in range(n_c):
@@ -338,7 +270,7 @@ def _level(
             t_c[j] = 2 * arc[-1] / speed
             continue
         dist, near = dist_all[members], near_all[members]
-        fixed = work.t_work[members] + t_tx * work.goals[members]
+        fixed = scalable_all[members] + once[members]
         # reach[m, e] for every prefix end e (closed-form contraction, one path cell a step)
         back = np.maximum(0.0, arc[near][:, None] - arc[None, :])
         reach = np.maximum(0.0, dist[:, None] + back - d_com) / speed
@@ -349,24 +281,41 @@ def _level(
         e = int(np.argmax(ok)) if ok.any() else len(full) - 1
         paths.append(full[: e + 1])
         x_col[j] = full[e]
-        t_c[j] = tc_all[e]
+        t_c[j], delivered[members] = collector_upload(
+            float(tc_all[e]),
+            work.goals[members],
+            reach[:, e],
+            scalable_all[members],
+            once[members],
+            speed=speed,
+            d_com=d_com,
+            t_tx=t_tx,
+            tx_mode=tx_mode,
+        )
         meet[members] = full[np.minimum(near, e)]
         t_reach[members] = reach[:, e]
         t_cycle[members] = need[:, e]
-        frac = np.divide(
-            t_c[j] - 2 * reach[:, e], fixed, out=np.ones(members.size), where=fixed > 0
-        )
-        delivered[members] = work.goals[members] * np.clip(frac, 0.0, 1.0)
         periods.append(float(t_c[j]))
         packages.append(float(delivered[members].sum()))
         c = seg.centroids[members]
         ready = d_oc[c[:, 0], c[:, 1]] / speed + fixed + reach[:, e]
         s_meet = arc[np.minimum(near, e)]
-        lead = _first_handover(ready, s_meet, float(t_c[j]), speed)
-        streams.append((np.full(members.size, t_c[j]), delivered[members], lead))
+        w_lead[members] = first_handover(ready, s_meet, float(t_c[j]), speed)
+        w_period[members] = t_c[j]
+        w_collector[members] = t_c[j]
     t_refresh = refresh_time(np.array(periods), np.array(packages), weighting)
-    stream_periods, stream_packages, stream_leads = (np.concatenate(p) for p in zip(*streams))
-    deliveries = mission_deliveries(stream_periods, stream_packages, stream_leads, t_mission)
+    deliveries = estimate_deliveries(
+        model,
+        work,
+        t_reach,
+        w_collector,
+        w_period,
+        delivered,
+        w_lead,
+        t_tx=t_tx,
+        tx_mode=tx_mode,
+        t_mission=t_mission,
+    )
     return CollectorPlan(
         n_collectors=n_c,
         delivery=delivery,
@@ -424,7 +373,9 @@ def plan_collectors(
     d_com: float,
     t_tx: float,
     t_mission: float,
+    tx_mode: TxMode = "package",
     weighting: Weighting = "uploaders",
+    model: DeliveryModel = "steady",
     step: StepRule = "geometric",
     gamma: float = 0.4,
     max_iter: int = 50,
@@ -438,6 +389,10 @@ def plan_collectors(
         raise ValueError(
             f"plan_collectors: weighting must be one of {WEIGHTINGS}, got {weighting!r}"
         )
+    if model not in DELIVERY_MODELS:
+        raise ValueError(f"plan_collectors: model must be one of {DELIVERY_MODELS}, got {model!r}")
+    if tx_mode not in TX_MODES:
+        raise ValueError(f"plan_collectors: tx_mode must be one of {TX_MODES}, got {tx_mode!r}")
     if isinstance(start_level, bool) or not isinstance(start_level, int) or start_level < 0:
         raise ValueError(
             f"plan_collectors: start_level must be an integer >= 0, got {start_level!r}"
@@ -446,12 +401,25 @@ def plan_collectors(
     oc_seg = seg.segment_of(oc)
     if oc_seg < 0:
         raise ValueError(f"plan_collectors: the OC {oc} is not in any segment")
-    t_direct, reach = direct_times(seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx)
+    t_direct, reach = direct_times(
+        seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx, tx_mode=tx_mode
+    )
     goals = work.goals.astype(np.float64)
     if n_c == 0:
         t_refresh = refresh_time(t_direct, goals, weighting)
-        first = direct_leads(seg, work, d_oc, reach, speed=speed, t_tx=t_tx)
-        deliveries = mission_deliveries(t_direct, goals, first, t_mission)
+        first = direct_leads(seg, work, d_oc, reach, speed=speed, t_tx=t_tx, tx_mode=tx_mode)
+        deliveries = estimate_deliveries(
+            model,
+            work,
+            reach,
+            np.full(n_w, np.nan),
+            t_direct,
+            goals,
+            first,
+            t_tx=t_tx,
+            tx_mode=tx_mode,
+            t_mission=t_mission,
+        )
         return CollectorPlan(
             n_collectors=0,
             delivery=np.full(n_w, OC, dtype=np.int64),
@@ -491,8 +459,10 @@ def plan_collectors(
             speed=speed,
             d_com=d_com,
             t_tx=t_tx,
+            tx_mode=tx_mode,
             t_mission=t_mission,
             weighting=weighting,
+            model=model,
             step=step,
             gamma=gamma,
             max_iter=max_iter,

@@ -1,0 +1,212 @@
+"""Times, periods and deliveries of the planner's estimate (Sect. 5.1, 5.3, eq. 2-3).
+
+The formulas that :mod:`gatherzoo.planner.collectors` evaluates for every configuration of
+Alg. 3: the transmission reading, the direct workers' periods and first uploads, the
+collector's period with its OC upload, and ``M_d`` (paper model or steady state).
+
+Formulas (``v`` = speed in cells/s, ``d`` = ``d_com`` in cells, ``k_i`` = pseudo-goals of
+worker ``i``, ``T_work,i`` of Sect. 5.1, ``s(l)`` = arc length of the path up to cell ``l``):
+
+* Transmission follows the scenario's reading (``tx_mode``): ``tx(k) = t_tx k`` under
+  ``"package"``, ``t_tx`` under ``"batch"`` (:func:`tx_split`).
+* Collector period: ``T_c = 2 s(end) / v`` (OC -> x_col -> OC without stopping); under
+  ``"package"`` plus the OC upload of the ``P = sum m_i`` packages it carries, ``max(0, P t_tx
+  - 2 d / v)`` (a never-stopping pass is ``2 d / v`` in the OC's link area), a priori and
+  iterated to its fixed point with ``m_i`` (:func:`collector_upload`).
+* Direct worker ``i``: ``T_i = 2 max(0, D_OC(c_i) - d) / v + T_work,i + tx(k_i)``.
+* Collector worker ``i``: its geodesic distance ``D_i`` from its centroid ``c_i`` to the full
+  path (one FMM from the path cells), reached at path cell ``l_i``. For the prefix ending at
+  ``e``: ``reach_i = max(0, D_i + max(0, s(l_i) - s(e)) - d) / v`` (to the path, then along
+  it: an upper bound by the triangle inequality) and its need per cycle is
+  ``T_i = 2 reach_i + T_work,i + tx(k_i)``. Eq. (3): ``T_c >= T_i`` for all its workers.
+  Its delivery cell is path cell ``min(l_i, e)``.
+* Packages per cycle: ``m_i = k_i`` for direct workers and for collector workers meeting
+  eq. (3); otherwise only the share of its goals that fits:
+  ``m_i = k_i * clip((T_c - 2 reach_i - once) / (T_work,i + per k_i), 0, 1)`` (``per, once``
+  = ``t_tx, 0`` under ``"package"``, ``0, t_tx`` under ``"batch"``).
+* ``T_refresh`` = mean of the upload periods of the *uploaders*: every collector with at
+  least one worker (``T_c``) and every direct worker (``T_i``). ``weighting="uploaders"``
+  (default, the paper's "mean time of the collectors T_c and of the workers that transmit
+  directly") weighs each uploader once; ``"packages"`` weighs each by its packages per cycle.
+* ``M_d``: the packages the OC receives within ``T_mission``, counting whole cycles and the
+  initial deployment from the OC (every robot starts there). By default (``model="steady"``)
+  the first cycle below is followed by the steady state of
+  :mod:`gatherzoo.planner.steady_state`; ``model="paper"`` repeats it: a stream of ``p``
+  packages whose first delivery comes at ``L`` and then every ``T`` delivers ``p
+  (floor((T_mission - L) / T) + 1)`` when ``L <= T_mission``. Direct worker ``i``: ``p =
+  k_i``, ``T = T_i``, ``L = D_OC(c_i) / v + T_work,i + reach_i + tx(k_i)`` (deploy, work,
+  come back, transmit). Collector worker ``i`` of ``j``: ``p = m_i``, ``T = T_c,j``; it is
+  ready to hand over at ``r_i = D_OC(c_i) / v + T_work,i + reach_i + tx(k_i)`` (deploy,
+  work, reach the path, transmit), the collector takes the packages at its first pass of the
+  delivery cell after ``r_i`` (outbound at ``s / v``, inbound at ``T_c - s / v`` into each
+  period, ``s`` the cell's arc length) and brings them to the OC at the end of that period:
+  ``L`` = that period's end.
+"""
+
+from __future__ import annotations
+
+from typing import Literal, get_args
+
+import numpy as np
+
+from gatherzoo import fmm
+from gatherzoo.planner.estimate import WorkEstimate
+from gatherzoo.planner.segmentation import Segmentation
+from gatherzoo.planner.steady_state import steady_deliveries
+from gatherzoo.scenario import TxMode
+
+__all__ = [
+    "DELIVERY_MODELS",
+    "DeliveryModel",
+    "collector_upload",
+    "direct_leads",
+    "direct_times",
+    "estimate_deliveries",
+    "first_handover",
+    "mission_deliveries",
+    "tx_split",
+]
+
+DeliveryModel = Literal["steady", "paper"]
+"""How ``M_d`` is estimated: the steady state (default) or the paper's ``k_i`` every cycle."""
+DELIVERY_MODELS: tuple[DeliveryModel, ...] = get_args(DeliveryModel)
+
+
+def tx_split(goals: np.ndarray, t_tx: float, tx_mode: TxMode) -> tuple[np.ndarray, np.ndarray]:
+    """``(per_goal, once)``: a cycle of ``k`` goals transmits for ``k per_goal + once`` seconds
+    under the scenario's reading (:func:`gatherzoo.scenario.transmission_time`)."""
+    k = np.asarray(goals, dtype=np.float64)
+    if tx_mode == "batch":
+        return np.zeros_like(k), np.where(k > 0, float(t_tx), 0.0)
+    return np.full_like(k, float(t_tx)), np.zeros_like(k)
+
+
+def _tx_seconds(goals: np.ndarray, t_tx: float, tx_mode: TxMode) -> np.ndarray:
+    per_goal, once = tx_split(goals, t_tx, tx_mode)
+    seconds: np.ndarray = np.asarray(goals, dtype=np.float64) * per_goal + once
+    return seconds
+
+
+def direct_times(
+    seg: Segmentation,
+    work: WorkEstimate,
+    d_oc: np.ndarray,
+    *,
+    speed: float,
+    d_com: float,
+    t_tx: float,
+    tx_mode: TxMode = "package",
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(T_i, reach_i)`` of every worker if it uploaded directly to the OC (s)."""
+    d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
+    reach = np.maximum(0.0, d - d_com) / speed
+    return 2 * reach + work.t_work + _tx_seconds(work.goals, t_tx, tx_mode), reach
+
+
+def direct_leads(
+    seg: Segmentation,
+    work: WorkEstimate,
+    d_oc: np.ndarray,
+    reach: np.ndarray,
+    *,
+    speed: float,
+    t_tx: float,
+    tx_mode: TxMode = "package",
+) -> np.ndarray:
+    """First upload of each worker if direct: deploy from the OC, work, come back, transmit."""
+    d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
+    first: np.ndarray = d / speed + work.t_work + reach + _tx_seconds(work.goals, t_tx, tx_mode)
+    return first
+
+
+def collector_upload(
+    t_c: float,
+    goals: np.ndarray,
+    reach: np.ndarray,
+    scalable: np.ndarray,
+    once: np.ndarray,
+    *,
+    speed: float,
+    d_com: float,
+    t_tx: float,
+    tx_mode: TxMode,
+) -> tuple[float, np.ndarray]:
+    """``(period, m)``: a collector's period with its OC upload, and its workers' packages.
+
+    ``m_i = k_i clip((T - 2 reach_i - once_i) / scalable_i, 0, 1)`` is the share of worker
+    ``i``'s goals that fits a period ``T`` (eq. 6). Under ``"package"`` transmission the
+    collector, in the OC's link area for ``2 d_com / v`` of a never-stopping pass, needs
+    ``sum(m) t_tx`` there: ``T = T_c + max(0, sum(m) t_tx - 2 d_com / v)``, iterated to its
+    fixed point (``m`` grows with ``T``, at most to ``k``). Under ``"batch"``, ``T = T_c``.
+    """
+    k = np.asarray(goals, dtype=np.float64)
+
+    def fits(period: float) -> np.ndarray:
+        frac = np.divide(
+            period - 2 * reach - once, scalable, out=np.ones(k.size), where=scalable > 0
+        )
+        share: np.ndarray = k * np.clip(frac, 0.0, 1.0)
+        return share
+
+    period = float(t_c)
+    m = fits(period)
+    if tx_mode == "batch":
+        return period, m
+    in_range = 2.0 * float(d_com) / float(speed)
+    for _ in range(50):
+        nxt = float(t_c) + max(0.0, float(m.sum()) * float(t_tx) - in_range)
+        if abs(nxt - period) <= fmm.EPS:
+            break
+        period = nxt
+        m = fits(period)
+    return period, m
+
+
+def mission_deliveries(
+    periods: np.ndarray, packages: np.ndarray, leads: np.ndarray, t_mission: float
+) -> float:
+    """``M_d``: stream ``u`` delivers ``packages[u]`` at ``leads[u] + k periods[u]``, k >= 0."""
+    periods = np.asarray(periods, dtype=np.float64)
+    packages = np.asarray(packages, dtype=np.float64)
+    leads = np.asarray(leads, dtype=np.float64)
+    ok = (leads <= t_mission) & (periods > 0) & np.isfinite(leads)
+    cycles = np.zeros_like(periods)
+    cycles[ok] = np.floor((t_mission - leads[ok]) / periods[ok] + fmm.EPS) + 1
+    return float((packages * cycles).sum())
+
+
+def estimate_deliveries(
+    model: DeliveryModel,
+    work: WorkEstimate,
+    reach: np.ndarray,
+    collector_period: np.ndarray,
+    period: np.ndarray,
+    first: np.ndarray,
+    lead: np.ndarray,
+    *,
+    t_tx: float,
+    tx_mode: TxMode,
+    t_mission: float,
+) -> float:
+    """``M_d`` from per-worker streams: ``"steady"`` (:mod:`gatherzoo.planner.steady_state`)
+    or ``"paper"`` (``first`` packages every ``period`` from ``lead`` on)."""
+    if model == "paper":
+        return mission_deliveries(period, first, lead, t_mission)
+    return steady_deliveries(
+        work,
+        reach,
+        collector_period,
+        first,
+        lead,
+        n_goals=int(work.goals.sum()),
+        t_tx=t_tx,
+        tx_mode=tx_mode,
+        t_mission=t_mission,
+    ).deliveries
+
+
+def first_handover(ready: np.ndarray, s_meet: np.ndarray, t_c: float, speed: float) -> np.ndarray:
+    """End of the first collector period whose pass of the delivery cell comes after ``ready``."""
+    k = np.floor(ready / t_c)
+    late = ready - k * t_c > t_c - s_meet / speed  # after the inbound pass of this period
+    return t_c * (k + 1 + late)
