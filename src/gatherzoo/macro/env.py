@@ -1,0 +1,187 @@
+"""``MacroEnv``: the data-gathering mission as a ParallelEnv over macro-actions (an SMDP).
+
+A PettingZoo ``ParallelEnv`` wrapper of :class:`~gatherzoo.mission.data_gathering.
+DataGatheringEnv` in which agents choose the macros of :mod:`gatherzoo.macro.controller`
+instead of primitive moves (MacDec-POMDP options, Amato et al., JAIR 2019). One ``step``:
+
+1. the agents at a decision point start the macros they chose; every other live agent must
+   send ``0`` (continue), the only action its mask allows;
+2. the wrapper steps the inner env with the macros' primitive actions until some agent must
+   decide or the episode ends, so the learner never sees a step where nobody decides;
+3. each agent's reward is the env's shared reward summed over those inner steps (no
+   discounting inside a macro: with ``gamma = 1`` it is exactly the env's return);
+   ``infos[agent]`` holds the inner env's metrics of the last inner step plus
+   ``elapsed_steps`` and ``elapsed_s`` (for SMDP discounting, ``gamma ** elapsed``) and
+   ``deciding`` (whether the agent chooses next).
+
+Observation: ``Dict(observation=Box(-1, 1, (10 + 6K + 6,)), action_mask=Box(0, 1, (4 + K,)))``,
+features named in :mod:`gatherzoo.macro.controller`: the agent's own telemetry, the OC's
+broadcast of open and unclaimed requests (its K candidates with FMM travel time and age),
+teammates as last heard through the OC or a link with the age of that news (a collector's
+candidates are workers with their loads; a worker sees its nearest collector). It reads
+nothing else. Same seed, same episode: the controller is deterministic given the inner env.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from gatherzoo.macro.controller import Macro, MacroConfig, MacroController
+from gatherzoo.mission.data_gathering import DataGatheringEnv
+from gatherzoo.mission.errors import ActionError, EpisodeEndedError
+from gatherzoo.scenario import Scenario
+
+__all__ = ["MacroEnv", "macro_env"]
+
+
+class MacroEnv(ParallelEnv):
+    """Macro-action mode of ``DataGathering-v0`` (see the module docstring)."""
+
+    metadata: ClassVar[dict[str, Any]] = {
+        "name": "gatherzoo/DataGatheringMacro-v0",
+        "render_modes": DataGatheringEnv.metadata["render_modes"],
+        "render_fps": DataGatheringEnv.metadata["render_fps"],
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        scenario: Scenario | str | Path | DataGatheringEnv = "tiny",
+        config: MacroConfig | None = None,
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
+        if isinstance(scenario, DataGatheringEnv):
+            if overrides or render_mode is not None:
+                raise ValueError("MacroEnv: give overrides to the inner env, not with an env")
+            self.inner = scenario
+        else:
+            self.inner = DataGatheringEnv(scenario, render_mode, **overrides)  # type: ignore[arg-type]
+        self.config = config or MacroConfig()
+        self.controller = MacroController(self.config)
+        self.scenario = self.inner.scenario
+        self.render_mode = self.inner.render_mode
+        self.possible_agents = list(self.inner.possible_agents)
+        self.agents: list[str] = []
+        self._obs_spaces = {a: self.config.observation_space() for a in self.possible_agents}
+        self._act_spaces = {a: spaces.Discrete(self.config.n_actions) for a in self.possible_agents}
+        self._masks = np.zeros((len(self.possible_agents), self.config.n_actions), np.int8)
+        self.decisions = 0
+        """Choices made by deciding agents so far (for throughput figures)."""
+
+    def observation_space(self, agent: str) -> spaces.Dict:
+        return self._obs_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Discrete:
+        return self._act_spaces[agent]
+
+    @property
+    def layout(self) -> Any:
+        return self.inner.layout
+
+    @property
+    def world(self) -> Any:
+        return self.inner.world
+
+    def _observe(self) -> dict[str, dict[str, np.ndarray]]:
+        obs, masks = self.controller.observe()
+        self._masks = masks
+        return {
+            a: {"observation": o, "action_mask": m}
+            for a, o, m in zip(self.possible_agents, list(obs), list(masks))
+        }
+
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict[str, Any]]]:
+        _, infos = self.inner.reset(seed=seed, options=options)
+        if seed is not None:
+            for i, a in enumerate(self.possible_agents):
+                self._act_spaces[a].seed(int(seed) * 7919 + 2 * i)
+                self._obs_spaces[a].seed(int(seed) * 7919 + 2 * i + 1)
+        self.controller.reset(self.inner)
+        self.agents = list(self.inner.agents)
+        dec = self.controller.deciding()
+        out = {}
+        for i, a in enumerate(self.possible_agents):
+            out[a] = dict(infos[a], elapsed_steps=0, elapsed_s=0.0, deciding=bool(dec[i]))
+        return self._observe(), out
+
+    def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
+        if not self.agents:
+            raise EpisodeEndedError("MacroEnv.step() after the episode ended; call reset()")
+        ctl = self.controller
+        n_act = self.config.n_actions
+        for i, a in enumerate(self.possible_agents):
+            if a not in actions:
+                raise ActionError(f"actions: no macro for live agent {a!r}")
+            v = actions[a]
+            if isinstance(v, np.ndarray) and v.shape == ():
+                v = v.item()
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or not 0 <= v < n_act:
+                raise ActionError(f"actions[{a!r}] = {v!r}: expected an integer in [0, {n_act})")
+            if not self._masks[i, int(v)]:
+                raise ActionError(
+                    f"actions[{a!r}] = {int(v)} ({self._name(int(v))}) is masked: allowed "
+                    f"{np.flatnonzero(self._masks[i]).tolist()}"
+                    + ("" if self._masks[i, 0] == 0 else " (not at a decision point)")
+                )
+        dec = ctl.deciding()
+        for i, a in enumerate(self.possible_agents):
+            if dec[i]:
+                ctl.assign(i, int(actions[a]))
+                self.decisions += 1
+        inner = self.inner
+        total = 0.0
+        steps = 0
+        while True:
+            _, rew, terms, truncs, infos = inner.step(
+                dict(zip(self.possible_agents, ctl.primitive().tolist()))
+            )
+            total += float(next(iter(rew.values())))
+            steps += 1
+            ctl.after_step()
+            if not inner.agents or ctl.deciding().any():
+                break
+        agents = self.agents
+        obs = self._observe()
+        dec = ctl.deciding()
+        dt = inner.world.dt
+        out_infos = {
+            a: dict(infos[a], elapsed_steps=steps, elapsed_s=steps * dt, deciding=bool(dec[i]))
+            for i, a in enumerate(agents)
+        }
+        rewards = dict.fromkeys(agents, total)
+        self.agents = list(inner.agents)
+        return obs, rewards, dict(terms), dict(truncs), out_infos
+
+    def _name(self, v: int) -> str:
+        return Macro(v).name.lower() if v < Macro.TARGET else f"target {v - Macro.TARGET}"
+
+    def state(self) -> np.ndarray:
+        return self.inner.state()
+
+    def snapshot(self) -> Any:
+        return self.inner.snapshot()
+
+    def summary(self) -> dict[str, Any]:
+        """The inner env's episode summary so far."""
+        return self.inner.summary()
+
+    def render(self) -> Any:
+        return self.inner.render()
+
+    def close(self) -> None:
+        self.inner.close()
+
+
+def macro_env(
+    scenario: Scenario | str | Path = "tiny", config: MacroConfig | None = None, **kw: Any
+) -> MacroEnv:
+    """A :class:`MacroEnv`; ``kw`` takes inner env arguments and scenario field overrides."""
+    return MacroEnv(scenario, config, **kw)
