@@ -1,7 +1,8 @@
 """``gatherzoo evaluate``: K seeded episodes of a policy, a per-episode CSV and a summary.
 
-``gatherzoo evaluate --scenario S --policy expert|direct|greedy|random [--episodes K]
-[--seed X] [--set FIELD=VALUE ...] [--processes P] [--backend local|ray] --out DIR [--json]``
+``gatherzoo evaluate --scenario S --policy expert|direct|greedy|random|FILE.zip [--trust]
+[--episodes K] [--seed X] [--set FIELD=VALUE ...] [--processes P] [--backend local|ray]
+--out DIR [--json]``
 
 Writes ``DIR/episodes.csv`` and ``DIR/summary.json`` (:mod:`gatherzoo.experiments.evaluation`);
 prints a short table, or with ``--json`` the summary and nothing else on stdout (the progress
@@ -26,9 +27,26 @@ from gatherzoo.parallel import BACKENDS
 POLICY_CHOICES = ("expert", "direct", "greedy", "random")
 
 
+def policy_arg(text: str) -> str:
+    """A registered policy name or a policy file (``.zip``)."""
+    from gatherzoo.policies import policy_names
+
+    if text.endswith(".zip") or text in policy_names():
+        return text
+    raise argparse.ArgumentTypeError(
+        f"{text!r}: expected one of {policy_names()} or a policy file ending in .zip"
+    )
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     add_scenario_args(parser)
-    parser.add_argument("--policy", required=True, choices=POLICY_CHOICES, help="policy")
+    parser.add_argument(
+        "--policy",
+        required=True,
+        type=policy_arg,
+        help=f"{', '.join(POLICY_CHOICES)}, another registered name, or a policy file .zip",
+    )
+    parser.add_argument("--trust", action="store_true", help="load a .zip without its card hash")
     parser.add_argument("--episodes", type=positive_int, default=20, help="episodes (20)")
     parser.add_argument("--seed", type=non_negative_int, default=0, help="first episode seed (0)")
     parser.add_argument("--processes", type=positive_int, default=None, help="processes (CPUs)")
@@ -49,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         processes=args.processes,
         backend=args.backend,
         progress=True,
+        trust=args.trust,
     )
     csv_path, js = write_outputs(ev, args.out)
     s = ev.summary

@@ -24,8 +24,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--policy",
         default="greedy",
-        help="a registered policy: random, greedy, expert ... (default greedy)",
+        help="a registered policy: random, greedy, expert ..., or a policy file .zip (greedy)",
     )
+    parser.add_argument("--trust", action="store_true", help="load a .zip without its card hash")
     parser.add_argument("--seed", type=int, default=None, help="episode seed (default: scenario)")
     parser.add_argument("--out", required=True, help="output file, .gif or .mp4")
     parser.add_argument("--fps", type=float, default=10.0, help="frames per second (10)")
@@ -60,7 +61,11 @@ def run(args: argparse.Namespace) -> int:
             frames.append(rgb_frame(e.world, args.scale))
 
     summary = run_episode(
-        env, make_policy(args.policy), seed=args.seed, max_steps=args.max_steps, on_step=grab
+        env,
+        make_policy(args.policy, trust=args.trust),
+        seed=args.seed,
+        max_steps=args.max_steps,
+        on_step=grab,
     )
     write_video(frames, out, args.fps)
     summary["frames"] = len(frames)

@@ -79,6 +79,8 @@ class EpisodeTask:
     """A :class:`~gatherzoo.planner.plan.Plan` for plan-based policies."""
     options: dict[str, Any] | None = None
     """Extra env reset options (e.g. ``faults``)."""
+    trust: bool = False
+    """Load a policy file (``.zip``) without checking its model card's sha256."""
 
 
 _POLICIES: dict[tuple[Any, ...], Any] = {}
@@ -88,6 +90,11 @@ def _policy(task: EpisodeTask) -> Any:
     import gatherzoo.policies.expert  # noqa: F401  (registers expert and direct)
     from gatherzoo.policies import make_policy
 
+    if task.policy.endswith(".zip"):  # a saved policy: load once per process
+        key = ("file", task.policy, task.trust)
+        if key not in _POLICIES:
+            _POLICIES[key] = make_policy(task.policy, trust=task.trust)
+        return _POLICIES[key]
     if task.plan is None:
         return make_policy(task.policy)
     p = task.plan
@@ -197,12 +204,17 @@ def evaluate(
     backend: Backend = "local",
     progress: bool = True,
     plan: Any = None,
+    trust: bool = False,
 ) -> Evaluation:
     """Run ``episodes`` seeded episodes of ``policy`` on ``scenario`` (see the module docstring)."""
     import gatherzoo.policies.expert  # noqa: F401  (registers expert and direct)
     from gatherzoo.policies import policy_names
 
-    if policy not in policy_names():
+    if policy.endswith(".zip"):
+        from gatherzoo.learned import load_model
+
+        load_model(policy, trust=trust)  # fail here, with the card's error, not in a task
+    elif policy not in policy_names():
         raise ValueError(f"policy {policy!r}: expected one of {policy_names()}")
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes {episodes!r}: expected an integer >= 1")
@@ -214,7 +226,9 @@ def evaluate(
 
         plan = plan_for(scenario, direct=policy == "direct", processes=processes)
     tasks = [
-        EpisodeTask(scenario, policy, seed + k, k, plan if policy in PLAN_POLICIES else None)
+        EpisodeTask(
+            scenario, policy, seed + k, k, plan if policy in PLAN_POLICIES else None, trust=trust
+        )
         for k in range(episodes)
     ]
     rows = parallel_map(

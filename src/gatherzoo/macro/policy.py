@@ -114,3 +114,13 @@ class NearestMacro(MacroPolicy):
             raise ValueError(f"NearestMacro batch {batch!r}: expected an integer >= 1")
         super().__init__(lambda o, m, i: np.zeros(len(i), dtype=np.int64), config)
         self.chooser = nearest_choice(self.controller, batch)
+
+
+def _register() -> None:
+    from gatherzoo.policies import POLICIES, register_policy
+
+    if NearestMacro.name not in POLICIES:
+        register_policy(NearestMacro.name, NearestMacro)
+
+
+_register()

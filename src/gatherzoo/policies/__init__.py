@@ -1,10 +1,10 @@
 """Policies for ``DataGathering-v0``: one interface (:class:`Policy`), baselines, a registry.
 
-Commands (``gatherzoo record --policy NAME``) resolve policies by name through
-:func:`make_policy`; a later policy (the paper's planner as ``expert``, a trained model)
-joins with :func:`register_policy`. Modules named in :data:`PLUGIN_MODULES` register
-themselves on import; :func:`policy_names` and :func:`make_policy` import them on first use
-(a module that is not installed is skipped).
+Commands (``gatherzoo record --policy NAME``) resolve policies by name, or saved ones by
+their ``.zip`` path, through :func:`make_policy`; a later policy (the paper's planner as
+``expert``, a trained model) joins with :func:`register_policy`. Modules named in
+:data:`PLUGIN_MODULES` register themselves on import; :func:`policy_names` and
+:func:`make_policy` import them on first use (a module that is not installed is skipped).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ POLICIES: dict[str, Callable[..., Policy]] = {
 
 
 #: Modules that call :func:`register_policy` when imported (loaded lazily, in this order).
-PLUGIN_MODULES: tuple[str, ...] = ("gatherzoo.policies.expert",)
+PLUGIN_MODULES: tuple[str, ...] = ("gatherzoo.policies.expert", "gatherzoo.macro.policy")
 _loaded = False
 
 
@@ -67,8 +67,19 @@ def policy_names() -> list[str]:
     return sorted(POLICIES)
 
 
-def make_policy(name: str, **kwargs: Any) -> Policy:
-    """A policy by registered name, e.g. ``make_policy("greedy", batch=2)``."""
+def make_policy(name: str, *, trust: bool = False, **kwargs: Any) -> Policy:
+    """A policy by registered name, e.g. ``make_policy("greedy", batch=2)``, or a saved one.
+
+    A name ending in ``.zip`` is a policy file (``policies/NAME.zip``), loaded by
+    :func:`gatherzoo.learned.load_policy`, which checks the sha256 in its model card first
+    unless ``trust`` is True.
+    """
+    if str(name).endswith(".zip"):
+        from gatherzoo.learned import load_policy
+
+        if kwargs:
+            raise ValueError(f"policy file {name!r}: takes no options, got {sorted(kwargs)}")
+        return load_policy(name, trust=trust)
     _load_plugins()
     try:
         factory = POLICIES[name]

@@ -1,0 +1,220 @@
+"""Saved learned policies: SB3 ``.zip`` files with their settings and a model card, and a loader.
+
+A saved policy is ``NAME.zip`` (a MaskablePPO model saved by stable-baselines3, plus a
+``gatherzoo.json`` member with the :class:`PolicySettings` it needs to run: action mode, macro
+settings, the scenario it was trained on) next to ``NAME.md``, a model card in Hugging Face's
+form (YAML front matter, then prose).
+
+**Loading is code execution**: an SB3 zip holds pickled objects. :func:`load_policy` reads
+the card's ``sha256`` and compares it with the zip's before anything is unpickled; a missing
+card, a card without a hash or a mismatch raises :class:`UntrustedPolicyError` unless
+``trust=True`` (``--trust`` on the commands). :func:`gatherzoo.policies.make_policy` calls it
+for any name that ends in ``.zip``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import zipfile
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+import yaml
+
+from gatherzoo.macro.controller import MacroConfig
+from gatherzoo.policies.base import Observations, Policy
+
+if TYPE_CHECKING:  # pragma: no cover
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
+    from gatherzoo.scenario import Scenario
+
+__all__ = [
+    "SETTINGS_MEMBER",
+    "ActionMode",
+    "LearnedPolicy",
+    "PolicySettings",
+    "UntrustedPolicyError",
+    "card_path",
+    "load_policy",
+    "read_card",
+    "read_settings",
+    "save_model",
+    "sha256_of",
+    "write_card",
+]
+
+ActionMode = Literal["macro", "primitive"]
+SETTINGS_MEMBER = "gatherzoo.json"
+
+
+class UntrustedPolicyError(RuntimeError):
+    """A policy file whose model card is missing or whose sha256 does not match."""
+
+
+@dataclass(frozen=True)
+class PolicySettings:
+    """What a saved policy needs to run, stored in its zip as JSON (no pickle)."""
+
+    action_mode: ActionMode = "macro"
+    scenario: str = "tiny"
+    macro: dict[str, Any] = field(default_factory=dict)
+    """:class:`MacroConfig` fields (macro mode)."""
+    roles: str = "scenario"
+    """``"scenario"`` (the scenario's ``n_collectors``) or ``"workers"`` (every agent a worker)."""
+
+    def __post_init__(self) -> None:
+        if self.action_mode not in ("macro", "primitive"):
+            raise ValueError(
+                f"policy settings action_mode {self.action_mode!r}: expected 'macro' or 'primitive'"
+            )
+        if self.roles not in ("scenario", "workers"):
+            raise ValueError(
+                f"policy settings roles {self.roles!r}: expected 'scenario' or 'workers'"
+            )
+
+    def macro_config(self) -> MacroConfig:
+        return MacroConfig(**self.macro)
+
+
+def sha256_of(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def card_path(path: str | Path) -> Path:
+    return Path(path).with_suffix(".md")
+
+
+def save_model(model: Any, path: str | Path, settings: PolicySettings) -> Path:
+    """Save an SB3 model to ``path`` (.zip) with its settings as a JSON member."""
+    p = Path(path)
+    if p.suffix != ".zip":
+        raise ValueError(f"policy file {str(p)!r}: expected a name ending in .zip")
+    p.parent.mkdir(parents=True, exist_ok=True)
+    model.save(p)
+    with zipfile.ZipFile(p, "a") as z:
+        z.writestr(SETTINGS_MEMBER, json.dumps(asdict(settings), sort_keys=True))
+    return p
+
+
+def read_settings(path: str | Path) -> PolicySettings:
+    """The settings member of a policy zip (JSON, read without unpickling anything)."""
+    p = Path(path)
+    try:
+        with zipfile.ZipFile(p) as z:
+            raw = json.loads(z.read(SETTINGS_MEMBER))
+    except FileNotFoundError:
+        raise FileNotFoundError(f"policy file {str(p)!r} does not exist") from None
+    except KeyError:
+        raise ValueError(
+            f"policy file {str(p)!r}: no {SETTINGS_MEMBER} member (not saved by "
+            "gatherzoo.learned.save_model)"
+        ) from None
+    except zipfile.BadZipFile:
+        raise ValueError(f"policy file {str(p)!r}: not a zip archive") from None
+    return PolicySettings(**raw)
+
+
+def read_card(path: str | Path) -> dict[str, Any]:
+    """The YAML front matter of a model card (``NAME.md``)."""
+    p = Path(path)
+    text = p.read_text(encoding="utf-8")
+    if not text.startswith("---\n"):
+        raise ValueError(f"model card {str(p)!r}: expected YAML front matter between '---' lines")
+    end = text.find("\n---", 4)
+    if end < 0:
+        raise ValueError(f"model card {str(p)!r}: the front matter has no closing '---'")
+    meta = yaml.safe_load(text[4:end])
+    if not isinstance(meta, dict):
+        raise ValueError(f"model card {str(p)!r}: the front matter is not a mapping")
+    return meta
+
+
+def write_card(path: str | Path, meta: Mapping[str, Any], body: str) -> Path:
+    """Write a model card: ``meta`` as YAML front matter, then ``body`` (Markdown)."""
+    p = Path(path)
+    front = yaml.safe_dump(dict(meta), sort_keys=False, default_flow_style=None, width=100)
+    p.write_text(f"---\n{front}---\n\n{body.strip()}\n", encoding="utf-8")
+    return p
+
+
+def _check_hash(path: Path) -> None:
+    card = card_path(path)
+    if not card.exists():
+        raise UntrustedPolicyError(
+            f"policy file {str(path)!r}: no model card {str(card)!r} with its sha256; loading "
+            "an SB3 zip runs pickled code: pass trust=True (--trust) only for a file you trust"
+        )
+    expected = read_card(card).get("sha256")
+    if not isinstance(expected, str):
+        raise UntrustedPolicyError(f"model card {str(card)!r}: no 'sha256' in the front matter")
+    actual = sha256_of(path)
+    if actual != expected:
+        raise UntrustedPolicyError(
+            f"policy file {str(path)!r}: sha256 {actual} does not match {expected} in "
+            f"{str(card)!r} (changed or tampered with); pass trust=True (--trust) to load anyway"
+        )
+
+
+def load_model(path: str | Path, *, trust: bool = False) -> tuple[Any, PolicySettings]:
+    """The MaskablePPO model and settings of a policy file (hash checked unless ``trust``)."""
+    p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"policy file {str(p)!r} does not exist")
+    if not trust:
+        _check_hash(p)
+    settings = read_settings(p)
+    from sb3_contrib import MaskablePPO
+
+    return MaskablePPO.load(p, device="cpu"), settings
+
+
+class LearnedPolicy(Policy):
+    """A trained MaskablePPO model as a :class:`Policy` on the primitive env.
+
+    In macro mode it runs :class:`gatherzoo.macro.policy.MacroPolicy` with the model as the
+    chooser; in primitive mode :class:`gatherzoo.sb3.ModelPolicy`. Deterministic (argmax).
+    """
+
+    name = "learned"
+
+    def __init__(self, model: Any, settings: PolicySettings, label: str = "learned") -> None:
+        self.model = model
+        self.settings = settings
+        self.name = label  # type: ignore[misc]
+        if settings.action_mode == "macro":
+            from gatherzoo.macro.policy import MacroPolicy
+
+            self._inner: Policy = MacroPolicy(self._choose, settings.macro_config())
+        else:
+            from gatherzoo.sb3 import ModelPolicy
+
+            self._inner = ModelPolicy(model, deterministic=True)
+
+    def _choose(self, obs: np.ndarray, masks: np.ndarray, idx: np.ndarray) -> np.ndarray:
+        acts, _ = self.model.predict(obs, deterministic=True, action_masks=masks.astype(bool))
+        return np.asarray(acts, dtype=np.int64)
+
+    def reset_options(self, scenario: Scenario) -> dict[str, Any]:
+        if self.settings.roles == "workers":
+            return {"roles": ["worker"] * scenario.n_agents}
+        return {}
+
+    def reset(self, env: DataGatheringEnv, seed: int | None) -> None:
+        self._inner.reset(env, seed)
+
+    def act(self, observations: Observations, infos: Mapping[str, Any]) -> dict[str, int]:
+        return self._inner.act(observations, infos)
+
+
+def load_policy(path: str | Path, *, trust: bool = False) -> LearnedPolicy:
+    """A saved policy file as a :class:`LearnedPolicy` (see the module docstring)."""
+    model, settings = load_model(path, trust=trust)
+    return LearnedPolicy(model, settings, label=Path(path).stem)

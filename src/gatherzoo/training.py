@@ -1,0 +1,287 @@
+"""Shared pieces of the training scripts in ``train/`` (the ``train`` extra: SB3, sb3-contrib).
+
+* :func:`parse_args` -- a dataclass of arguments as an ``argparse`` command line (``--help``
+  shows each field's ``help`` metadata and default);
+* :func:`make_vec_env` -- copies of the env in primitive or macro mode (optionally with
+  :class:`~gatherzoo.shaping.PotentialShaping`) as one SB3 ``VecEnv`` with parameter sharing
+  (:class:`gatherzoo.sb3.ParallelVecEnv`); the role is a feature of the observation;
+* :func:`evaluate_policy`, :func:`baselines` -- seeded episodes on the primitive env under the
+  env's own reward (never the shaped one): the policy being trained, and the expert,
+  ``direct``, greedy and random on the same seeds;
+* :class:`EvalCallback` -- periodic evaluation, TensorBoard scalars, the best and the last
+  checkpoint (policy files of :mod:`gatherzoo.learned`), ``curve.csv`` and ``curve.png``
+  (return against agent-steps, baselines as horizontal lines); :class:`ProgressCallback` -- a
+  tqdm bar.
+
+Seeds: training copy ``c`` of a run with seed ``s`` starts from reset seed ``1000 * s + c``
+and continues its own seed sequence; evaluation uses reset seeds ``eval_seed ..
+eval_seed + n - 1`` (default from 100000), so the two never share an episode.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import math
+import time
+import typing
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from gatherzoo.learned import LearnedPolicy, PolicySettings, save_model
+from gatherzoo.macro.controller import MacroConfig
+from gatherzoo.policies.base import Policy
+from gatherzoo.scenario import Scenario
+
+__all__ = [
+    "BASELINES",
+    "EvalCallback",
+    "ProgressCallback",
+    "baselines",
+    "evaluate_policy",
+    "make_vec_env",
+    "mean_ci",
+    "parse_args",
+    "plot_curve",
+]
+
+BASELINES = ("expert", "direct", "greedy", "random")
+
+
+def parse_args(cls: type, argv: Sequence[str] | None = None, description: str = "") -> Any:
+    """Parse ``argv`` into an instance of the dataclass ``cls`` (``--field-name VALUE``)."""
+    parser = argparse.ArgumentParser(description=description)
+    hints = typing.get_type_hints(cls)
+    for f in dataclasses.fields(cls):
+        flag = "--" + f.name.replace("_", "-")
+        hint = hints[f.name]
+        default = f.default
+        if default is dataclasses.MISSING and f.default_factory is not dataclasses.MISSING:
+            default = f.default_factory()
+        helptext = f"{f.metadata.get('help', '')} (default: {default!r})"
+        args = typing.get_args(hint)
+        if hint is bool:
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=default)
+            parser._actions[-1].help = helptext
+            continue
+        if typing.get_origin(hint) is typing.Literal:
+            parser.add_argument(flag, choices=args, default=default, help=helptext)
+            continue
+        if typing.get_origin(hint) is list:
+            parser.add_argument(flag, action="append", default=[], help=helptext)
+            continue
+        kind = next((a for a in args if a is not type(None)), hint) if args else hint
+        parser.add_argument(flag, type=kind, default=default, help=helptext)
+    ns = parser.parse_args(argv)
+    return cls(**vars(ns))
+
+
+def make_vec_env(
+    scenario: Scenario,
+    settings: PolicySettings,
+    n_copies: int,
+    seed: int,
+    shaping: float = 0.0,
+    gamma: float = 0.99,
+) -> Any:
+    """``n_copies`` copies of ``scenario`` in the settings' action mode as one SB3 VecEnv."""
+    from gatherzoo.macro.env import MacroEnv
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
+    from gatherzoo.sb3 import ParallelVecEnv
+    from gatherzoo.shaping import PotentialShaping
+
+    over = {"n_collectors": 0} if settings.roles == "workers" else {}
+
+    def build() -> Any:
+        env: Any = DataGatheringEnv(scenario, **over)
+        if settings.action_mode == "macro":
+            env = MacroEnv(env, settings.macro_config())
+        if shaping > 0:
+            env = PotentialShaping(env, gamma=gamma, scale=shaping)
+        return env
+
+    return ParallelVecEnv(build, n_copies=n_copies, base_seed=1000 * seed)
+
+
+def evaluate_policy(policy: Policy, scenario: Scenario, seeds: Sequence[int]) -> list[dict]:
+    """One episode per seed on the primitive env; the env's summaries."""
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
+    from gatherzoo.policies import run_episode
+
+    env = DataGatheringEnv(scenario)
+    return [run_episode(env, policy, seed=int(s)) for s in seeds]
+
+
+def mean_ci(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and the half-width of its 95% confidence interval (Student t)."""
+    from scipy import stats
+
+    a = np.asarray([float(v) for v in values])
+    if len(a) < 2:
+        return float(a.mean()) if len(a) else math.nan, math.nan
+    half = float(stats.t.ppf(0.975, len(a) - 1) * a.std(ddof=1) / math.sqrt(len(a)))
+    return float(a.mean()), half
+
+
+def baselines(
+    scenario: Scenario, seeds: Sequence[int], names: Sequence[str] = BASELINES
+) -> dict[str, float]:
+    """Mean env return of each scripted policy on ``seeds`` (consecutive, from ``seeds[0]``)."""
+    from gatherzoo.experiments.evaluation import evaluate
+
+    out = {}
+    for name in names:
+        ev = evaluate(
+            scenario, name, episodes=len(seeds), seed=int(seeds[0]), processes=1, progress=False
+        )
+        out[name] = float(ev.summary["return"])
+    return out
+
+
+def plot_curve(rows: Sequence[dict], base: dict[str, float], png: str | Path, title: str) -> None:
+    """Return against agent-steps, the scripted policies as horizontal lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=100)
+    if rows:
+        x = [r["agent_steps"] for r in rows]
+        ax.plot(x, [r["return"] for r in rows], "o-", color="C0", label="learned")
+    styles = {"expert": "C3", "direct": "C2", "greedy": "C1", "random": "0.6"}
+    for name, v in base.items():
+        ax.axhline(v, ls="--", color=styles.get(name, "k"), label=f"{name} {v:.2f}")
+    ax.set_xlabel("agent-steps (decisions in macro mode)")
+    ax.set_ylabel("mean env return")
+    ax.set_title(title)
+    ax.legend(fontsize=8, loc="lower right")
+    fig.tight_layout()
+    fig.savefig(png)
+    plt.close(fig)
+
+
+class ProgressCallback(BaseCallback):
+    """A tqdm bar over the agent-steps; stops training after ``wall_s`` s (0: no limit)."""
+
+    def __init__(self, total: int, wall_s: float = 0.0) -> None:
+        super().__init__()
+        self.total = int(total)
+        self.wall_s = float(wall_s)
+        self._t0 = time.perf_counter()
+        self._bar: Any = None
+
+    def _on_training_start(self) -> None:
+        from tqdm import tqdm
+
+        self._bar = tqdm(
+            total=self.total,
+            initial=self.num_timesteps,
+            unit="step",
+            dynamic_ncols=True,
+            mininterval=5.0,
+        )
+
+    def _on_step(self) -> bool:
+        self._bar.n = self.num_timesteps
+        if self.n_calls % 256 == 0:
+            self._bar.refresh()
+        return not (self.wall_s > 0 and time.perf_counter() - self._t0 > self.wall_s)
+
+    def _on_training_end(self) -> None:
+        self._bar.n = self.num_timesteps
+        self._bar.close()
+
+
+class EvalCallback(BaseCallback):
+    """Every ``every`` agent-steps: evaluate, log, keep the best and the last checkpoint."""
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        settings: PolicySettings,
+        out: str | Path,
+        every: int,
+        seeds: Sequence[int],
+        base: dict[str, float],
+        title: str = "",
+    ) -> None:
+        super().__init__()
+        self.scenario = scenario
+        self.settings = settings
+        self.out = Path(out)
+        self.every = int(every)
+        self.seeds = list(seeds)
+        self.base = dict(base)
+        self.title = title
+        self.rows: list[dict[str, Any]] = []
+        self.best = -math.inf
+        self._next = 0
+        self._t0 = time.perf_counter()
+        self.wall_offset = 0.0
+        curve = self.out / "curve.csv"
+        if curve.exists():  # resuming: keep the curve and the best so far
+            with curve.open() as f:
+                self.rows = [{k: float(v) for k, v in r.items()} for r in csv.DictReader(f)]
+            if self.rows:
+                self.best = max(r["return"] for r in self.rows)
+                self.wall_offset = self.rows[-1]["wall_s"]
+
+    def _on_training_start(self) -> None:
+        self._next = self.num_timesteps + self.every
+        if not self.rows:
+            self.evaluate()
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            self._next = self.num_timesteps + self.every
+            self.evaluate()
+        return True
+
+    def _on_training_end(self) -> None:
+        if not self.rows or self.rows[-1]["agent_steps"] < self.num_timesteps:
+            self.evaluate()
+
+    def evaluate(self) -> float:
+        pol = LearnedPolicy(self.model, self.settings)
+        summ = evaluate_policy(pol, self.scenario, self.seeds)
+        ret = float(np.mean([s["return"] for s in summ]))
+        wall = self.wall_offset + time.perf_counter() - self._t0
+        row = {
+            "agent_steps": float(self.num_timesteps),
+            "return": ret,
+            "deliveries": float(np.mean([s["deliveries"] for s in summ])),
+            "wall_s": round(wall, 1),
+        }
+        self.rows.append(row)
+        self.logger.record("eval/return", ret)
+        self.logger.record("eval/deliveries", row["deliveries"])
+        self.out.mkdir(parents=True, exist_ok=True)
+        save_model(self.model, self.out / "last.zip", self.settings)
+        if ret > self.best:
+            self.best = ret
+            save_model(self.model, self.out / "best.zip", self.settings)
+            (self.out / "best.txt").write_text(
+                f"agent_steps {int(self.num_timesteps)}\nreturn {ret:.4f}\nwall_s {wall:.1f}\n"
+            )
+        with (self.out / "curve.csv").open("w", newline="") as f:
+            wr = csv.DictWriter(f, fieldnames=list(row))
+            wr.writeheader()
+            wr.writerows(self.rows)
+        plot_curve(self.rows, self.base, self.out / "curve.png", self.title)
+        print(
+            f"[eval] steps {int(self.num_timesteps)} return {ret:.3f} best {self.best:.3f} "
+            f"wall {wall:.0f}s",
+            flush=True,
+        )
+        return ret
+
+
+def macro_settings(k: int, wait_s: float) -> dict[str, Any]:
+    """The ``macro`` field of :class:`PolicySettings` from the scripts' arguments."""
+    return dataclasses.asdict(MacroConfig(k=k, wait_s=wait_s))

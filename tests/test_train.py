@@ -1,0 +1,106 @@
+"""Smoke runs of the training scripts with tiny budgets, and behaviour cloning's own checks.
+
+No test trains for real: budgets of a few hundred agent-steps check that each script runs,
+writes its files, resumes, and that ``ppo.py --init`` takes what ``bc.py`` saved.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("sb3_contrib")
+
+from gatherzoo.learned import load_policy, read_settings
+from gatherzoo.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def script(name: str):
+    spec = importlib.util.spec_from_file_location(f"train_{name}", ROOT / "train" / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses resolve string annotations through it
+    spec.loader.exec_module(mod)  # type: ignore[union-attr]
+    return mod
+
+
+def curve(out: Path) -> list[dict]:
+    with (out / "curve.csv").open() as f:
+        return list(csv.DictReader(f))
+
+
+PPO_SMALL = ["--n-copies", "1", "--n-steps", "16", "--batch-size", "32", "--n-epochs", "1"]
+PPO_EVAL = ["--eval-episodes", "1", "--no-baselines", "--set", "t_mission=30"]
+
+
+@pytest.mark.parametrize("mode", ["macro", "primitive"])
+def test_ppo_smoke_resume(tmp_path, mode):
+    ppo = script("ppo")
+    out = tmp_path / "run"
+    shaping = ["--shaping", "0.05"] if mode == "primitive" else []
+    args = ["--action-mode", mode, *PPO_SMALL, *PPO_EVAL, *shaping, "--out", str(out)]
+    best = ppo.main([*args, "--total-steps", "64", "--eval-every", "32"])
+    assert best.exists() and read_settings(best).action_mode == mode
+    for name in ("last.zip", "curve.png", "run.json", "baselines.json"):
+        assert (out / name).exists(), name
+    assert any((out / "tb").rglob("events.out.tfevents*"))
+    first = curve(out)
+    assert float(first[0]["agent_steps"]) == 0 and len(first) >= 2
+    run = json.loads((out / "run.json").read_text())
+    assert run["env_steps"] >= 64 and run["args"]["action_mode"] == mode
+    # Resume: the step count continues and the curve grows.
+    ppo.main([*args, "--total-steps", "128", "--eval-every", "32", "--resume",
+              str(out / "last.zip"), "--trust"])  # fmt: skip
+    again = curve(out)
+    assert len(again) > len(first)
+    assert float(again[-1]["agent_steps"]) >= 128
+    assert json.loads((out / "run.json").read_text())["env_steps"] >= 128
+
+
+def test_bc_loss_falls_agreement_and_ppo_init(tmp_path):
+    bc = script("bc")
+    out = tmp_path / "bc"
+    best = bc.main(
+        ["--episodes", "4", "--epochs", "6", "--batch-size", "128", "--eval-every", "6",
+         "--eval-episodes", "1",
+         "--no-baselines", "--set", "t_mission=60", "--out", str(out)]
+    )  # fmt: skip
+    run = json.loads((out / "run.json").read_text())
+    losses = [r["loss"] for r in run["bc"]]
+    assert losses[-1] < losses[0]
+    # Held-out agreement with the expert's actions: measured 0.56 on this budget (seeded); an
+    # untrained network sits at the share of its favourite action, 0.33 here.
+    assert run["bc"][-1]["heldout_agreement"] > 0.45
+    assert read_settings(best).action_mode == "primitive"
+    pol = load_policy(best, trust=True)
+    assert pol.settings.scenario == load_scenario("tiny").name
+    # ppo.py --init fine-tunes the cloned weights.
+    ppo = script("ppo")
+    init_out = tmp_path / "ft"
+    ppo.main(
+        ["--action-mode", "primitive", *PPO_SMALL, *PPO_EVAL, "--total-steps", "32",
+         "--eval-every", "32", "--init", str(best), "--trust", "--out", str(init_out)]
+    )  # fmt: skip
+    import torch
+
+    start = load_policy(best, trust=True).model.policy.state_dict()
+    tuned = load_policy(init_out / "last.zip", trust=True).model.policy.state_dict()
+    key = next(k for k in start if k.endswith("weight"))
+    # Started from the cloned weights: close to them after one small update, far from a new net.
+    diff = float(torch.abs(start[key] - tuned[key]).mean())
+    assert diff < 0.01
+    assert np.isfinite(diff)
+
+
+def test_help_lists_the_arguments(capsys):
+    with pytest.raises(SystemExit):
+        script("ppo").main(["--help"])
+    text = capsys.readouterr().out
+    assert "--action-mode {macro,primitive}" in text and "--init INIT" in text

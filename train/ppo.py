@@ -1,0 +1,171 @@
+"""MaskablePPO on ``DataGathering-v0``: one policy shared by every agent, the role a feature.
+
+Reads top to bottom: arguments, seeding, the env (primitive moves or macro-actions, optional
+potential-based shaping), the model (new, ``--init`` from a saved policy's weights, or
+``--resume`` from a checkpoint with its optimiser and step count), the baselines on the
+evaluation seeds, training with periodic evaluation under the env's own reward, and the final
+policy file with a model card draft.
+
+    python train/ppo.py --scenario tiny --action-mode macro --total-steps 300000 --out runs/x
+
+Writes into ``--out``: ``best.zip`` / ``last.zip`` (policy files of ``gatherzoo.learned``),
+``curve.csv``, ``curve.png``, ``baselines.json``, TensorBoard logs in ``tb/``, ``run.json``.
+The macro mode discounts per decision (SB3's fixed ``gamma``), not per elapsed second: the
+elapsed time of each decision is in ``infos["elapsed_s"]`` for an SMDP learner.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import torch
+from sb3_contrib import MaskablePPO
+from stable_baselines3.common.callbacks import CallbackList
+
+from gatherzoo.learned import PolicySettings, load_model
+from gatherzoo.scenario import load_scenario, parse_override
+from gatherzoo.training import (
+    EvalCallback,
+    ProgressCallback,
+    baselines,
+    macro_settings,
+    make_vec_env,
+    parse_args,
+)
+
+
+@dataclass
+class Args:
+    scenario: str = field(default="tiny", metadata={"help": "a name in envs/ or a TOML path"})
+    set: list[str] = field(default_factory=list, metadata={"help": "FIELD=VALUE overrides"})
+    action_mode: Literal["macro", "primitive"] = field(
+        default="macro", metadata={"help": "macro-actions or primitive moves"}
+    )
+    roles: Literal["scenario", "workers"] = field(
+        default="scenario", metadata={"help": "the scenario's n_collectors, or all workers"}
+    )
+    total_steps: int = field(default=300_000, metadata={"help": "agent-steps to train"})
+    n_copies: int = field(default=16, metadata={"help": "env copies (x N agents sub-envs)"})
+    n_steps: int = field(default=64, metadata={"help": "rollout steps per sub-env"})
+    batch_size: int = field(default=512, metadata={"help": "minibatch size"})
+    n_epochs: int = field(default=4, metadata={"help": "PPO epochs per rollout"})
+    learning_rate: float = field(default=3e-4, metadata={"help": "Adam step size"})
+    gamma: float = field(default=0.99, metadata={"help": "discount per step or decision"})
+    gae_lambda: float = field(default=0.95, metadata={"help": "GAE lambda"})
+    clip_range: float = field(default=0.2, metadata={"help": "PPO clip range"})
+    ent_coef: float = field(default=0.01, metadata={"help": "entropy bonus"})
+    net: int = field(default=128, metadata={"help": "width of the two hidden layers"})
+    shaping: float = field(default=0.0, metadata={"help": "potential-based shaping scale (0 off)"})
+    k: int = field(default=4, metadata={"help": "macro mode: candidates per choice"})
+    wait_s: float = field(default=2.0, metadata={"help": "macro mode: seconds of 'wait'"})
+    eval_every: int = field(default=50_000, metadata={"help": "agent-steps between evaluations"})
+    eval_episodes: int = field(default=10, metadata={"help": "evaluation episodes"})
+    eval_seed: int = field(default=100_000, metadata={"help": "first evaluation seed"})
+    baselines: bool = field(default=True, metadata={"help": "evaluate expert/direct/greedy"})
+    init: str = field(default="", metadata={"help": "start from this policy file's weights"})
+    resume: str = field(default="", metadata={"help": "continue this checkpoint (last.zip)"})
+    trust: bool = field(default=False, metadata={"help": "load --init/--resume without a card"})
+    wall_budget_s: float = field(default=0.0, metadata={"help": "stop after this many s (0 off)"})
+    seed: int = field(default=1, metadata={"help": "training seed"})
+    threads: int = field(default=1, metadata={"help": "torch threads"})
+    out: str = field(default="runs/ppo", metadata={"help": "output folder"})
+
+
+def main(argv: list[str] | None = None) -> Path:
+    args = parse_args(Args, argv, description=__doc__.splitlines()[0])
+    t_start = time.perf_counter()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    # Seeding: torch, numpy, and every env copy from the training seed.
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    np.random.seed(args.seed)
+
+    scenario = load_scenario(args.scenario, **dict(parse_override(t) for t in args.set))
+    settings = PolicySettings(
+        action_mode=args.action_mode,
+        scenario=scenario.name,
+        macro=macro_settings(args.k, args.wait_s) if args.action_mode == "macro" else {},
+        roles=args.roles,
+    )
+    venv = make_vec_env(scenario, settings, args.n_copies, args.seed, args.shaping, args.gamma)
+    venv.seed(1000 * args.seed)
+
+    if args.resume:
+        model, _ = load_model(args.resume, trust=args.trust)
+        model.set_env(venv)
+        model.tensorboard_log = str(out / "tb")
+    else:
+        model = MaskablePPO(
+            "MlpPolicy",
+            venv,
+            n_steps=args.n_steps,
+            batch_size=args.batch_size,
+            n_epochs=args.n_epochs,
+            learning_rate=args.learning_rate,
+            gamma=args.gamma,
+            gae_lambda=args.gae_lambda,
+            clip_range=args.clip_range,
+            ent_coef=args.ent_coef,
+            policy_kwargs={"net_arch": [args.net, args.net]},
+            tensorboard_log=str(out / "tb"),
+            seed=args.seed,
+            device="cpu",
+            verbose=0,
+        )
+        if args.init:
+            init, init_settings = load_model(args.init, trust=args.trust)
+            if init_settings.action_mode != settings.action_mode:
+                raise ValueError(
+                    f"--init {args.init!r}: action mode {init_settings.action_mode!r} != "
+                    f"--action-mode {settings.action_mode!r}"
+                )
+            model.policy.load_state_dict(init.policy.state_dict())
+
+    seeds = list(range(args.eval_seed, args.eval_seed + args.eval_episodes))
+    base_file = out / "baselines.json"
+    if base_file.exists():
+        base = json.loads(base_file.read_text())
+    else:
+        base = baselines(scenario, seeds, ("expert", "direct", "greedy")) if args.baselines else {}
+        base_file.write_text(json.dumps(base, indent=2) + "\n")
+    print(f"baselines on seeds {seeds[0]}..{seeds[-1]}: {base}", flush=True)
+
+    title = f"MaskablePPO ({args.action_mode}) on {scenario.name}"
+    evaluator = EvalCallback(scenario, settings, out, args.eval_every, seeds, base, title)
+    remaining = max(args.total_steps - model.num_timesteps, 0)
+    model.learn(
+        total_timesteps=remaining,
+        callback=CallbackList([evaluator, ProgressCallback(args.total_steps, args.wall_budget_s)]),
+        reset_num_timesteps=not args.resume,
+        tb_log_name="ppo",
+    )
+    wall = evaluator.wall_offset + time.perf_counter() - t_start
+    run = {
+        "args": asdict(args),
+        "command": " ".join(
+            ["python", "train/ppo.py", *(argv if argv is not None else sys.argv[1:])]
+        ),
+        "env_steps": int(model.num_timesteps),
+        "wall_seconds": round(wall, 1),
+        "best_return": evaluator.best,
+        "eval_seeds": seeds,
+        "baselines": base,
+        "machine": f"{platform.machine()} {platform.processor() or ''} "
+        f"{torch.get_num_threads()} torch thread(s), python {platform.python_version()}",
+    }
+    (out / "run.json").write_text(json.dumps(run, indent=2) + "\n")
+    print(f"done: {run['env_steps']} agent-steps in {wall:.0f} s; best {evaluator.best:.3f}")
+    return out / "best.zip"
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,150 @@
+"""Publish a trained policy: copy it to ``policies/NAME.zip`` and write its model card.
+
+Reads top to bottom: the run's ``run.json`` (arguments, budget, machine), then the evaluation of
+the policy and of the expert, ``direct``, greedy and random on the same seeds through
+:func:`gatherzoo.experiments.evaluation.evaluate` (the env's own reward), then the card
+``policies/NAME.md`` (Hugging Face form: YAML front matter, then prose) with the zip's sha256,
+and ``NAME.eval.json`` beside it with every figure.
+
+    python train/publish.py --run runs/ppo-macro-tiny --name ppo-macro-tiny
+
+Evaluation seeds start at 200000 by default: disjoint from training (seeds ``1000 * s + c``
+and their own sequences) and from the evaluations during training (100000 ...).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from gatherzoo.experiments.evaluation import evaluate
+from gatherzoo.learned import read_settings, sha256_of, write_card
+from gatherzoo.scenario import load_scenario
+from gatherzoo.training import BASELINES, mean_ci, parse_args
+
+
+@dataclass
+class Args:
+    run: str = field(default="", metadata={"help": "the training output folder"})
+    name: str = field(default="", metadata={"help": "policy name: policies/NAME.zip"})
+    checkpoint: str = field(default="best.zip", metadata={"help": "file in the run folder"})
+    episodes: int = field(default=20, metadata={"help": "evaluation episodes"})
+    seed: int = field(default=200_000, metadata={"help": "first evaluation seed"})
+    processes: int = field(default=1, metadata={"help": "evaluation processes"})
+    dest: str = field(default="policies", metadata={"help": "destination folder"})
+    algorithm: str = field(default="MaskablePPO", metadata={"help": "for the card"})
+    notes: str = field(default="", metadata={"help": "a paragraph for the card"})
+
+
+def figures(rows: list[dict]) -> dict:
+    ret, ci = mean_ci([r["return"] for r in rows])
+    tau = [r["mean_refresh"] for r in rows if r["mean_refresh"] is not None]
+    return {
+        "return": round(ret, 4),
+        "return_ci95": round(ci, 4),
+        "deliveries": round(sum(r["deliveries"] for r in rows) / len(rows), 2),
+        "refresh_s": round(sum(tau) / len(tau), 2) if tau else None,
+    }
+
+
+def row(name: str, v: dict) -> str:
+    refresh = "-" if v["refresh_s"] is None else f"{v['refresh_s']:.1f}"
+    return (
+        f"| {name} | {v['return']:.3f} ± {v['return_ci95']:.3f} | {v['deliveries']:.1f} | "
+        f"{refresh} |"
+    )
+
+
+def main(argv: list[str] | None = None) -> Path:
+    args = parse_args(Args, argv, description=__doc__.splitlines()[0])
+    if not args.run or not args.name:
+        raise SystemExit("publish.py: --run and --name are required")
+    run_dir = Path(args.run)
+    run = json.loads((run_dir / "run.json").read_text())
+    src = run_dir / args.checkpoint
+    settings = read_settings(src)
+    dest = Path(args.dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    zip_path = dest / f"{args.name}.zip"
+    shutil.copyfile(src, zip_path)
+    over = run["args"].get("set", [])
+    scenario = load_scenario(settings.scenario, **dict(t.split("=", 1) for t in over))
+
+    results = {}
+    for name in (str(zip_path), *BASELINES):
+        ev = evaluate(
+            scenario,
+            name,
+            episodes=args.episodes,
+            seed=args.seed,
+            processes=args.processes,
+            progress=False,
+            trust=True,  # our own file, just written
+        )
+        key = "this policy" if name == str(zip_path) else name
+        results[key] = figures(ev.rows)
+        print(key, results[key], flush=True)
+    seeds = f"{args.seed}..{args.seed + args.episodes - 1}"
+    meta = {
+        "library_name": "stable-baselines3",
+        "tags": ["gatherzoo", "multi-agent", "pettingzoo", "reinforcement-learning"],
+        "scenario": settings.scenario,
+        "algorithm": args.algorithm,
+        "action_mode": settings.action_mode,
+        "roles": settings.roles,
+        "seed": run["args"]["seed"],
+        "env_steps": run["env_steps"],
+        "wall_seconds": run["wall_seconds"],
+        "machine": run["machine"],
+        "sha256": sha256_of(zip_path),
+        "command": run["command"],
+        "evaluation_seeds": seeds,
+        "results": results,
+    }
+    mode = settings.action_mode
+    reads = (
+        "the macro observation of `gatherzoo.macro`: its own telemetry, the OC's broadcast of "
+        "open unclaimed requests (its K candidates, FMM travel time and age), and teammates as "
+        "last heard through the OC or a link, with the age of that news"
+        if mode == "macro"
+        else "the env's primitive observation (egocentric window and features)"
+    )
+    best = max(results[b]["return"] for b in ("expert", "direct"))
+    verdict = "at or above" if results["this policy"]["return"] >= best else "below"
+    table = "\n".join(row(k, v) for k, v in results.items())
+    body = f"""# {args.name}
+
+A {args.algorithm} policy for `gatherzoo/DataGathering-v0` on the `{settings.scenario}`
+scenario, in **{mode}** mode, one network shared by every agent (the role is a feature).
+
+**What it reads.** Only {reads}. Nothing of the other agents' intents or of a plan.
+
+**How it was trained.** `{run["command"]}`: {run["env_steps"]:,} agent-steps
+({"decisions" if mode == "macro" else "primitive steps"}) in {run["wall_seconds"]:.0f} s of wall
+time on {run["machine"]}, a machine shared with other work. The best checkpoint of the periodic
+evaluations (seeds 100000 ...) was kept.
+
+**Results** on evaluation seeds {seeds} (disjoint from training), env return with a 95%
+confidence interval, deliveries and mean refresh time per episode; it is {verdict} the best
+scripted policy (expert or direct):
+
+| policy | return | deliveries | refresh (s) |
+|---|---|---|---|
+{table}
+
+{args.notes}
+
+Load it with `gatherzoo.policies.make_policy("{zip_path}")`, or
+`gatherzoo evaluate --scenario {settings.scenario} --policy {zip_path} --out DIR`. Loading
+checks the sha256 above first: an SB3 zip holds pickled objects.
+"""
+    card = write_card(dest / f"{args.name}.md", meta, body)
+    (dest / f"{args.name}.eval.json").write_text(json.dumps(results, indent=2) + "\n")
+    print(f"wrote {zip_path} and {card}")
+    return card
+
+
+if __name__ == "__main__":
+    main()
