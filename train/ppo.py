@@ -1,10 +1,10 @@
 """MaskablePPO on ``DataGathering-v0``: one policy shared by every agent, the role a feature.
 
 Reads top to bottom: arguments, seeding, the env (primitive moves or macro-actions, optional
-potential-based shaping), the model (new, ``--init`` from a saved policy's weights, or
-``--resume`` from a checkpoint with its optimiser and step count), the baselines on the
-evaluation seeds, training with periodic evaluation under the env's own reward, and the final
-policy file with a model card draft.
+potential-based shaping, training rewards scaled by M so that a delivery pays about 1), the
+model (new, ``--init`` from a saved policy's weights, or ``--resume`` from a checkpoint with
+its optimiser and step count), the baselines on the evaluation seeds, training with periodic
+evaluation under the env's own reward, and the final policy file.
 
     python train/ppo.py --scenario tiny --action-mode macro --total-steps 300000 --out runs/x
 
@@ -63,6 +63,9 @@ class Args:
     ent_coef: float = field(default=0.01, metadata={"help": "entropy bonus"})
     net: int = field(default=128, metadata={"help": "width of the two hidden layers"})
     shaping: float = field(default=0.0, metadata={"help": "potential-based shaping scale (0 off)"})
+    reward_scale: float = field(
+        default=0.0, metadata={"help": "multiply training rewards (0: by n_goals, M)"}
+    )
     k: int = field(default=4, metadata={"help": "macro mode: candidates per choice"})
     wait_s: float = field(default=2.0, metadata={"help": "macro mode: seconds of 'wait'"})
     eval_every: int = field(default=50_000, metadata={"help": "agent-steps between evaluations"})
@@ -96,7 +99,10 @@ def main(argv: list[str] | None = None) -> Path:
         macro=macro_settings(args.k, args.wait_s) if args.action_mode == "macro" else {},
         roles=args.roles,
     )
-    venv = make_vec_env(scenario, settings, args.n_copies, args.seed, args.shaping, args.gamma)
+    scale = args.reward_scale or float(scenario.n_goals)
+    venv = make_vec_env(
+        scenario, settings, args.n_copies, args.seed, args.shaping, args.gamma, scale
+    )
     venv.seed(1000 * args.seed)
 
     if args.resume:

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from gatherzoo.learned import LearnedPolicy, PolicySettings, save_model
 from gatherzoo.macro.controller import MacroConfig
@@ -42,6 +43,7 @@ __all__ = [
     "BASELINES",
     "EvalCallback",
     "ProgressCallback",
+    "ScaleReward",
     "baselines",
     "evaluate_policy",
     "make_vec_env",
@@ -81,6 +83,28 @@ def parse_args(cls: type, argv: Sequence[str] | None = None, description: str = 
     return cls(**vars(ns))
 
 
+class ScaleReward(VecEnvWrapper):
+    """Multiplies rewards by a constant (training only; the optimal policies do not change).
+
+    A delivery pays about ``1 / M`` (eq. 5 over M requests); scaling by M brings it near 1,
+    the range PPO's value loss and advantage estimates are tuned for.
+    """
+
+    def __init__(self, venv: Any, scale: float) -> None:
+        super().__init__(venv)
+        self.scale = float(scale)
+
+    def reset(self) -> Any:
+        return self.venv.reset()
+
+    def step_wait(self) -> Any:
+        obs, rew, done, infos = self.venv.step_wait()
+        return obs, rew * self.scale, done, infos
+
+    def action_masks(self) -> np.ndarray:
+        return self.venv.action_masks()
+
+
 def make_vec_env(
     scenario: Scenario,
     settings: PolicySettings,
@@ -88,6 +112,7 @@ def make_vec_env(
     seed: int,
     shaping: float = 0.0,
     gamma: float = 0.99,
+    reward_scale: float = 1.0,
 ) -> Any:
     """``n_copies`` copies of ``scenario`` in the settings' action mode as one SB3 VecEnv."""
     from gatherzoo.macro.env import MacroEnv
@@ -105,7 +130,8 @@ def make_vec_env(
             env = PotentialShaping(env, gamma=gamma, scale=shaping)
         return env
 
-    return ParallelVecEnv(build, n_copies=n_copies, base_seed=1000 * seed)
+    venv = ParallelVecEnv(build, n_copies=n_copies, base_seed=1000 * seed)
+    return venv if reward_scale == 1.0 else ScaleReward(venv, reward_scale)
 
 
 def evaluate_policy(policy: Policy, scenario: Scenario, seeds: Sequence[int]) -> list[dict]:

@@ -11,6 +11,7 @@ BENCHES = {
     "env": "gatherzoo.bench.env",
     "plan": "gatherzoo.bench.plan",
     "expert": "gatherzoo.bench.expert",
+    "train": "gatherzoo.bench.train",
 }
 
 

@@ -86,6 +86,10 @@ class Macro(IntEnum):
 
 
 NONE = -1  # no macro: the agent is at a decision point
+# Plain ints for the hot loops (IntEnum attribute access costs more than the rest).
+_CONTINUE, _WAIT, _UPLOAD, _HANDOVER, _TARGET = (int(m) for m in Macro)
+_WORKER, _COLLECTOR = int(Role.WORKER), int(Role.COLLECTOR)
+_OPEN, _HELD = int(RequestState.OPEN), int(RequestState.HELD)
 
 BASE_FEATURES = (
     "role",
@@ -189,6 +193,7 @@ class MacroController:
         self.dir_pos = np.repeat(w.pos[None], n, axis=0).copy()
         self.dir_held = np.zeros((n, n), dtype=np.int64)
         self.links = np.zeros((n, n), dtype=bool)
+        self._known: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._hear()
 
     # ------------------------------------------------------------------------------- fields
@@ -209,6 +214,7 @@ class MacroController:
 
     # --------------------------------------------------------------------------------- news
     def _hear(self) -> None:
+        self._known = None
         w = self.env.world  # type: ignore[union-attr]
         t = w.t
         lay = self.env.layout  # type: ignore[union-attr]
@@ -236,6 +242,8 @@ class MacroController:
 
     def known(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(cells, loads, news times) of every agent as agent ``i`` last heard them."""
+        if self._known is not None:
+            return self._known[0][i], self._known[1][i], self._known[2][i]
         newer = self.dir_t[i] >= self.oc_t
         pos = np.where(newer[:, None], self.dir_pos[i], self.oc_pos)
         held = np.where(newer, self.dir_held[i], self.oc_held)
@@ -251,16 +259,16 @@ class MacroController:
         w = self.env.world  # type: ignore[union-attr]
         k = self.config.k
         pos = w.pos[i]
-        if w.role[i] == Role.WORKER:
-            ok = (w.slot_state == RequestState.OPEN) & np.isin(w.slot_claim, (-1, i))
-            mine = (self.kind >= Macro.TARGET) & (w.role == Role.WORKER)
+        if w.role[i] == _WORKER:
+            ok = (w.slot_state == _OPEN) & np.isin(w.slot_claim, (-1, i))
+            mine = (self.kind >= _TARGET) & (w.role == _WORKER)
             mine[i] = False
             ok[self.slot[mine]] = False
             items = np.flatnonzero(ok)
             cells = w.slot_cell[items]
         else:
             cells_all, held, _ = self.known(i)
-            ok = (w.role == Role.WORKER) & w.enabled & (held > 0)
+            ok = (w.role == _WORKER) & w.enabled & (held > 0)
             items = np.flatnonzero(ok)
             cells = cells_all[items]
         out = np.full(k, -1, dtype=np.int64)
@@ -283,20 +291,26 @@ class MacroController:
         obs = np.zeros((n, cfg.obs_size), dtype=np.float32)
         masks = np.zeros((n, cfg.n_actions), dtype=np.int8)
         dec = self.deciding()
+        newer = self.dir_t >= self.oc_t[None, :]
+        self._known = (
+            np.where(newer[:, :, None], self.dir_pos, self.oc_pos[None, :, :]),
+            np.where(newer, self.dir_held, self.oc_held[None, :]),
+            np.maximum(self.dir_t, self.oc_t[None, :]),
+        )
         scale = float(max(lay.rows, lay.cols))
         t_mis = float(env.scenario.t_mission)
         tmax = float(lay.oc_time_max)
         nb = len(BASE_FEATURES)
         nc = len(CANDIDATE_FEATURES)
         t = w.t
-        has_coll = bool(np.any((w.role == Role.COLLECTOR) & w.enabled))
-        open_unclaimed = int(np.sum((w.slot_state == RequestState.OPEN) & (w.slot_claim < 0)))
+        has_coll = bool(np.any((w.role == _COLLECTOR) & w.enabled))
+        open_unclaimed = int(np.sum((w.slot_state == _OPEN) & (w.slot_claim < 0)))
         for i in range(n):
             o = obs[i]
             pos = w.pos[i]
             p = (int(pos[0]), int(pos[1]))
-            worker = w.role[i] == Role.WORKER
-            held_slots = np.flatnonzero((w.slot_holder == i) & (w.slot_state == RequestState.HELD))
+            worker = w.role[i] == _WORKER
+            held_slots = np.flatnonzero((w.slot_holder == i) & (w.slot_state == _HELD))
             o[0] = float(w.role[i])
             o[1] = min(int(w.held[i]), _LOAD_SCALE) / _LOAD_SCALE
             o[2] = (t - w.slot_t[held_slots].min()) / t_mis if len(held_slots) else 0.0
@@ -309,7 +323,7 @@ class MacroController:
             o[8] = min(float(lay.oc_time[p]) / tmax, 1.0) if tmax > 0 else 0.0
             o[9] = open_unclaimed / w.m
             if not w.enabled[i]:
-                masks[i, Macro.CONTINUE] = 1
+                masks[i, _CONTINUE] = 1
                 continue
             if dec[i]:
                 self.cand[i] = self._candidates(i)
@@ -349,19 +363,19 @@ class MacroController:
                     min(int(held_k[j]), _LOAD_SCALE) / _LOAD_SCALE,
                 )
             if not dec[i]:
-                masks[i, Macro.CONTINUE] = 1
+                masks[i, _CONTINUE] = 1
                 continue
-            masks[i, Macro.WAIT] = 1
+            masks[i, _WAIT] = 1
             held = int(w.held[i]) > 0
-            masks[i, Macro.UPLOAD] = held
-            masks[i, Macro.HANDOVER] = worker and held and has_coll and j >= 0
-            masks[i, Macro.TARGET :] = self.cand[i] >= 0
+            masks[i, _UPLOAD] = held
+            masks[i, _HANDOVER] = worker and held and has_coll and j >= 0
+            masks[i, _TARGET:] = self.cand[i] >= 0
         return obs, masks
 
     def _nearest_collector(self, i: int) -> int:
         w = self.env.world  # type: ignore[union-attr]
         cells, _, news = self.known(i)
-        ok = (w.role == Role.COLLECTOR) & w.enabled & np.isfinite(news)
+        ok = (w.role == _COLLECTOR) & w.enabled & np.isfinite(news)
         ok[i] = False
         if not ok.any():
             return -1
@@ -374,13 +388,13 @@ class MacroController:
         w = self.env.world  # type: ignore[union-attr]
         self.start[i] = w.k
         self.slot[i] = self.rid[i] = self.mate[i] = -1
-        if action >= Macro.TARGET:
-            c = int(self.cand[i, action - Macro.TARGET])
-            if w.role[i] == Role.WORKER:
+        if action >= _TARGET:
+            c = int(self.cand[i, action - _TARGET])
+            if w.role[i] == _WORKER:
                 self.slot[i], self.rid[i] = c, int(w.slot_id[c])
             else:
                 self.mate[i] = c
-        elif action == Macro.HANDOVER:
+        elif action == _HANDOVER:
             self.mate[i] = self._nearest_collector(i)
         self.kind[i] = int(action)
 
@@ -394,11 +408,11 @@ class MacroController:
         acts = np.zeros(w.n, dtype=np.int64)
         for i in range(w.n):
             kind = int(self.kind[i])
-            if kind <= Macro.WAIT or not w.enabled[i] or w.move_left[i] > 0:
+            if kind <= _WAIT or not w.enabled[i] or w.move_left[i] > 0:
                 continue
             p = (int(w.pos[i, 0]), int(w.pos[i, 1]))
             a = 0
-            if kind == Macro.UPLOAD:
+            if kind == _UPLOAD:
                 a = 0 if lay.oc_link[p] else int(lay.oc_action[p])
             elif self.slot[i] >= 0:
                 cell = (int(w.slot_cell[self.slot[i], 0]), int(w.slot_cell[self.slot[i], 1]))
@@ -426,15 +440,15 @@ class MacroController:
             age = w.k - int(self.start[i])
             held = int(w.held[i])
             done = age >= self.max_steps
-            if kind == Macro.WAIT:
+            if kind == _WAIT:
                 done |= age >= self.wait_steps
-            elif kind == Macro.UPLOAD:
+            elif kind == _UPLOAD:
                 done |= held == 0
             elif self.slot[i] >= 0:
                 s = int(self.slot[i])
                 gone = (
                     w.slot_id[s] != self.rid[i]
-                    or w.slot_state[s] != RequestState.OPEN
+                    or w.slot_state[s] != _OPEN
                     or w.slot_claim[s] not in (-1, i)
                 )
                 done |= bool(gone)
@@ -443,7 +457,7 @@ class MacroController:
                 cells, held_j, _ = self.known(i)
                 at = bool(np.array_equal(cells[j], w.pos[i]))
                 lost = not w.enabled[j] or (at and not self.links[i, j])
-                if w.role[i] == Role.WORKER:
+                if w.role[i] == _WORKER:
                     done |= held == 0 or lost
                 else:
                     done |= int(held_j[j]) == 0 or lost

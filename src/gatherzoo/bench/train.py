@@ -1,0 +1,115 @@
+"""``gatherzoo bench train``: training throughput of MaskablePPO on ``tiny``, primitive and macro.
+
+Prints, on ``tiny`` (N = 4) with 16 env copies and 1 torch thread:
+
+* the env's raw rate (masked random primitive actions, :mod:`gatherzoo.bench.env`);
+* the SB3 bridge's rate (:class:`gatherzoo.sb3.ParallelVecEnv`, random masked actions);
+* the macro wrapper's rate with random macros: decisions/s (choices of deciding agents) and
+  samples/s (every agent of every wrapper step, "continue" included, as PPO sees them);
+* MaskablePPO training (rollouts and updates) in primitive mode, agent-steps/s, and in macro
+  mode, decisions/s and samples/s, timed over ``learn`` after a short warm-up.
+
+The issue's goals: at least 20,000 agent-steps/s of primitive training and 5,000 decisions/s
+of macro training. A script that prints figures, never a test.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from typing import Any
+
+import numpy as np
+
+
+def _vec(mode: str, copies: int) -> Any:
+    from gatherzoo.learned import PolicySettings
+    from gatherzoo.scenario import load_scenario
+    from gatherzoo.training import make_vec_env
+
+    return make_vec_env(load_scenario("tiny"), PolicySettings(action_mode=mode), copies, seed=0)
+
+
+def _decisions(venv: Any) -> int:
+    return sum(getattr(e, "decisions", 0) for e in venv.envs)
+
+
+def random_rate(mode: str, copies: int, seconds: float) -> dict[str, float]:
+    venv = _vec(mode, copies)
+    venv.reset()
+    rng = np.random.default_rng(0)
+    steps = 0
+    d0 = _decisions(venv)
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        masks = venv.action_masks()
+        venv.step(np.argmax(rng.random(masks.shape) * masks, axis=1))
+        steps += 1
+    dt = time.perf_counter() - t0
+    return {
+        "samples_per_s": steps * venv.num_envs / dt,
+        "decisions_per_s": (_decisions(venv) - d0) / dt,
+    }
+
+
+def ppo_rate(mode: str, copies: int, steps: int) -> dict[str, float]:
+    import torch
+    from sb3_contrib import MaskablePPO
+
+    torch.set_num_threads(1)
+    venv = _vec(mode, copies)
+    model = MaskablePPO(
+        "MlpPolicy", venv, n_steps=64, batch_size=512, n_epochs=4, seed=0, device="cpu",
+        policy_kwargs={"net_arch": [128, 128]},
+    )  # fmt: skip
+    model.learn(64 * venv.num_envs)  # warm-up: one rollout and update
+    d0 = _decisions(venv)
+    t0 = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    dt = time.perf_counter() - t0
+    return {"samples_per_s": steps / dt, "decisions_per_s": (_decisions(venv) - d0) / dt}
+
+
+def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
+    from gatherzoo.bench.env import measure
+    from gatherzoo.io import print_json
+
+    seconds = 0.5 if quick else 5.0
+    ppo_steps = 4096 if quick else 65536
+    copies = 16
+    raw = measure("tiny", 4, seconds)
+    out: dict[str, Any] = {
+        "machine": f"{platform.machine()} {platform.processor()}, {os.cpu_count()} CPUs, "
+        f"python {platform.python_version()}",
+        "scenario": "tiny",
+        "copies": copies,
+        "env_agent_steps_per_s": raw["agent_steps_per_s"],
+        "bridge_agent_steps_per_s": random_rate("primitive", copies, seconds)["samples_per_s"],
+        "macro_random": random_rate("macro", copies, seconds),
+        "ppo_primitive_agent_steps_per_s": ppo_rate("primitive", copies, ppo_steps)[
+            "samples_per_s"
+        ],
+        "ppo_macro": ppo_rate("macro", copies, ppo_steps),
+    }
+    if json_out:
+        print_json(out)
+        return out
+    print(f"tiny (N = 4), {copies} copies, 1 torch thread; {out['machine']}")
+    print(f"  env, random actions          {out['env_agent_steps_per_s']:>10,.0f} agent-steps/s")
+    print(f"  SB3 bridge, random actions   {out['bridge_agent_steps_per_s']:>10,.0f} agent-steps/s")
+    m = out["macro_random"]
+    print(
+        f"  macro wrapper, random macros {m['decisions_per_s']:>10,.0f} decisions/s "
+        f"({m['samples_per_s']:,.0f} samples/s)"
+    )
+    print(
+        f"  MaskablePPO primitive        {out['ppo_primitive_agent_steps_per_s']:>10,.0f} "
+        "agent-steps/s"
+    )
+    p = out["ppo_macro"]
+    print(
+        f"  MaskablePPO macro            {p['decisions_per_s']:>10,.0f} decisions/s "
+        f"({p['samples_per_s']:,.0f} samples/s)"
+    )
+    return out
