@@ -1,7 +1,8 @@
 """Publish a trained policy: copy it to ``policies/NAME.zip`` and write its model card.
 
 Reads top to bottom: the run's ``run.json`` (arguments, budget, machine), then the evaluation of
-the policy and of the expert, ``direct``, greedy and random on the same seeds through
+the policy and of the expert, ``direct``, greedy, random and the scripted macro policy
+``macro-nearest`` on the same seeds through
 :func:`gatherzoo.experiments.evaluation.evaluate` (the env's own reward), then the card
 ``policies/NAME.md`` (Hugging Face form: YAML front matter, then prose) with the zip's sha256,
 and ``NAME.eval.json`` beside it with every figure.
@@ -36,6 +37,8 @@ class Args:
     dest: str = field(default="policies", metadata={"help": "destination folder"})
     algorithm: str = field(default="MaskablePPO", metadata={"help": "for the card"})
     notes: str = field(default="", metadata={"help": "a paragraph for the card"})
+    machine: str = field(default="", metadata={"help": "the training machine, in words"})
+    reuse: bool = field(default=False, metadata={"help": "reuse NAME.eval.json (card only)"})
 
 
 def figures(rows: list[dict]) -> dict:
@@ -63,6 +66,13 @@ def main(argv: list[str] | None = None) -> Path:
         raise SystemExit("publish.py: --run and --name are required")
     run_dir = Path(args.run)
     run = json.loads((run_dir / "run.json").read_text())
+    # The command as a reader reruns it: the output folder under runs/, whatever it was.
+    words = run["command"].split()
+    if "--out" in words:
+        words[words.index("--out") + 1] = f"runs/{args.name}"
+    run["command"] = " ".join(words)
+    if args.machine:
+        run["machine"] = args.machine
     src = run_dir / args.checkpoint
     settings = read_settings(src)
     dest = Path(args.dest)
@@ -73,7 +83,10 @@ def main(argv: list[str] | None = None) -> Path:
     scenario = load_scenario(settings.scenario, **dict(t.split("=", 1) for t in over))
 
     results = {}
-    for name in (str(zip_path), *BASELINES):
+    saved = dest / f"{args.name}.eval.json"
+    if args.reuse and saved.exists():
+        results = json.loads(saved.read_text())
+    for name in () if results else (str(zip_path), *BASELINES, "macro-nearest"):
         ev = evaluate(
             scenario,
             name,
@@ -111,6 +124,11 @@ def main(argv: list[str] | None = None) -> Path:
         if mode == "macro"
         else "the env's primitive observation (egocentric window and features)"
     )
+    samples = (
+        "PPO samples (one per agent per macro step, mid-macro 'continue' samples included)"
+        if mode == "macro"
+        else ("demonstration samples" if args.algorithm.startswith("BC") else "agent-steps")
+    )
     best = max(results[b]["return"] for b in ("expert", "direct"))
     verdict = "at or above" if results["this policy"]["return"] >= best else "below"
     table = "\n".join(row(k, v) for k, v in results.items())
@@ -121,14 +139,14 @@ scenario, in **{mode}** mode, one network shared by every agent (the role is a f
 
 **What it reads.** Only {reads}. Nothing of the other agents' intents or of a plan.
 
-**How it was trained.** `{run["command"]}`: {run["env_steps"]:,} agent-steps
-({"decisions" if mode == "macro" else "primitive steps"}) in {run["wall_seconds"]:.0f} s of wall
-time on {run["machine"]}, a machine shared with other work. The best checkpoint of the periodic
-evaluations (seeds 100000 ...) was kept.
+**How it was trained.** `{run["command"]}`: {run["env_steps"]:,} {samples} in
+{run["wall_seconds"]:.0f} s of wall time (evaluations included) on {run["machine"]}. The best
+checkpoint of the periodic evaluations (10 episodes, seeds 100000 ...) was kept.
 
 **Results** on evaluation seeds {seeds} (disjoint from training), env return with a 95%
 confidence interval, deliveries and mean refresh time per episode; it is {verdict} the best
-scripted policy (expert or direct):
+scripted policy (expert or direct). Roles: the expert's are its plan's N_c, direct and greedy
+use workers only, macro-nearest (the scripted macro baseline) the scenario's.
 
 | policy | return | deliveries | refresh (s) |
 |---|---|---|---|

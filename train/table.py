@@ -1,0 +1,68 @@
+"""Print the comparison table of ``docs/learning.md`` from the published evaluations.
+
+Reads every ``policies/NAME.eval.json`` (written by ``train/publish.py``: the policy and the
+scripted ones on the same evaluation seeds) with its card, and prints one Markdown table: a row
+per policy, a column per scenario, each cell the mean env return ± the half-width of its 95%
+confidence interval, then deliveries and mean refresh time per episode.
+
+    python train/table.py [--dest policies]
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from gatherzoo.learned import read_card
+from gatherzoo.training import parse_args
+
+SCRIPTED = ("random", "greedy", "direct", "expert", "macro-nearest")
+
+
+@dataclass
+class Args:
+    dest: str = field(default="policies", metadata={"help": "folder of the policy files"})
+
+
+def cell(v: dict | None) -> str:
+    if v is None:
+        return ""
+    tau = "-" if v["refresh_s"] is None else f"{v['refresh_s']:.0f} s"
+    return f"{v['return']:.3f} ± {v['return_ci95']:.3f} ({v['deliveries']:.0f}; {tau})"
+
+
+def main(argv: list[str] | None = None) -> str:
+    args = parse_args(Args, argv, description=__doc__.splitlines()[0])
+    rows: dict[str, dict[str, dict]] = {}
+    budgets: dict[str, str] = {}
+    scenarios: list[str] = []
+    for ev in sorted(Path(args.dest).glob("*.eval.json")):
+        name = ev.name[: -len(".eval.json")]
+        card = read_card(ev.with_name(f"{name}.md"))
+        sc = card["scenario"]
+        if sc not in scenarios:
+            scenarios.append(sc)
+        results = json.loads(ev.read_text())
+        for k, v in results.items():
+            key = name if k == "this policy" else k
+            rows.setdefault(key, {})[sc] = v
+        budgets[name] = f"{card['env_steps']:,} steps, {card['wall_seconds'] / 60:.0f} min"
+    order = [k for k in SCRIPTED if k in rows] + sorted(k for k in rows if k not in SCRIPTED)
+    lines = [
+        "| policy | budget | " + " | ".join(scenarios) + " |",
+        "|---|---|" + "---|" * len(scenarios),
+    ]
+    for k in order:
+        lines.append(
+            f"| {k} | {budgets.get(k, 'scripted')} | "
+            + " | ".join(cell(rows[k].get(sc)) for sc in scenarios)
+            + " |"
+        )
+    text = "\n".join(lines)
+    print(text)
+    return text
+
+
+if __name__ == "__main__":
+    main()
