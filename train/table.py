@@ -2,8 +2,9 @@
 
 Reads every ``policies/NAME.eval.json`` (written by ``train/publish.py``: the policy and the
 scripted ones on the same evaluation seeds) with its card, and prints one Markdown table: a row
-per policy, a column per scenario, each cell the mean env return ± the half-width of its 95%
-confidence interval, then deliveries and mean refresh time per episode.
+per policy (a learned variant is its name without the scenario: ``ppo-macro-tiny-workers`` is
+``ppo-macro-workers``), a column per scenario, each cell the mean env return ± the half-width
+of its 95% confidence interval, then deliveries and mean refresh time per episode.
 
     python train/table.py [--dest policies]
 """
@@ -35,7 +36,7 @@ def cell(v: dict | None) -> str:
 def main(argv: list[str] | None = None) -> str:
     args = parse_args(Args, argv, description=__doc__.splitlines()[0])
     rows: dict[str, dict[str, dict]] = {}
-    budgets: dict[str, str] = {}
+    budgets: dict[str, list[str]] = {}
     scenarios: list[str] = []
     for ev in sorted(Path(args.dest).glob("*.eval.json")):
         name = ev.name[: -len(".eval.json")]
@@ -44,10 +45,13 @@ def main(argv: list[str] | None = None) -> str:
         if sc not in scenarios:
             scenarios.append(sc)
         results = json.loads(ev.read_text())
+        variant = name.replace(f"-{sc}", "")  # ppo-macro-tiny-workers -> ppo-macro-workers
         for k, v in results.items():
-            key = name if k == "this policy" else k
+            key = variant if k == "this policy" else k
             rows.setdefault(key, {})[sc] = v
-        budgets[name] = f"{card['env_steps']:,} steps, {card['wall_seconds'] / 60:.0f} min"
+        budgets.setdefault(variant, []).append(
+            f"{sc}: {card['env_steps'] / 1e6:.2f} M samples, {card['wall_seconds'] / 60:.0f} min"
+        )
     order = [k for k in SCRIPTED if k in rows] + sorted(k for k in rows if k not in SCRIPTED)
     lines = [
         "| policy | budget | " + " | ".join(scenarios) + " |",
@@ -55,7 +59,7 @@ def main(argv: list[str] | None = None) -> str:
     ]
     for k in order:
         lines.append(
-            f"| {k} | {budgets.get(k, 'scripted')} | "
+            f"| {k} | {'; '.join(budgets.get(k, ['scripted']))} | "
             + " | ".join(cell(rows[k].get(sc)) for sc in scenarios)
             + " |"
         )
