@@ -57,6 +57,24 @@ def test_loads_when_the_hash_matches_and_runs_an_episode(saved):
     assert s["steps"] == 40
 
 
+def test_sampled_actions_replay_with_the_seed(saved):
+    import torch
+
+    pol = make_policy(str(saved))
+    env = DataGatheringEnv("tiny", t_mission=30.0)
+
+    def trajectory(seed: int) -> list:
+        cells: list = []
+        run_episode(env, pol, seed=seed, on_step=lambda e: cells.append(e.world.pos.tolist()))
+        return cells
+
+    before = torch.get_rng_state()
+    a = trajectory(7)
+    assert torch.equal(torch.get_rng_state(), before)  # the global torch RNG is untouched
+    assert trajectory(7) == a
+    assert trajectory(8) != a
+
+
 def test_tampered_file_is_refused(saved, tmp_path):
     bad = tmp_path / "bad.zip"
     bad.write_bytes(saved.read_bytes() + b"\0")
