@@ -19,6 +19,7 @@ from gatherzoo.learned import read_card
 from gatherzoo.training import parse_args
 
 SCRIPTED = ("random", "greedy", "direct", "expert", "macro-nearest")
+COLUMNS = ("tiny", "small-rooms", "small-halls", "paper-a", "paper-d")
 
 
 @dataclass
@@ -52,6 +53,7 @@ def main(argv: list[str] | None = None) -> str:
         budgets.setdefault(variant, []).append(
             f"{sc}: {card['env_steps'] / 1e6:.2f} M samples, {card['wall_seconds'] / 60:.0f} min"
         )
+    scenarios.sort(key=lambda sc: (COLUMNS.index(sc) if sc in COLUMNS else len(COLUMNS), sc))
     order = [k for k in SCRIPTED if k in rows] + sorted(k for k in rows if k not in SCRIPTED)
     lines = [
         "| policy | budget | " + " | ".join(scenarios) + " |",
