@@ -37,7 +37,7 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 from gatherzoo.learned import LearnedPolicy, PolicySettings, save_model
 from gatherzoo.macro.controller import MacroConfig
 from gatherzoo.policies.base import Policy
-from gatherzoo.scenario import Scenario
+from gatherzoo.scenario import Scenario, load_scenario
 
 __all__ = [
     "BASELINES",
@@ -102,7 +102,7 @@ class ScaleReward(VecEnvWrapper):
         return obs, rew * self.scale, done, infos
 
     def action_masks(self) -> np.ndarray:
-        return self.venv.action_masks()
+        return self.venv.action_masks()  # type: ignore[attr-defined]
 
 
 def make_vec_env(
@@ -120,10 +120,10 @@ def make_vec_env(
     from gatherzoo.sb3 import ParallelVecEnv
     from gatherzoo.shaping import PotentialShaping
 
-    over = {"n_collectors": 0} if settings.roles == "workers" else {}
+    over: dict[str, Any] = {"n_collectors": 0} if settings.roles == "workers" else {}
 
     def build() -> Any:
-        env: Any = DataGatheringEnv(scenario, **over)
+        env: Any = DataGatheringEnv(load_scenario(scenario, **over))
         if settings.action_mode == "macro":
             env = MacroEnv(env, settings.macro_config())
         if shaping > 0:

@@ -22,8 +22,10 @@ from typing import Any
 
 import numpy as np
 
+from gatherzoo.learned import ActionMode
 
-def _vec(mode: str, copies: int) -> Any:
+
+def _vec(mode: ActionMode, copies: int) -> Any:
     from gatherzoo.learned import PolicySettings
     from gatherzoo.scenario import load_scenario
     from gatherzoo.training import make_vec_env
@@ -35,7 +37,7 @@ def _decisions(venv: Any) -> int:
     return sum(getattr(e, "decisions", 0) for e in venv.envs)
 
 
-def random_rate(mode: str, copies: int, seconds: float) -> dict[str, float]:
+def random_rate(mode: ActionMode, copies: int, seconds: float) -> dict[str, float]:
     venv = _vec(mode, copies)
     venv.reset()
     rng = np.random.default_rng(0)
@@ -53,7 +55,7 @@ def random_rate(mode: str, copies: int, seconds: float) -> dict[str, float]:
     }
 
 
-def ppo_rate(mode: str, copies: int, steps: int) -> dict[str, float]:
+def ppo_rate(mode: ActionMode, copies: int, steps: int) -> dict[str, float]:
     import torch
     from sb3_contrib import MaskablePPO
 

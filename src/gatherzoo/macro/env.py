@@ -69,7 +69,10 @@ class MacroEnv(ParallelEnv):
         self.possible_agents = list(self.inner.possible_agents)
         self.agents: list[str] = []
         self._obs_spaces = {a: self.config.observation_space() for a in self.possible_agents}
-        self._act_spaces = {a: spaces.Discrete(self.config.n_actions) for a in self.possible_agents}
+        n_act = self.config.n_actions
+        self._act_spaces: dict[str, spaces.Discrete] = {
+            a: spaces.Discrete(n_act) for a in self.possible_agents
+        }
         self._masks = np.zeros((len(self.possible_agents), self.config.n_actions), np.int8)
         self.decisions = 0
         """Choices made by deciding agents so far (for throughput figures)."""
