@@ -104,3 +104,16 @@ def test_help_lists_the_arguments(capsys):
         script("ppo").main(["--help"])
     text = capsys.readouterr().out
     assert "--action-mode {macro,primitive}" in text and "--init INIT" in text
+
+
+def test_bench_train_quick_prints_every_rate(capsys):
+    from gatherzoo.bench.train import main as bench
+
+    out = bench(json_out=True, quick=True)
+    assert '"ppo_macro"' in capsys.readouterr().out
+    for key in ("env_agent_steps_per_s", "bridge_agent_steps_per_s"):
+        assert out[key] > 0
+    assert out["ppo_primitive_agent_steps_per_s"] > 0
+    for part in ("macro_random", "ppo_macro"):
+        # Every decision is one sample, and samples also count mid-macro "continue" steps.
+        assert 0 < out[part]["decisions_per_s"] <= out[part]["samples_per_s"]
