@@ -66,6 +66,9 @@ class Args:
     reward_scale: float = field(
         default=0.0, metadata={"help": "multiply training rewards (0: by n_goals, M)"}
     )
+    geodesic: bool = field(
+        default=False, metadata={"help": "primitive mode: FMM direction and time to requests"}
+    )
     k: int = field(default=4, metadata={"help": "macro mode: candidates per choice"})
     wait_s: float = field(default=2.0, metadata={"help": "macro mode: seconds of 'wait'"})
     eval_every: int = field(default=50_000, metadata={"help": "agent-steps between evaluations"})
@@ -98,6 +101,7 @@ def main(argv: list[str] | None = None) -> Path:
         scenario=scenario.name,
         macro=macro_settings(args.k, args.wait_s) if args.action_mode == "macro" else {},
         roles=args.roles,
+        geodesic=args.geodesic and args.action_mode == "primitive",
     )
     scale = args.reward_scale or float(scenario.n_goals)
     venv = make_vec_env(

@@ -67,6 +67,8 @@ class PolicySettings:
     """``"scenario"`` (the scenario's ``n_collectors``) or ``"workers"`` (every agent a worker)."""
     deterministic: bool = False
     """Act by the most probable action; default: sample it, seeded by the episode seed."""
+    geodesic: bool = False
+    """Primitive mode: observations carry :mod:`gatherzoo.geodesic` request features."""
 
     def __post_init__(self) -> None:
         if self.action_mode not in ("macro", "primitive"):
@@ -206,6 +208,7 @@ class LearnedPolicy(Policy):
             from gatherzoo.sb3 import ModelPolicy
 
             self._inner = ModelPolicy(model, deterministic=det)
+        self._geodesic: Any = None
         self._rng_state = torch.get_rng_state()
 
     def _choose(self, obs: np.ndarray, masks: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -225,6 +228,11 @@ class LearnedPolicy(Policy):
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(0 if seed is None else int(seed))
             self._rng_state = torch.get_rng_state()
+        if self.settings.geodesic and self.settings.action_mode == "primitive":
+            from gatherzoo.geodesic import GeodesicFeatures
+
+            if self._geodesic is None or self._geodesic.env is not env:
+                self._geodesic = GeodesicFeatures(env)
         self._inner.reset(env, seed)
 
     def act(self, observations: Observations, infos: Mapping[str, Any]) -> dict[str, int]:
@@ -232,9 +240,24 @@ class LearnedPolicy(Policy):
 
         with torch.random.fork_rng(devices=[]):
             torch.set_rng_state(self._rng_state)
+            if self._geodesic is not None and observations:
+                observations = self._augment(observations)
             out = self._inner.act(observations, infos)
             self._rng_state = torch.get_rng_state()
         return out
+
+    def _augment(self, observations: Observations) -> dict[str, dict[str, np.ndarray]]:
+        names = list(self._geodesic.env.possible_agents)
+        flat = np.stack([observations[a]["observation"] for a in names])
+        extra = self._geodesic(flat)
+        return {
+            a: {
+                "observation": np.concatenate([flat[i], extra[i]]),
+                "action_mask": observations[a]["action_mask"],
+            }
+            for i, a in enumerate(names)
+            if a in observations
+        }
 
 
 def load_policy(path: str | Path, *, trust: bool = False) -> LearnedPolicy:

@@ -126,6 +126,10 @@ def make_vec_env(
         env: Any = DataGatheringEnv(load_scenario(scenario, **over))
         if settings.action_mode == "macro":
             env = MacroEnv(env, settings.macro_config())
+        elif settings.geodesic:
+            from gatherzoo.geodesic import GeodesicObservation
+
+            env = GeodesicObservation(env)
         if shaping > 0:
             env = PotentialShaping(env, gamma=gamma, scale=shaping)
         return env
