@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from gatherzoo.caching import LRUCache
 from gatherzoo.parallel import Backend, parallel_map
 from gatherzoo.scenario import Scenario
 
@@ -85,6 +86,8 @@ class EpisodeTask:
     """Index of the Alg. 3 configuration (row of ``plan.configurations``) the episode executes;
     None: the plan's chosen row (``plan.chosen``), or no plan. The key on which results of
     several configurations are grouped."""
+    trust: bool = False
+    """Load a policy file (``.zip``) without checking its model card's sha256."""
 
     @property
     def configuration_index(self) -> int | None:
@@ -93,10 +96,19 @@ class EpisodeTask:
         return None if self.plan is None else int(self.plan.chosen)
 
 
+#: Saved policies (``.zip``) loaded per process for the evaluation tasks, least recently used
+#: evicted (a few MB each).
+_SAVED_POLICIES: LRUCache[tuple[str, bool], Any] = LRUCache(4, "saved policies")
+
+
 def _policy(task: EpisodeTask) -> Any:
     from gatherzoo.policies import make_policy
     from gatherzoo.policies.planned import policy_for_plan
 
+    if task.policy.endswith(".zip"):  # a saved policy: load once per process
+        return _SAVED_POLICIES.get_or_compute(
+            (task.policy, task.trust), lambda: make_policy(task.policy, trust=task.trust)
+        )
     if task.plan is None:
         return make_policy(task.policy)
     return policy_for_plan(task.policy, task.plan)
@@ -193,11 +205,18 @@ def evaluate(
     backend: Backend = "local",
     progress: bool = True,
     plan: Any = None,
+    trust: bool = False,
 ) -> Evaluation:
     """Run ``episodes`` seeded episodes of ``policy`` on ``scenario`` (see the module docstring)."""
     from gatherzoo.policies.planned import planned_policy
 
-    planned = planned_policy(policy)  # an unknown name is an error that lists the names
+    if policy.endswith(".zip"):
+        from gatherzoo.learned import load_model
+
+        load_model(policy, trust=trust)  # fail here, with the card's error, not in a task
+        planned = None
+    else:
+        planned = planned_policy(policy)  # an unknown name is an error that lists the names
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes {episodes!r}: expected an integer >= 1")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -206,7 +225,9 @@ def evaluate(
     if plan is None and planned is not None:
         plan = planned.scenario_plan(scenario, processes=processes)
     tasks = [
-        EpisodeTask(scenario, policy, seed + k, k, plan if planned is not None else None)
+        EpisodeTask(
+            scenario, policy, seed + k, k, plan if planned is not None else None, trust=trust
+        )
         for k in range(episodes)
     ]
     rows = parallel_map(
