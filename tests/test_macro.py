@@ -64,7 +64,7 @@ def test_summed_rewards_equal_the_inner_env_return_and_time():
             infos["agent_0"]["elapsed_steps"] * env.world.dt
         )
         decisions += sum(int(o["action_mask"][0] == 0) for o in obs_before.values())
-    summary = env.summary()
+    summary = env.unwrapped.episode_summary()
     assert summary["deliveries"] > 0
     assert total == pytest.approx(summary["return"], abs=1e-9)
     assert steps == summary["steps"] == env.world.n_steps
@@ -139,7 +139,7 @@ def test_target_macro_gathers_then_upload_delivers():
     _obs, rew, _, _, infos = env.step({"agent_0": int(Macro.UPLOAD)})
     assert env.world.held[0] == 0 and rew["agent_0"] > 0
     assert env.layout.oc_link[tuple(env.world.pos[0])]
-    assert env.summary()["deliveries"] == 1
+    assert env.unwrapped.episode_summary()["deliveries"] == 1
 
 
 def test_max_duration_ends_a_macro():
@@ -175,7 +175,7 @@ def test_macro_policy_on_the_primitive_env_matches_the_wrapper():
         obs, rew, _, _, _ = env.step(acts)
         total += rew["agent_0"]
     summary = run_episode(DataGatheringEnv("tiny"), NearestMacro(batch=2), seed=4)
-    assert summary["deliveries"] == env.summary()["deliveries"] > 0
+    assert summary["deliveries"] == env.unwrapped.episode_summary()["deliveries"] > 0
     assert summary["return"] == pytest.approx(total)
 
 

@@ -117,3 +117,29 @@ def test_bench_train_quick_prints_every_rate(capsys):
     for part in ("macro_random", "ppo_macro"):
         # Every decision is one sample, and samples also count mid-macro "continue" steps.
         assert 0 < out[part]["decisions_per_s"] <= out[part]["samples_per_s"]
+
+
+@pytest.mark.parametrize("shaping", [0.0, 0.05])
+def test_macro_vec_env_reports_the_env_episode(shaping):
+    """SB3's episode statistics in macro mode come from the env's own summary (never shaped)."""
+    from gatherzoo.learned import PolicySettings
+    from gatherzoo.training import make_vec_env
+
+    scenario = load_scenario("tiny").replace(t_mission=30.0)
+    settings = PolicySettings(action_mode="macro")
+    venv = make_vec_env(scenario, settings, n_copies=1, seed=0, shaping=shaping)
+    n_steps = venv.envs[0].unwrapped.world.n_steps
+    venv.reset()
+    rng = np.random.default_rng(0)
+    total = 0.0
+    for _ in range(n_steps):
+        masks = venv.action_masks()
+        _, rewards, dones, infos = venv.step(np.argmax(rng.random(masks.shape) * masks, axis=1))
+        total += float(rewards[0])
+        if dones.all():
+            break
+    else:
+        pytest.fail("the macro episode did not end within its inner steps")
+    assert all(i["episode"]["l"] == n_steps for i in infos)  # inner steps, not macro steps
+    if shaping == 0.0:
+        assert infos[0]["episode"]["r"] == pytest.approx(total, rel=1e-5, abs=1e-6)

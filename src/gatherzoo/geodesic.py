@@ -17,15 +17,16 @@ costs one pass when issued, about 10 ms on paper-a, 0.1 ms on tiny), shared by e
 from __future__ import annotations
 
 from collections import OrderedDict
-from typing import Any
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-from gatherzoo.fmm import MOVES, travel_time
-from gatherzoo.mission.layout import descent_actions
+from gatherzoo.arrays import Cell, Float32Array, Int8Array
+from gatherzoo.fmm import MOVES, descent_actions, travel_time
+from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.observation import REQUEST_FEATURES
+from gatherzoo.mission.records import AgentObservation, Observations
 
 __all__ = ["GeodesicFeatures", "GeodesicObservation"]
 
@@ -35,16 +36,16 @@ _UNIT = np.vstack([np.zeros((1, 2)), MOVES / np.hypot(MOVES[:, 0], MOVES[:, 1])[
 class GeodesicFeatures:
     """The ``(N, 3K)`` geodesic features of an env's current observations (module docstring)."""
 
-    def __init__(self, env: Any, cache: int = 256) -> None:
+    def __init__(self, env: DataGatheringEnv, cache: int = 256) -> None:
         self.env = env
         self.cache = int(cache)
-        self._fields: OrderedDict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
+        self._fields: OrderedDict[Cell, tuple[Float32Array, Int8Array]] = OrderedDict()
         spec = env.obs_spec
         self.k = int(spec.k_requests)
         self._base = spec.index("request0_present") if self.k else 0
         self._stride = len(REQUEST_FEATURES)
 
-    def field(self, cell: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    def field(self, cell: Cell) -> tuple[Float32Array, Int8Array]:
         f = self._fields.get(cell)
         if f is None:
             times = travel_time(self.env.layout.mission, cell)
@@ -56,7 +57,7 @@ class GeodesicFeatures:
             self._fields.move_to_end(cell)
         return f
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
+    def __call__(self, obs: Float32Array) -> Float32Array:
         env = self.env
         lay, w = env.layout, env.world
         scale = float(max(lay.rows, lay.cols))
@@ -76,17 +77,19 @@ class GeodesicFeatures:
         return out
 
 
-class GeodesicObservation(BaseParallelWrapper):
+class GeodesicObservation(BaseParallelWrapper[str, AgentObservation, np.int64]):
     """``DataGathering-v0`` with :class:`GeodesicFeatures` appended to each observation."""
 
-    def __init__(self, env: Any) -> None:
+    def __init__(self, env: DataGatheringEnv) -> None:
         super().__init__(env)
         self.features = GeodesicFeatures(env)
         k = self.features.k
-        self._spaces = {}
+        self._spaces: dict[str, spaces.Dict] = {}
         for a in env.possible_agents:
             base = env.observation_space(a)
             box = base["observation"]
+            if not isinstance(box, spaces.Box):
+                raise TypeError(f"GeodesicObservation: {a!r}'s 'observation' space is not a Box")
             low = np.concatenate([box.low, np.tile(np.array([-1, -1, 0], np.float32), k)])
             high = np.concatenate([box.high, np.ones(3 * k, np.float32)])
             self._spaces[a] = spaces.Dict(
@@ -96,10 +99,11 @@ class GeodesicObservation(BaseParallelWrapper):
                 }
             )
 
-    def observation_space(self, agent: str) -> spaces.Dict:
+    # gymnasium's Dict space is typed as sampling dict[str, Any], not our AgentObservation.
+    def observation_space(self, agent: str) -> spaces.Dict:  # type: ignore[override]
         return self._spaces[agent]
 
-    def augment(self, obs: dict[str, dict[str, np.ndarray]]) -> dict[str, dict[str, np.ndarray]]:
+    def augment(self, obs: Observations) -> Observations:
         agents = self.env.possible_agents
         if not obs:
             return obs
@@ -114,13 +118,20 @@ class GeodesicObservation(BaseParallelWrapper):
             if a in obs
         }
 
-    def reset(self, seed: int | None = None, options: dict | None = None) -> Any:
+    def reset(
+        self, seed: int | None = None, options: dict[str, object] | None = None
+    ) -> tuple[Observations, dict[str, dict[str, object]]]:
         obs, infos = self.env.reset(seed=seed, options=options)
         return self.augment(obs), infos
 
-    def step(self, actions: dict[str, int]) -> Any:
+    def step(
+        self, actions: dict[str, np.int64]
+    ) -> tuple[
+        Observations,
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, object]],
+    ]:
         obs, rew, terms, truncs, infos = self.env.step(actions)
         return self.augment(obs), rew, terms, truncs, infos
-
-    def summary(self) -> dict[str, Any]:
-        return self.env.summary()

@@ -15,21 +15,37 @@ SMDP's discount over a macro). Training only: evaluation always uses the env's o
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
+from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
+from gatherzoo.arrays import FloatArray
+from gatherzoo.macro.env import MacroEnv
+from gatherzoo.mission.data_gathering import DataGatheringEnv
+from gatherzoo.mission.records import AgentObservation
 from gatherzoo.mission.world import RequestState, Role
 
 __all__ = ["PotentialShaping"]
 
 
-class PotentialShaping(BaseParallelWrapper):
+class PotentialShaping(BaseParallelWrapper[str, AgentObservation, np.int64]):
     """Adds ``gamma^elapsed Phi(s') - Phi(s)`` to each agent's reward (module docstring)."""
 
-    def __init__(self, env: Any, gamma: float = 0.99, scale: float = 0.05) -> None:
+    def __init__(
+        self,
+        env: ParallelEnv[str, AgentObservation, np.int64],
+        gamma: float = 0.99,
+        scale: float = 0.05,
+    ) -> None:
         super().__init__(env)
+        mission = env.unwrapped
+        if not isinstance(mission, DataGatheringEnv | MacroEnv):
+            raise TypeError(
+                f"PotentialShaping env {env!r}: expected a DataGathering-v0 env or its MacroEnv "
+                "(possibly wrapped)"
+            )
+        self.mission = mission
+        """The env whose world and layout the potential reads."""
         if not 0.0 < gamma <= 1.0:
             raise ValueError(f"PotentialShaping gamma {gamma!r}: expected a number in (0, 1]")
         if not scale > 0.0:
@@ -38,10 +54,9 @@ class PotentialShaping(BaseParallelWrapper):
         self.scale = float(scale)
         self._phi = np.zeros(len(env.possible_agents))
 
-    def potential(self) -> np.ndarray:
+    def potential(self) -> FloatArray:
         """``(N,)`` potentials of the current state."""
-        base = self.env
-        w, lay = base.world, base.layout
+        w, lay = self.mission.world, self.mission.layout
         tmax = max(float(lay.oc_time_max), 1.0)
         d = lay.oc_time[w.pos[:, 0], w.pos[:, 1]].astype(np.float64)
         open_ = (w.slot_state == RequestState.OPEN) & (w.slot_claim < 0)
@@ -51,14 +66,25 @@ class PotentialShaping(BaseParallelWrapper):
             idx = np.flatnonzero(empty)
             diff = w.pos[idx, None, :] - cells[None, :, :]
             d[idx] = np.sqrt((diff * diff).sum(axis=2)).min(axis=1)
-        return -self.scale * np.minimum(d / tmax, 2.0)
+        phi: FloatArray = -self.scale * np.minimum(d / tmax, 2.0)
+        return phi
 
-    def reset(self, seed: int | None = None, options: dict | None = None) -> Any:
+    def reset(
+        self, seed: int | None = None, options: dict[str, object] | None = None
+    ) -> tuple[dict[str, AgentObservation], dict[str, dict[str, object]]]:
         out = self.env.reset(seed=seed, options=options)
         self._phi = self.potential()
         return out
 
-    def step(self, actions: dict[str, int]) -> Any:
+    def step(
+        self, actions: dict[str, np.int64]
+    ) -> tuple[
+        dict[str, AgentObservation],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, object]],
+    ]:
         obs, rew, terms, truncs, infos = self.env.step(actions)
         phi = self.potential()
         rew = dict(rew)
@@ -70,6 +96,3 @@ class PotentialShaping(BaseParallelWrapper):
             rew[a] = float(rew[a]) + nxt - float(self._phi[i])
         self._phi = phi
         return obs, rew, terms, truncs, infos
-
-    def summary(self) -> dict[str, Any]:
-        return self.env.summary()

@@ -58,9 +58,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from gymnasium import spaces
 
-from gatherzoo.fmm import line_of_sight_many, travel_time
-from gatherzoo.mission.layout import descent_actions
-from gatherzoo.mission.world import RequestState, Role, steps_for
+from gatherzoo.arrays import BoolArray, Cell, Float32Array, FloatArray, Int8Array, IntArray
+from gatherzoo.fmm import descent_actions, line_of_sight_many, travel_time
+from gatherzoo.mission.world import RequestState, Role
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -159,10 +159,17 @@ class MacroController:
 
     def __init__(self, config: MacroConfig | None = None) -> None:
         self.config = config or MacroConfig()
-        self._fields: OrderedDict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = OrderedDict()
+        self._fields: OrderedDict[Cell, tuple[Float32Array, Int8Array]] = OrderedDict()
         self._layout: object = None
         self.env: DataGatheringEnv | None = None
         self.fields_computed = 0
+
+    @property
+    def bound(self) -> DataGatheringEnv:
+        """The env of the last :meth:`reset`."""
+        if self.env is None:
+            raise RuntimeError("MacroController used before reset(env)")
+        return self.env
 
     # ------------------------------------------------------------------------------- episode
     def reset(self, env: DataGatheringEnv) -> None:
@@ -174,11 +181,11 @@ class MacroController:
         w = env.world
         n, cfg = w.n, self.config
         self.dt = w.dt
-        self.wait_steps = max(1, steps_for(cfg.wait_s, w.dt))
+        self.wait_steps = max(1, env.scenario.steps(cfg.wait_s))
         max_s = cfg.max_macro_s
         if max_s is None:
             max_s = 2.0 * env.layout.oc_time_max / env.scenario.speed
-        self.max_steps = max(1, steps_for(max_s, w.dt))
+        self.max_steps = max(1, env.scenario.steps(max_s))
         self.kind = np.full(n, NONE, dtype=np.int64)
         self.slot = np.full(n, -1, dtype=np.int64)  # target request slot
         self.rid = np.full(n, -1, dtype=np.int64)  # target request id
@@ -193,18 +200,17 @@ class MacroController:
         self.dir_pos = np.repeat(w.pos[None], n, axis=0).copy()
         self.dir_held = np.zeros((n, n), dtype=np.int64)
         self.links = np.zeros((n, n), dtype=bool)
-        self._known: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._known: tuple[IntArray, IntArray, FloatArray] | None = None
         self._hear()
 
     # ------------------------------------------------------------------------------- fields
-    def field(self, cell: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    def field(self, cell: Cell) -> tuple[Float32Array, Int8Array]:
         """(travel time in cells, descent actions) toward ``cell`` over the mission space."""
         f = self._fields.get(cell)
         if f is not None:
             self._fields.move_to_end(cell)
             return f
-        assert self.env is not None
-        times = travel_time(self.env.layout.mission, cell)
+        times = travel_time(self.bound.layout.mission, cell)
         f = (times.astype(np.float32), descent_actions(times))
         self.fields_computed += 1
         self._fields[cell] = f
@@ -215,9 +221,9 @@ class MacroController:
     # --------------------------------------------------------------------------------- news
     def _hear(self) -> None:
         self._known = None
-        w = self.env.world  # type: ignore[union-attr]
+        w = self.bound.world
         t = w.t
-        lay = self.env.layout  # type: ignore[union-attr]
+        lay = self.bound.layout
         en = w.enabled
         heard = en & lay.oc_link[w.pos[:, 0], w.pos[:, 1]]
         self.oc_t[heard] = t
@@ -240,7 +246,7 @@ class MacroController:
         self.dir_held[ii, jj] = w.held[jj]
         np.fill_diagonal(self.links, False)
 
-    def known(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def known(self, i: int) -> tuple[IntArray, IntArray, FloatArray]:
         """(cells, loads, news times) of every agent as agent ``i`` last heard them."""
         if self._known is not None:
             return self._known[0][i], self._known[1][i], self._known[2][i]
@@ -250,13 +256,14 @@ class MacroController:
         return pos, held, np.maximum(self.dir_t[i], self.oc_t)
 
     # -------------------------------------------------------------------------- decisions
-    def deciding(self) -> np.ndarray:
+    def deciding(self) -> BoolArray:
         """``(N,)`` bool: agents at a decision point (enabled, at rest, without a macro)."""
-        w = self.env.world  # type: ignore[union-attr]
-        return (self.kind == NONE) & w.enabled & (w.move_left <= 0.0)
+        w = self.bound.world
+        dec: BoolArray = (self.kind == NONE) & w.enabled & (w.move_left <= 0.0)
+        return dec
 
-    def _candidates(self, i: int) -> np.ndarray:
-        w = self.env.world  # type: ignore[union-attr]
+    def _candidates(self, i: int) -> IntArray:
+        w = self.bound.world
         k = self.config.k
         pos = w.pos[i]
         if w.role[i] == _WORKER:
@@ -282,10 +289,9 @@ class MacroController:
         out[: len(best)] = items[best]
         return out
 
-    def observe(self) -> tuple[np.ndarray, np.ndarray]:
+    def observe(self) -> tuple[Float32Array, Int8Array]:
         """``(obs, masks)`` of every agent; candidates are refreshed for deciding agents."""
-        env = self.env
-        assert env is not None
+        env = self.bound
         w, lay, cfg = env.world, env.layout, self.config
         n = w.n
         obs = np.zeros((n, cfg.obs_size), dtype=np.float32)
@@ -373,7 +379,7 @@ class MacroController:
         return obs, masks
 
     def _nearest_collector(self, i: int) -> int:
-        w = self.env.world  # type: ignore[union-attr]
+        w = self.bound.world
         cells, _, news = self.known(i)
         ok = (w.role == _COLLECTOR) & w.enabled & np.isfinite(news)
         ok[i] = False
@@ -385,7 +391,7 @@ class MacroController:
 
     def assign(self, i: int, action: int) -> None:
         """Start macro ``action`` for agent ``i`` (validated by the caller against its mask)."""
-        w = self.env.world  # type: ignore[union-attr]
+        w = self.bound.world
         self.start[i] = w.k
         self.slot[i] = self.rid[i] = self.mate[i] = -1
         if action >= _TARGET:
@@ -399,10 +405,9 @@ class MacroController:
         self.kind[i] = int(action)
 
     # -------------------------------------------------------------------------- execution
-    def primitive(self) -> np.ndarray:
+    def primitive(self) -> IntArray:
         """``(N,)`` int64 primitive actions for the current macros (all allowed by the env)."""
-        env = self.env
-        assert env is not None
+        env = self.bound
         w, lay = env.world, env.layout
         masks = w.action_masks()
         acts = np.zeros(w.n, dtype=np.int64)
@@ -429,7 +434,7 @@ class MacroController:
     def after_step(self) -> None:
         """Update news and end the macros that completed, lost their target or ran too long."""
         self._hear()
-        w = self.env.world  # type: ignore[union-attr]
+        w = self.bound.world
         for i in range(w.n):
             kind = int(self.kind[i])
             if kind == NONE:

@@ -24,25 +24,52 @@ nothing else. Same seed, same episode: the controller is deterministic given the
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from gatherzoo.arrays import Float32Array
 from gatherzoo.macro.controller import Macro, MacroConfig, MacroController
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.errors import ActionError, EpisodeEndedError
+from gatherzoo.mission.layout import Layout
+from gatherzoo.mission.records import (
+    ActionLike,
+    AgentObservation,
+    EnvArguments,
+    EpisodeSummary,
+    Info,
+    Observations,
+    RenderMode,
+)
+from gatherzoo.mission.world import Snapshot, World
 from gatherzoo.scenario import Scenario
 
-__all__ = ["MacroEnv", "macro_env"]
+if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions for 3.10
+    from typing_extensions import Unpack
+
+__all__ = ["MacroEnv", "MacroInfo", "macro_env"]
 
 
-class MacroEnv(ParallelEnv):
+class MacroInfo(Info):
+    """One agent's info in macro mode: the inner env's :class:`Info` of the last inner step,
+    the inner steps and seconds the wrapper step took, and whether the agent chooses next."""
+
+    elapsed_steps: int
+    elapsed_s: float
+    deciding: bool
+
+
+class MacroEnv(ParallelEnv[str, AgentObservation, np.int64]):
     """Macro-action mode of ``DataGathering-v0`` (see the module docstring)."""
 
-    metadata: ClassVar[dict[str, Any]] = {
+    # An instance attribute in pettingzoo's ParallelEnv, so not a ClassVar here.
+    metadata: dict[str, object] = {  # noqa: RUF012
         "name": "gatherzoo/DataGatheringMacro-v0",
         "render_modes": DataGatheringEnv.metadata["render_modes"],
         "render_fps": DataGatheringEnv.metadata["render_fps"],
@@ -53,15 +80,15 @@ class MacroEnv(ParallelEnv):
         self,
         scenario: Scenario | str | Path | DataGatheringEnv = "tiny",
         config: MacroConfig | None = None,
-        render_mode: str | None = None,
-        **overrides: Any,
+        render_mode: RenderMode | None = None,
+        **overrides: Unpack[EnvArguments],
     ) -> None:
         if isinstance(scenario, DataGatheringEnv):
             if overrides or render_mode is not None:
                 raise ValueError("MacroEnv: give overrides to the inner env, not with an env")
             self.inner = scenario
         else:
-            self.inner = DataGatheringEnv(scenario, render_mode, **overrides)  # type: ignore[arg-type]
+            self.inner = DataGatheringEnv(scenario, render_mode, **overrides)
         self.config = config or MacroConfig()
         self.controller = MacroController(self.config)
         self.scenario = self.inner.scenario
@@ -70,28 +97,33 @@ class MacroEnv(ParallelEnv):
         self.agents: list[str] = []
         self._obs_spaces = {a: self.config.observation_space() for a in self.possible_agents}
         n_act = self.config.n_actions
-        self._act_spaces: dict[str, spaces.Discrete] = {
+        self._act_spaces: dict[str, spaces.Discrete[np.int64]] = {
             a: spaces.Discrete(n_act) for a in self.possible_agents
         }
         self._masks = np.zeros((len(self.possible_agents), self.config.n_actions), np.int8)
         self.decisions = 0
         """Choices made by deciding agents so far (for throughput figures)."""
 
-    def observation_space(self, agent: str) -> spaces.Dict:
+    # gymnasium's Dict space is typed as sampling dict[str, Any], not our AgentObservation.
+    def observation_space(self, agent: str) -> spaces.Dict:  # type: ignore[override]
         return self._obs_spaces[agent]
 
-    def action_space(self, agent: str) -> spaces.Discrete:
+    def action_space(self, agent: str) -> spaces.Discrete[np.int64]:
         return self._act_spaces[agent]
 
     @property
-    def layout(self) -> Any:
+    def unwrapped(self) -> MacroEnv:  # typed: env.unwrapped.episode_summary() checks
+        return self
+
+    @property
+    def layout(self) -> Layout:
         return self.inner.layout
 
     @property
-    def world(self) -> Any:
+    def world(self) -> World:
         return self.inner.world
 
-    def _observe(self) -> dict[str, dict[str, np.ndarray]]:
+    def _observe(self) -> Observations:
         obs, masks = self.controller.observe()
         self._masks = masks
         return {
@@ -99,9 +131,11 @@ class MacroEnv(ParallelEnv):
             for a, o, m in zip(self.possible_agents, list(obs), list(masks))
         }
 
-    def reset(
-        self, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[dict[str, dict[str, np.ndarray]], dict[str, dict[str, Any]]]:
+    # PettingZoo declares infos as dict[str, dict[str, Any]]; ours are the MacroInfo TypedDict
+    # (a Mapping, not a dict subtype), hence the ignores of reset and step.
+    def reset(  # type: ignore[override]
+        self, seed: int | None = None, options: Mapping[str, object] | None = None
+    ) -> tuple[Observations, dict[str, MacroInfo]]:
         _, infos = self.inner.reset(seed=seed, options=options)
         if seed is not None:
             for i, a in enumerate(self.possible_agents):
@@ -110,12 +144,16 @@ class MacroEnv(ParallelEnv):
         self.controller.reset(self.inner)
         self.agents = list(self.inner.agents)
         dec = self.controller.deciding()
-        out = {}
+        out: dict[str, MacroInfo] = {}
         for i, a in enumerate(self.possible_agents):
-            out[a] = dict(infos[a], elapsed_steps=0, elapsed_s=0.0, deciding=bool(dec[i]))
+            out[a] = {**infos[a], "elapsed_steps": 0, "elapsed_s": 0.0, "deciding": bool(dec[i])}
         return self._observe(), out
 
-    def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
+    def step(  # type: ignore[override]
+        self, actions: Mapping[str, ActionLike]
+    ) -> tuple[
+        Observations, dict[str, float], dict[str, bool], dict[str, bool], dict[str, MacroInfo]
+    ]:
         if not self.agents:
             raise EpisodeEndedError("MacroEnv.step() after the episode ended; call reset()")
         ctl = self.controller
@@ -155,10 +193,11 @@ class MacroEnv(ParallelEnv):
         obs = self._observe()
         dec = ctl.deciding()
         dt = inner.world.dt
-        out_infos = {
-            a: dict(infos[a], elapsed_steps=steps, elapsed_s=steps * dt, deciding=bool(dec[i]))
+        out_infos: dict[str, MacroInfo] = {
+            a: {**infos[a], "elapsed_steps": steps, "elapsed_s": steps * dt,
+                "deciding": bool(dec[i])}
             for i, a in enumerate(agents)
-        }
+        }  # fmt: skip
         rewards = dict.fromkeys(agents, total)
         self.agents = list(inner.agents)
         return obs, rewards, dict(terms), dict(truncs), out_infos
@@ -166,17 +205,17 @@ class MacroEnv(ParallelEnv):
     def _name(self, v: int) -> str:
         return Macro(v).name.lower() if v < Macro.TARGET else f"target {v - Macro.TARGET}"
 
-    def state(self) -> np.ndarray:
+    def state(self) -> Float32Array:
         return self.inner.state()
 
-    def snapshot(self) -> Any:
+    def snapshot(self) -> Snapshot:
         return self.inner.snapshot()
 
-    def summary(self) -> dict[str, Any]:
+    def episode_summary(self) -> EpisodeSummary:
         """The inner env's episode summary so far."""
-        return self.inner.summary()
+        return self.inner.episode_summary()
 
-    def render(self) -> Any:
+    def render(self) -> npt.NDArray[np.uint8] | str | None:
         return self.inner.render()
 
     def close(self) -> None:
@@ -184,7 +223,10 @@ class MacroEnv(ParallelEnv):
 
 
 def macro_env(
-    scenario: Scenario | str | Path = "tiny", config: MacroConfig | None = None, **kw: Any
+    scenario: Scenario | str | Path = "tiny",
+    config: MacroConfig | None = None,
+    render_mode: RenderMode | None = None,
+    **kw: Unpack[EnvArguments],
 ) -> MacroEnv:
     """A :class:`MacroEnv`; ``kw`` takes inner env arguments and scenario field overrides."""
-    return MacroEnv(scenario, config, **kw)
+    return MacroEnv(scenario, config, render_mode, **kw)

@@ -67,7 +67,7 @@ class MacroPolicy(Policy):
                 ctl.assign(i, a)
                 self.decisions += 1
         acts = ctl.primitive()
-        names = ctl.env.possible_agents  # type: ignore[union-attr]
+        names = ctl.env.possible_agents
         return {names[i]: int(acts[i]) for i in range(len(names)) if names[i] in observations}
 
 
@@ -79,7 +79,7 @@ def nearest_choice(ctl: MacroController, batch: int = 2) -> Chooser:
     time_of = CANDIDATE_FEATURES.index("time")
 
     def choose(obs: np.ndarray, masks: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        w = ctl.env.world  # type: ignore[union-attr]
+        w = ctl.bound.world
         out = np.full(len(idx), int(Macro.WAIT), dtype=np.int64)
         for r, i in enumerate(idx.tolist()):
             m = masks[r]
