@@ -29,7 +29,9 @@ from gatherzoo.macro.controller import MacroConfig
 from gatherzoo.policies.base import Observations, Policy
 
 if TYPE_CHECKING:  # pragma: no cover
+    from gatherzoo.geodesic import GeodesicFeatures
     from gatherzoo.mission.data_gathering import DataGatheringEnv
+    from gatherzoo.mission.records import AgentObservation
     from gatherzoo.scenario import Scenario
 
 __all__ = [
@@ -208,7 +210,7 @@ class LearnedPolicy(Policy):
             from gatherzoo.sb3 import ModelPolicy
 
             self._inner = ModelPolicy(model, deterministic=det)
-        self._geodesic: Any = None
+        self._geodesic: GeodesicFeatures | None = None
         self._rng_state = torch.get_rng_state()
 
     def _choose(self, obs: np.ndarray, masks: np.ndarray, idx: np.ndarray) -> np.ndarray:
@@ -241,15 +243,16 @@ class LearnedPolicy(Policy):
         with torch.random.fork_rng(devices=[]):
             torch.set_rng_state(self._rng_state)
             if self._geodesic is not None and observations:
-                observations = self._augment(observations)
+                observations = self._augment(self._geodesic, observations)
             out = self._inner.act(observations, infos)
             self._rng_state = torch.get_rng_state()
         return out
 
-    def _augment(self, observations: Observations) -> dict[str, dict[str, np.ndarray]]:
-        names = list(self._geodesic.env.possible_agents)
+    @staticmethod
+    def _augment(geo: GeodesicFeatures, observations: Observations) -> dict[str, AgentObservation]:
+        names = list(geo.env.possible_agents)
         flat = np.stack([observations[a]["observation"] for a in names])
-        extra = self._geodesic(flat)
+        extra = geo(flat)
         return {
             a: {
                 "observation": np.concatenate([flat[i], extra[i]]),

@@ -26,17 +26,19 @@ import dataclasses
 import math
 import time
 import typing
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnvWrapper
+from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from gatherzoo.learned import LearnedPolicy, PolicySettings, save_model
 from gatherzoo.macro.controller import MacroConfig
-from gatherzoo.policies.base import Policy
+from gatherzoo.policies.base import Policy, RunSummary
+from gatherzoo.sb3 import ParallelVecEnv
 from gatherzoo.scenario import Scenario, load_scenario
 
 __all__ = [
@@ -90,19 +92,20 @@ class ScaleReward(VecEnvWrapper):
     the range PPO's value loss and advantage estimates are tuned for.
     """
 
-    def __init__(self, venv: Any, scale: float) -> None:
+    def __init__(self, venv: ParallelVecEnv, scale: float) -> None:
         super().__init__(venv)
+        self.parallel = venv
         self.scale = float(scale)
 
-    def reset(self) -> Any:
+    def reset(self) -> VecEnvObs:
         return self.venv.reset()
 
-    def step_wait(self) -> Any:
+    def step_wait(self) -> VecEnvStepReturn:
         obs, rew, done, infos = self.venv.step_wait()
         return obs, rew * self.scale, done, infos
 
     def action_masks(self) -> np.ndarray:
-        return self.venv.action_masks()  # type: ignore[attr-defined]
+        return self.parallel.action_masks()
 
 
 def make_vec_env(
@@ -117,7 +120,6 @@ def make_vec_env(
     """``n_copies`` copies of ``scenario`` in the settings' action mode as one SB3 VecEnv."""
     from gatherzoo.macro.env import MacroEnv
     from gatherzoo.mission.data_gathering import DataGatheringEnv
-    from gatherzoo.sb3 import ParallelVecEnv
     from gatherzoo.shaping import PotentialShaping
 
     over: dict[str, Any] = {"n_collectors": 0} if settings.roles == "workers" else {}
@@ -138,7 +140,7 @@ def make_vec_env(
     return venv if reward_scale == 1.0 else ScaleReward(venv, reward_scale)
 
 
-def evaluate_policy(policy: Policy, scenario: Scenario, seeds: Sequence[int]) -> list[dict]:
+def evaluate_policy(policy: Policy, scenario: Scenario, seeds: Sequence[int]) -> list[RunSummary]:
     """One episode per seed on the primitive env; the env's summaries."""
     from gatherzoo.mission.data_gathering import DataGatheringEnv
     from gatherzoo.policies import run_episode
@@ -173,7 +175,9 @@ def baselines(
     return out
 
 
-def plot_curve(rows: Sequence[dict], base: dict[str, float], png: str | Path, title: str) -> None:
+def plot_curve(
+    rows: Sequence[Mapping[str, float]], base: Mapping[str, float], png: str | Path, title: str
+) -> None:
     """Return against agent-steps, the scripted policies as horizontal lines."""
     import matplotlib
 
