@@ -25,8 +25,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--policy",
         default="greedy",
-        help="a registered policy: random, greedy, expert ... (default greedy)",
+        help="a registered policy: random, greedy, expert ..., or a policy file .zip (greedy)",
     )
+    parser.add_argument("--trust", action="store_true", help="load a .zip without its card hash")
     parser.add_argument("--seed", type=int, default=None, help="episode seed (default: scenario)")
     parser.add_argument("--out", required=True, help="output file, .gif or .mp4")
     parser.add_argument("--fps", type=float, default=10.0, help="frames per second (10)")
@@ -62,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     )
     rec = record_episode(
         env,
-        make_policy(args.policy),
+        make_policy(args.policy, trust=args.trust),
         seed=args.seed,
         every=args.every,
         max_steps=args.max_steps,
