@@ -43,7 +43,7 @@ class Args:
 
 def figures(rows: list[dict]) -> dict:
     ret, ci = mean_ci([r["return"] for r in rows])
-    tau = [r["mean_refresh"] for r in rows if r["mean_refresh"] is not None]
+    tau = [r["mean_tau"] for r in rows if r["mean_tau"] is not None]
     return {
         "return": round(ret, 4),
         "return_ci95": round(ci, 4),
@@ -144,7 +144,7 @@ scenario, in **{mode}** mode, one network shared by every agent (the role is a f
 checkpoint of the periodic evaluations (10 episodes, seeds 100000 ...) was kept.
 
 **Results** on evaluation seeds {seeds} (disjoint from training), env return with a 95%
-confidence interval, deliveries and mean refresh time per episode; it is {verdict} the best
+confidence interval, deliveries and mean refresh time (tau, per request) per episode; it is {verdict} the best
 scripted policy (expert or direct). Roles: the expert's are its plan's N_c, direct and greedy
 use workers only, macro-nearest (the scripted macro baseline) the scenario's.
 
