@@ -7,39 +7,81 @@ and the default PPO module has no encoder for a ``Dict`` space at all. This modu
 that gap so that a user writes no wrapper:
 
 * :class:`RLlibObservations` -- a PettingZoo parallel wrapper that renames ``observation`` to
-  ``observations`` and gives the mask as ``float32`` (the spaces follow, cached per agent);
-  everything else (infos, rewards, ``state()``, ``unwrapped.episode_summary()``) passes
-  through.
+  ``observations`` and gives the mask as ``float32`` (the spaces follow, cached per agent),
+  and optionally scales the training reward; everything else (infos, ``state()``,
+  ``unwrapped.episode_summary()``) passes through.
 * :func:`env_creator` -- ``config -> ParallelPettingZooEnv`` (the config holds env arguments
-  and scenario overrides, as :func:`gatherzoo.parallel_env` takes them).
+  and scenario overrides, as :func:`gatherzoo.parallel_env` takes them, plus ``action_mode``:
+  primitive moves or the macro-actions of :mod:`gatherzoo.macro`, an SMDP whose step runs to
+  the next decision point).
 * :func:`register` -- registers that creator with Ray Tune under a name.
-* :func:`ppo_config` -- a ``PPOConfig`` on the new API stack with one policy shared by all
-  agents (parameter sharing, as in :mod:`gatherzoo.sb3`) and the action-masking module, so
-  masked actions are never sampled.
+* :func:`ppo_config` -- a ``PPOConfig`` on the new API stack with the action-masking module,
+  so masked actions are never sampled, and either one policy shared by all agents
+  (parameter sharing, as in :mod:`gatherzoo.sb3`) or one policy per role (Sect. 3.1: workers
+  gather, collectors relay), ``worker`` and ``collector``.
+
+Roles and policies. RLlib maps an agent to its policy once, when the agent first appears, from
+its id alone; the mission fixes each agent's role at reset. The mapping here is therefore the
+scenario's: the env's default roles make the last ``n_collectors`` agents collectors
+(:func:`agent_roles`), and every episode of training and of evaluation
+(:class:`gatherzoo.rllib_policy.RLlibPolicy` passes those roles as reset options) keeps them.
 
 Ray is imported only inside the functions: importing this module needs neither ray nor torch.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
-from typing import Any
+from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 from gymnasium import spaces
 from pettingzoo.utils import BaseParallelWrapper
 
-__all__ = ["SHARED_POLICY", "RLlibObservations", "env_creator", "ppo_config", "register"]
+from gatherzoo.roles import Role
+from gatherzoo.scenario import Scenario, load_scenario
 
-#: The id of the one policy that :func:`ppo_config` maps every agent to.
+__all__ = [
+    "ACTION_MODES",
+    "COLLECTOR_POLICY",
+    "POLICY_MAPPINGS",
+    "SHARED_POLICY",
+    "WORKER_POLICY",
+    "ActionMode",
+    "PolicyMapping",
+    "RLlibObservations",
+    "agent_roles",
+    "env_creator",
+    "policy_map",
+    "ppo_config",
+    "register",
+]
+
+#: The id of the one policy that every agent maps to with ``policies="shared"``.
 SHARED_POLICY = "shared"
+#: The ids of the two role policies (``policies="roles"``).
+WORKER_POLICY = Role.WORKER.label
+COLLECTOR_POLICY = Role.COLLECTOR.label
+
+ActionMode = Literal["primitive", "macro"]
+ACTION_MODES: tuple[ActionMode, ...] = ("primitive", "macro")
+PolicyMapping = Literal["roles", "shared"]
+POLICY_MAPPINGS: tuple[PolicyMapping, ...] = ("roles", "shared")
 
 
 class RLlibObservations(BaseParallelWrapper):
-    """Observations ``{"observations": Box, "action_mask": Box(0, 1, (9,), float32)}``."""
+    """Observations ``{"observations": Box, "action_mask": Box(0, 1, (A,), float32)}``.
 
-    def __init__(self, env: Any) -> None:
+    ``reward_scale`` multiplies the rewards the learner sees (1: the env's own reward).
+    """
+
+    def __init__(self, env: Any, reward_scale: float = 1.0) -> None:
         super().__init__(env)
+        if not isinstance(reward_scale, int | float) or not reward_scale > 0:
+            raise ValueError(f"RLlibObservations reward_scale {reward_scale!r}: expected > 0")
+        self.reward_scale = float(reward_scale)
         self._spaces: dict[str, spaces.Dict] = {}
         for agent in env.possible_agents:
             space = env.observation_space(agent)
@@ -77,32 +119,82 @@ class RLlibObservations(BaseParallelWrapper):
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         obs, rewards, terms, truncs, infos = self.env.step(actions)
+        if self.reward_scale != 1.0:
+            rewards = {a: r * self.reward_scale for a, r in rewards.items()}
         return self._convert(obs), rewards, terms, truncs, infos
 
     def state(self) -> np.ndarray:
         return self.env.state()
 
 
+def agent_roles(scenario: Scenario | str | Path) -> dict[str, Role]:
+    """Each agent's role under the env's default: the last ``n_collectors`` are collectors."""
+    sc = load_scenario(scenario) if not isinstance(scenario, Scenario) else scenario
+    n, k = int(sc.n_agents), int(sc.n_collectors or 0)
+    return {f"agent_{i}": Role.COLLECTOR if i >= n - k else Role.WORKER for i in range(n)}
+
+
+def policy_map(
+    scenario: Scenario | str | Path, policies: PolicyMapping = "roles"
+) -> dict[str, str]:
+    """Agent id -> policy id: by role (``worker``, ``collector``) or one ``shared`` policy."""
+    if policies not in POLICY_MAPPINGS:
+        raise ValueError(f"policies {policies!r}: expected one of {list(POLICY_MAPPINGS)}")
+    roles = agent_roles(scenario)
+    if policies == "shared":
+        return dict.fromkeys(roles, SHARED_POLICY)
+    return {a: r.label for a, r in roles.items()}
+
+
+def _scenario_of(env_kwargs: Mapping[str, Any]) -> Scenario:
+    """The scenario an env config describes (its ``scenario`` and any field overrides)."""
+    names = {f.name for f in dataclasses.fields(Scenario)}
+    overrides = {k: v for k, v in env_kwargs.items() if k in names}
+    return load_scenario(env_kwargs.get("scenario", "tiny"), **overrides)
+
+
+def _split_config(config: Mapping[str, Any]) -> tuple[ActionMode, dict[str, Any], float, dict]:
+    kw = dict(config)
+    mode = kw.pop("action_mode", "primitive")
+    if mode not in ACTION_MODES:
+        raise ValueError(f"env_config action_mode {mode!r}: expected one of {list(ACTION_MODES)}")
+    macro = dict(kw.pop("macro", None) or {})
+    scale = kw.pop("reward_scale", 1.0)
+    return mode, macro, scale, kw
+
+
 def env_creator(config: Mapping[str, Any] | None = None) -> Any:
-    """A ``ParallelPettingZooEnv`` of ``gatherzoo.parallel_env(**config)`` in RLlib's keys.
+    """A ``ParallelPettingZooEnv`` of the env described by ``config``, in RLlib's keys.
 
     ``config`` (RLlib's ``env_config``) takes ``scenario`` and any other argument of
-    :func:`gatherzoo.parallel_env`; RLlib's own ``EnvContext`` attributes are not keys, so
-    it can be passed as it is.
+    :func:`gatherzoo.parallel_env`, and three keys of its own: ``action_mode``
+    (``"primitive"``, the default, or ``"macro"``: :class:`gatherzoo.macro.MacroEnv`),
+    ``macro`` (:class:`~gatherzoo.macro.controller.MacroConfig` fields) and ``reward_scale``
+    (multiplies the training reward, default 1). RLlib's own ``EnvContext`` attributes are not
+    keys, so it can be passed as it is.
     """
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
 
     import gatherzoo
 
-    kw = dict(config or {})
-    return ParallelPettingZooEnv(RLlibObservations(gatherzoo.parallel_env(**kw)))
+    mode, macro, scale, kw = _split_config(config or {})
+    if mode == "macro":
+        from gatherzoo.macro import MacroConfig, MacroEnv
+
+        scenario = kw.pop("scenario", "tiny")
+        env: Any = MacroEnv(scenario, MacroConfig(**macro), **kw)
+    else:
+        if macro:
+            raise ValueError("env_config macro: only with action_mode 'macro'")
+        env = gatherzoo.parallel_env(**kw)
+    return ParallelPettingZooEnv(RLlibObservations(env, scale))
 
 
 def register(name: str = "gatherzoo", **env_kwargs: Any) -> str:
     """Register ``DataGathering-v0`` with Ray Tune as ``name``; returns ``name``.
 
-    ``env_kwargs`` (``scenario="tiny"``, ``t_mission=...``) are defaults that the algorithm
-    config's ``env_config`` overrides key by key.
+    ``env_kwargs`` (``scenario="tiny"``, ``t_mission=...``, ``action_mode="macro"``) are
+    defaults that the algorithm config's ``env_config`` overrides key by key.
     """
     if not isinstance(name, str) or not name:
         raise ValueError(f"register: name {name!r}, expected a non-empty string")
@@ -118,13 +210,19 @@ def register(name: str = "gatherzoo", **env_kwargs: Any) -> str:
 
 
 def ppo_config(
-    name: str = "gatherzoo", hiddens: tuple[int, ...] = (64, 64), **env_kwargs: Any
+    name: str = "gatherzoo",
+    hiddens: tuple[int, ...] = (64, 64),
+    policies: PolicyMapping = "shared",
+    **env_kwargs: Any,
 ) -> Any:
-    """A masked, parameter-sharing ``PPOConfig`` for the env registered as ``name``.
+    """A masked ``PPOConfig`` for the env registered as ``name``.
 
-    Registers ``name`` with ``env_kwargs`` first (see :func:`register`), maps every agent to
-    :data:`SHARED_POLICY`, and uses RLlib's ``ActionMaskingTorchRLModule`` with an MLP head of
-    ``hiddens``. Set the budget (``.training(...)``, ``.env_runners(...)``) on the result.
+    Registers ``name`` with ``env_kwargs`` first (see :func:`register`). ``policies="shared"``
+    maps every agent to :data:`SHARED_POLICY`; ``"roles"`` makes :data:`WORKER_POLICY` and
+    :data:`COLLECTOR_POLICY` (the latter only if the scenario has collectors) and maps each
+    agent by its role (:func:`policy_map`). Every policy is RLlib's
+    ``ActionMaskingTorchRLModule`` with an MLP head of ``hiddens``. Set the budget
+    (``.training(...)``, ``.env_runners(...)``) on the result.
     """
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.rllib.core.rl_module.multi_rl_module import MultiRLModuleSpec
@@ -133,17 +231,23 @@ def ppo_config(
         ActionMaskingTorchRLModule,
     )
 
+    mapping = policy_map(_scenario_of(env_kwargs), policies)
+    ids = sorted(set(mapping.values()))
     register(name, **env_kwargs)
-    module = RLModuleSpec(
-        module_class=ActionMaskingTorchRLModule,
-        model_config={"head_fcnet_hiddens": list(hiddens), "head_fcnet_activation": "relu"},
-    )
+    model_config = {"head_fcnet_hiddens": list(hiddens), "head_fcnet_activation": "relu"}
+    specs = {
+        pid: RLModuleSpec(module_class=ActionMaskingTorchRLModule, model_config=model_config)
+        for pid in ids
+    }
+
+    def policy_mapping_fn(agent_id: str, episode: Any = None, **kw: Any) -> str:
+        return mapping[agent_id]
+
     return (
         PPOConfig()
-        .environment(env=name)
-        .multi_agent(
-            policies={SHARED_POLICY},
-            policy_mapping_fn=lambda agent_id, episode, **kw: SHARED_POLICY,
-        )
-        .rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs={SHARED_POLICY: module}))
+        # RLlib's env check steps random actions without the mask; the macro env refuses a
+        # masked macro (the primitive one counts it as a stay), so the check is off there.
+        .environment(env=name, disable_env_checking=_split_config(env_kwargs)[0] == "macro")
+        .multi_agent(policies=set(ids), policy_mapping_fn=policy_mapping_fn)
+        .rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs=specs))
     )

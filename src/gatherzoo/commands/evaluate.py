@@ -1,6 +1,6 @@
 """``gatherzoo evaluate``: K seeded episodes of a policy, a per-episode CSV and a summary.
 
-``gatherzoo evaluate --scenario S --policy expert|direct|greedy|random|FILE.zip [--trust]
+``gatherzoo evaluate --scenario S --policy expert|direct|greedy|random|FILE.zip|rllib:DIR [--trust]
 [--episodes K] [--seed X] [--set FIELD=VALUE ...] [--processes P] [--backend local|ray]
 --out DIR [--json]``
 
@@ -28,13 +28,13 @@ POLICY_CHOICES = ("expert", "direct", "greedy", "random")
 
 
 def policy_arg(text: str) -> str:
-    """A registered policy name or a policy file (``.zip``)."""
-    from gatherzoo.policies import policy_names
+    """A registered policy name or a saved policy (``FILE.zip``, ``rllib:DIR``)."""
+    from gatherzoo.policies import is_saved_policy, policy_names
 
-    if text.endswith(".zip") or text in policy_names():
+    if is_saved_policy(text) or text in policy_names():
         return text
     raise argparse.ArgumentTypeError(
-        f"{text!r}: expected one of {policy_names()} or a policy file ending in .zip"
+        f"{text!r}: expected one of {policy_names()}, a policy file FILE.zip or rllib:DIR"
     )
 
 
@@ -44,9 +44,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--policy",
         required=True,
         type=policy_arg,
-        help=f"{', '.join(POLICY_CHOICES)}, another registered name, or a policy file .zip",
+        help=f"{', '.join(POLICY_CHOICES)}, another registered name, FILE.zip or rllib:DIR",
     )
-    parser.add_argument("--trust", action="store_true", help="load a .zip without its card hash")
+    parser.add_argument("--trust", action="store_true", help="load a saved policy unchecked")
     parser.add_argument("--episodes", type=positive_int, default=20, help="episodes (20)")
     parser.add_argument("--seed", type=non_negative_int, default=0, help="first episode seed (0)")
     parser.add_argument("--processes", type=positive_int, default=None, help="processes (CPUs)")

@@ -25,9 +25,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--policy",
         default="greedy",
-        help="a registered policy: random, greedy, expert ..., or a policy file .zip (greedy)",
+        help="a registered policy: random, greedy, expert ..., FILE.zip, rllib:DIR (greedy)",
     )
-    parser.add_argument("--trust", action="store_true", help="load a .zip without its card hash")
+    parser.add_argument("--trust", action="store_true", help="load a saved policy unchecked")
     parser.add_argument("--seed", type=int, default=None, help="episode seed (default: scenario)")
     parser.add_argument("--out", required=True, help="output file, .gif or .mp4")
     parser.add_argument("--fps", type=float, default=10.0, help="frames per second (10)")

@@ -86,7 +86,7 @@ class EpisodeTask:
     None: the plan's chosen row (``plan.chosen``), or no plan. The key on which results of
     several configurations are grouped."""
     trust: bool = False
-    """Load a policy file (``.zip``) without checking its model card's sha256."""
+    """Load a saved policy (``.zip``, ``rllib:DIR``) without checking its recorded sha256."""
 
     @property
     def configuration_index(self) -> int | None:
@@ -100,10 +100,10 @@ _SAVED: dict[tuple[str, bool], Any] = {}
 
 
 def _policy(task: EpisodeTask) -> Any:
-    from gatherzoo.policies import make_policy
+    from gatherzoo.policies import is_saved_policy, make_policy
     from gatherzoo.policies.planned import policy_for_plan
 
-    if task.policy.endswith(".zip"):  # a saved policy: load once per process
+    if is_saved_policy(task.policy):  # a saved policy: load once per process
         key = (task.policy, task.trust)
         if key not in _SAVED:
             _SAVED[key] = make_policy(task.policy, trust=task.trust)
@@ -209,7 +209,14 @@ def evaluate(
     """Run ``episodes`` seeded episodes of ``policy`` on ``scenario`` (see the module docstring)."""
     from gatherzoo.policies.planned import planned_policy
 
-    if policy.endswith(".zip"):
+    if policy.startswith("rllib:"):
+        from gatherzoo.rllib_policy import check_manifest, policy_dir
+
+        d = policy_dir(policy)  # fail here, with the manifest's error, not in a task
+        if not trust:
+            check_manifest(d)
+        planned = None
+    elif policy.endswith(".zip"):
         from gatherzoo.learned import load_model
 
         load_model(policy, trust=trust)  # fail here, with the card's error, not in a task

@@ -22,6 +22,7 @@ __all__ = [
     "GreedyPolicy",
     "Policy",
     "RandomPolicy",
+    "is_saved_policy",
     "make_policy",
     "policy_names",
     "register_policy",
@@ -62,6 +63,11 @@ def register_policy(name: str, factory: Callable[..., Policy], *, replace: bool 
     POLICIES[name] = factory
 
 
+def is_saved_policy(name: str) -> bool:
+    """Whether ``name`` names a saved policy (``FILE.zip``, ``rllib:DIR``), not a registered one."""
+    return str(name).endswith(".zip") or str(name).startswith("rllib:")
+
+
 def policy_names() -> list[str]:
     _load_plugins()
     return sorted(POLICIES)
@@ -72,8 +78,15 @@ def make_policy(name: str, *, trust: bool = False, **kwargs: Any) -> Policy:
 
     A name ending in ``.zip`` is a policy file (``policies/NAME.zip``), loaded by
     :func:`gatherzoo.learned.load_policy`, which checks the sha256 in its model card first
-    unless ``trust`` is True.
+    unless ``trust`` is True; ``rllib:DIR`` is an RLlib policy directory, loaded by
+    :func:`gatherzoo.rllib_policy.load_policy` under the same rule (its manifest).
     """
+    if is_saved_policy(name) and str(name).startswith("rllib:"):
+        from gatherzoo.rllib_policy import load_policy as load_rllib
+
+        if kwargs:
+            raise ValueError(f"policy {name!r}: takes no options, got {sorted(kwargs)}")
+        return load_rllib(name, trust=trust)
     if str(name).endswith(".zip"):
         from gatherzoo.learned import load_policy
 

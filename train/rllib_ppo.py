@@ -1,0 +1,272 @@
+"""PPO on RLlib's new API stack: a ``worker`` and a ``collector`` policy, local Ray or a cluster.
+
+Reads top to bottom: arguments, Ray (a local instance sized to the machine, or the cluster of
+``--address`` / ``RAY_ADDRESS``: nothing else changes), the PPO config of
+:func:`gatherzoo.rllib.ppo_config` (RLlib's action-masking RLModule; one policy per role,
+mapped by the scenario's ``n_collectors``, or ``--shared`` for one policy), training with one
+progress line per iteration, checkpoints, and the policy directory that
+``gatherzoo evaluate --policy rllib:OUT`` runs.
+
+    python train/rllib_ppo.py --scenario tiny --action-mode macro --iterations 40 --out runs/r
+
+Writes into ``--out``: ``checkpoint/`` (the full algorithm, RLlib's format, for ``--resume``:
+running the same command again continues from it), ``policy/`` (the RLModules, their settings
+and ``MANIFEST.sha256``: :mod:`gatherzoo.rllib_policy`), ``progress.csv`` (one row per
+iteration) and ``run.json`` (arguments, machine, budget).
+
+Progress figures: ``return`` is the env's own return of the team (the shared reward summed
+over an episode, training rewards divided by ``--reward-scale`` again), ``length`` the
+episode's steps (macro steps in macro mode: decision points of the team), ``deliveries`` the
+episode's deliveries, ``agent-steps/s`` the agent-steps sampled per second of the whole
+iteration (sampling and update). In macro mode PPO discounts per decision step (SMDP time is in
+the infos, ``elapsed_s``, but not used), as ``train/ppo.py`` does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import os
+import platform
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from gatherzoo.rllib import ACTION_MODES, agent_roles, policy_map, ppo_config
+from gatherzoo.rllib_policy import RLlibSettings, export_policy
+from gatherzoo.scenario import load_scenario, parse_override
+
+PROGRESS_FIELDS = (
+    "iteration",
+    "env_steps",
+    "agent_steps",
+    "return",
+    "length",
+    "deliveries",
+    "agent_steps_per_s",
+    "iteration_s",
+    "wall_s",
+)
+
+
+@dataclass
+class Args:
+    scenario: str = field(default="tiny", metadata={"help": "a name in envs/ or a TOML path"})
+    set: list[str] = field(default_factory=list, metadata={"help": "FIELD=VALUE overrides"})
+    action_mode: str = field(
+        default="macro",
+        metadata={"help": "macro-actions or primitive moves", "choices": ACTION_MODES},
+    )
+    iterations: int = field(default=20, metadata={"help": "training iterations (in all)"})
+    out: str = field(default="runs/rllib", metadata={"help": "output folder (resumed if present)"})
+    env_runners: int = field(default=1, metadata={"help": "remote env runners (0: in-process)"})
+    envs_per_runner: int = field(default=1, metadata={"help": "env copies per runner"})
+    address: str = field(default="", metadata={"help": "Ray cluster (else RAY_ADDRESS/local)"})
+    seed: int = field(default=1, metadata={"help": "training seed"})
+    shared: bool = field(default=False, metadata={"help": "one policy for every agent"})
+    train_batch: int = field(
+        default=1000, metadata={"help": "env steps per iteration (each: one step of every agent)"}
+    )
+    minibatch: int = field(default=256, metadata={"help": "minibatch size"})
+    epochs: int = field(default=4, metadata={"help": "PPO epochs per iteration"})
+    lr: float = field(default=3e-4, metadata={"help": "Adam step size"})
+    entropy: float = field(default=0.01, metadata={"help": "entropy coefficient"})
+    gamma: float = field(default=0.99, metadata={"help": "discount per step or decision"})
+    hidden: int = field(default=128, metadata={"help": "width of the two hidden layers"})
+    reward_scale: float = field(
+        default=0.0, metadata={"help": "multiply training rewards (0: by n_goals, M)"}
+    )
+    k: int = field(default=4, metadata={"help": "macro mode: candidates per choice"})
+    wait_s: float = field(default=2.0, metadata={"help": "macro mode: seconds of 'wait'"})
+    checkpoint_every: int = field(default=5, metadata={"help": "iterations between checkpoints"})
+    wall_budget_s: float = field(default=0.0, metadata={"help": "stop after this many s (0 off)"})
+    num_cpus: int = field(default=0, metadata={"help": "local Ray CPUs (0: all of the machine)"})
+
+
+def parse_args(argv: list[str] | None) -> Args:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    for f in dataclasses.fields(Args):
+        flag = "--" + f.name.replace("_", "-")
+        meta = dict(f.metadata)
+        if f.type in (bool, "bool"):
+            parser.add_argument(flag, action="store_true", help=meta["help"])
+        elif f.name == "set":
+            parser.add_argument(flag, action="append", default=[], help=meta["help"])
+        else:
+            kind = {"int": int, "float": float, "str": str}[str(f.type)]
+            parser.add_argument(flag, type=kind, default=f.default, **meta)
+    args = Args(**vars(parser.parse_args(argv)))
+    for name in ("iterations", "train_batch", "minibatch", "epochs", "checkpoint_every"):
+        if getattr(args, name) < 1:
+            parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: expected >= 1")
+    if args.env_runners < 0 or args.envs_per_runner < 1:
+        parser.error("--env-runners: expected >= 0; --envs-per-runner: expected >= 1")
+    return args
+
+
+def init_ray(args: Args) -> str:
+    """A cluster by address (``--address``, else ``RAY_ADDRESS``) or a local Ray."""
+    import ray
+
+    address = args.address or os.environ.get("RAY_ADDRESS", "")
+    if address:
+        ray.init(address=address, log_to_driver=False)
+        return address
+    cpus = args.num_cpus or os.cpu_count() or 1
+    # Ray starts its workers at niceness 15; on a machine shared with other work that starves
+    # the env runners, so a local Ray's workers run at the driver's priority.
+    os.environ.setdefault("RAY_worker_niceness", "0")
+    ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+    return f"local ({cpus} CPUs)"
+
+
+def progress_row(result: dict[str, Any], scale: float, t0: float) -> dict[str, Any]:
+    er = result.get("env_runners", {})
+    per_agent = er.get("agent_episode_returns_mean") or {}
+    ret = (sum(per_agent.values()) / len(per_agent) / scale) if per_agent else float("nan")
+    agent_steps = sum(er.get("num_agent_steps_sampled", {}).values())
+    dt = float(result.get("time_this_iter_s", 0.0))
+    return {
+        "iteration": int(result["training_iteration"]),
+        "env_steps": int(result.get("num_env_steps_sampled_lifetime", 0)),
+        "agent_steps": int(sum(er.get("num_agent_steps_sampled_lifetime", {}).values())),
+        "return": ret,
+        "length": float(er.get("episode_len_mean", float("nan"))),
+        "deliveries": float(er.get("deliveries", float("nan"))),
+        "agent_steps_per_s": agent_steps / dt if dt > 0 else float("nan"),
+        "iteration_s": dt,
+        "wall_s": time.perf_counter() - t0,
+    }
+
+
+def main(argv: list[str] | None = None) -> Path:
+    args = parse_args(argv)
+    t0 = time.perf_counter()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    run_json = out / "run.json"
+    if run_json.is_file():  # resuming: the run's settings must be the same
+        before = json.loads(run_json.read_text())["args"]
+        for key in ("scenario", "set", "action_mode", "shared", "hidden", "k", "wait_s"):
+            if before[key] != getattr(args, key):
+                raise SystemExit(
+                    f"--out {args.out!r} holds a run with {key} = {before[key]!r}, not "
+                    f"{getattr(args, key)!r}: choose another --out"
+                )
+
+    scenario = load_scenario(args.scenario, **dict(parse_override(t) for t in args.set))
+    scale = args.reward_scale or float(scenario.n_goals)
+    macro = {"k": args.k, "wait_s": args.wait_s} if args.action_mode == "macro" else {}
+    policies = "shared" if args.shared else "roles"
+    mapping = policy_map(scenario, policies)
+    settings = RLlibSettings(
+        action_mode=args.action_mode,  # type: ignore[arg-type]
+        policies=mapping,
+        roles=[r.label for r in agent_roles(scenario).values()],
+        scenario=scenario.name,
+        macro=macro,
+    )
+    where = init_ray(args)
+    print(f"ray: {where}; policies {sorted(set(mapping.values()))}; {mapping}", flush=True)
+
+    import ray
+
+    config = (
+        ppo_config(
+            "gatherzoo-train",
+            hiddens=(args.hidden, args.hidden),
+            policies=policies,
+            scenario=scenario,
+            action_mode=args.action_mode,
+            macro=macro,
+            reward_scale=scale,
+        )
+        .env_runners(
+            num_env_runners=args.env_runners,
+            num_envs_per_env_runner=args.envs_per_runner,
+            num_cpus_per_env_runner=1,
+        )
+        .training(
+            train_batch_size_per_learner=args.train_batch,
+            minibatch_size=args.minibatch,
+            num_epochs=args.epochs,
+            lr=args.lr,
+            entropy_coeff=args.entropy,
+            gamma=args.gamma,
+        )
+        .callbacks(on_episode_end=_log_deliveries)
+        .debugging(seed=args.seed)
+    )
+    algo = config.build_algo()
+    checkpoint = out / "checkpoint"
+    progress = out / "progress.csv"
+    done = 0
+    if (checkpoint / "rllib_checkpoint.json").is_file():
+        algo.restore_from_path(checkpoint.resolve())
+        done = int(algo.iteration)
+        print(f"resumed from {checkpoint} at iteration {done}", flush=True)
+    elif progress.exists():
+        progress.unlink()
+
+    def save() -> None:
+        algo.save_to_path(checkpoint.resolve())
+        export_policy(checkpoint, out / "policy", settings)
+
+    before_run = json.loads(run_json.read_text()) if run_json.is_file() else {}
+    row: dict[str, Any] = {}
+    while algo.iteration < args.iterations:
+        result = algo.train()
+        row = progress_row(result, scale, t0)
+        new = not progress.exists()
+        with progress.open("a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=PROGRESS_FIELDS)
+            if new:
+                w.writeheader()
+            w.writerow(row)
+        print(
+            f"[{row['iteration']:4d}] return {row['return']:.3f} length {row['length']:.1f} "
+            f"deliveries {row['deliveries']:.1f} agent-steps/s {row['agent_steps_per_s']:.0f} "
+            f"({row['agent_steps']} agent-steps, {row['wall_s']:.0f} s)",
+            flush=True,
+        )
+        if algo.iteration % args.checkpoint_every == 0:
+            save()
+        if args.wall_budget_s and time.perf_counter() - t0 > args.wall_budget_s:
+            print(f"wall budget of {args.wall_budget_s:.0f} s reached", flush=True)
+            break
+    save()
+    run = {
+        "args": dataclasses.asdict(args),
+        "scenario": scenario.name,
+        "reward_scale": scale,
+        "iterations": int(algo.iteration),
+        "env_steps": row.get("env_steps", before_run.get("env_steps", 0)),
+        "agent_steps": row.get("agent_steps", before_run.get("agent_steps", 0)),
+        "wall_seconds": round(before_run.get("wall_seconds", 0.0) + time.perf_counter() - t0, 1),
+        "ray": where,
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, Python {sys.version.split()[0]}",
+        "command": "python train/rllib_ppo.py "
+        + " ".join(argv if argv is not None else sys.argv[1:]),
+    }
+    run_json.write_text(json.dumps(run, indent=1) + "\n")
+    algo.stop()
+    ray.shutdown()
+    print(f"policy: {out / 'policy'}  (gatherzoo evaluate --policy rllib:{out})", flush=True)
+    return out
+
+
+def _log_deliveries(*, episode: Any, metrics_logger: Any = None, **kw: Any) -> None:
+    """Episode-end callback: the team's deliveries (a team metric of every agent's info)."""
+    infos = episode.get_infos(-1)
+    if infos and metrics_logger is not None:
+        value = next(iter(infos.values())).get("deliveries")
+        if value is not None:
+            metrics_logger.log_value("deliveries", float(value), reduce="mean", window=100)
+
+
+if __name__ == "__main__":
+    main()
