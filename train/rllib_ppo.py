@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from gatherzoo.rllib import ACTION_MODES, agent_roles, policy_map, ppo_config
+from gatherzoo.rllib import ACTION_MODES, init_ray, progress, train_config
 from gatherzoo.rllib_policy import RLlibSettings, export_policy
 from gatherzoo.scenario import load_scenario, parse_override
 
@@ -48,6 +48,8 @@ PROGRESS_FIELDS = (
     "length",
     "deliveries",
     "agent_steps_per_s",
+    "sample_s",
+    "learn_s",
     "iteration_s",
     "wall_s",
 )
@@ -85,6 +87,7 @@ class Args:
     checkpoint_every: int = field(default=5, metadata={"help": "iterations between checkpoints"})
     wall_budget_s: float = field(default=0.0, metadata={"help": "stop after this many s (0 off)"})
     num_cpus: int = field(default=0, metadata={"help": "local Ray CPUs (0: all of the machine)"})
+    threads: int = field(default=1, metadata={"help": "torch threads of the learner"})
 
 
 def parse_args(argv: list[str] | None) -> Args:
@@ -108,41 +111,6 @@ def parse_args(argv: list[str] | None) -> Args:
     return args
 
 
-def init_ray(args: Args) -> str:
-    """A cluster by address (``--address``, else ``RAY_ADDRESS``) or a local Ray."""
-    import ray
-
-    address = args.address or os.environ.get("RAY_ADDRESS", "")
-    if address:
-        ray.init(address=address, log_to_driver=False)
-        return address
-    cpus = args.num_cpus or os.cpu_count() or 1
-    # Ray starts its workers at niceness 15; on a machine shared with other work that starves
-    # the env runners, so a local Ray's workers run at the driver's priority.
-    os.environ.setdefault("RAY_worker_niceness", "0")
-    ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
-    return f"local ({cpus} CPUs)"
-
-
-def progress_row(result: dict[str, Any], scale: float, t0: float) -> dict[str, Any]:
-    er = result.get("env_runners", {})
-    per_agent = er.get("agent_episode_returns_mean") or {}
-    ret = (sum(per_agent.values()) / len(per_agent) / scale) if per_agent else float("nan")
-    agent_steps = sum(er.get("num_agent_steps_sampled", {}).values())
-    dt = float(result.get("time_this_iter_s", 0.0))
-    return {
-        "iteration": int(result["training_iteration"]),
-        "env_steps": int(result.get("num_env_steps_sampled_lifetime", 0)),
-        "agent_steps": int(sum(er.get("num_agent_steps_sampled_lifetime", {}).values())),
-        "return": ret,
-        "length": float(er.get("episode_len_mean", float("nan"))),
-        "deliveries": float(er.get("deliveries", float("nan"))),
-        "agent_steps_per_s": agent_steps / dt if dt > 0 else float("nan"),
-        "iteration_s": dt,
-        "wall_s": time.perf_counter() - t0,
-    }
-
-
 def main(argv: list[str] | None = None) -> Path:
     args = parse_args(argv)
     t0 = time.perf_counter()
@@ -162,55 +130,43 @@ def main(argv: list[str] | None = None) -> Path:
     scale = args.reward_scale or float(scenario.n_goals)
     macro = {"k": args.k, "wait_s": args.wait_s} if args.action_mode == "macro" else {}
     policies = "shared" if args.shared else "roles"
-    mapping = policy_map(scenario, policies)
-    settings = RLlibSettings(
-        action_mode=args.action_mode,  # type: ignore[arg-type]
-        policies=mapping,
-        roles=[r.label for r in agent_roles(scenario).values()],
-        scenario=scenario.name,
-        macro=macro,
-    )
-    where = init_ray(args)
+    settings = RLlibSettings.of(scenario, args.action_mode, policies, macro)  # type: ignore[arg-type]
+    mapping = settings.policies
+    import torch
+
+    torch.set_num_threads(args.threads)  # more threads than cores slow a small MLP down 10x
+    where = init_ray(args.address, args.num_cpus)
     print(f"ray: {where}; policies {sorted(set(mapping.values()))}; {mapping}", flush=True)
 
     import ray
 
-    config = (
-        ppo_config(
-            "gatherzoo-train",
-            hiddens=(args.hidden, args.hidden),
-            policies=policies,
-            scenario=scenario,
-            action_mode=args.action_mode,
-            macro=macro,
-            reward_scale=scale,
-        )
-        .env_runners(
-            num_env_runners=args.env_runners,
-            num_envs_per_env_runner=args.envs_per_runner,
-            num_cpus_per_env_runner=1,
-        )
-        .training(
-            train_batch_size_per_learner=args.train_batch,
-            minibatch_size=args.minibatch,
-            num_epochs=args.epochs,
-            lr=args.lr,
-            entropy_coeff=args.entropy,
-            gamma=args.gamma,
-        )
-        .callbacks(on_episode_end=_log_deliveries)
-        .debugging(seed=args.seed)
+    config = train_config(
+        scenario,
+        action_mode=args.action_mode,  # type: ignore[arg-type]
+        policies=policies,
+        hidden=args.hidden,
+        macro=macro,
+        reward_scale=scale,
+        env_runners=args.env_runners,
+        envs_per_runner=args.envs_per_runner,
+        train_batch=args.train_batch,
+        minibatch=args.minibatch,
+        epochs=args.epochs,
+        lr=args.lr,
+        entropy=args.entropy,
+        gamma=args.gamma,
+        seed=args.seed,
     )
     algo = config.build_algo()
     checkpoint = out / "checkpoint"
-    progress = out / "progress.csv"
+    progress_csv = out / "progress.csv"
     done = 0
     if (checkpoint / "rllib_checkpoint.json").is_file():
         algo.restore_from_path(checkpoint.resolve())
         done = int(algo.iteration)
         print(f"resumed from {checkpoint} at iteration {done}", flush=True)
-    elif progress.exists():
-        progress.unlink()
+    elif progress_csv.exists():
+        progress_csv.unlink()
 
     def save() -> None:
         algo.save_to_path(checkpoint.resolve())
@@ -220,9 +176,9 @@ def main(argv: list[str] | None = None) -> Path:
     row: dict[str, Any] = {}
     while algo.iteration < args.iterations:
         result = algo.train()
-        row = progress_row(result, scale, t0)
-        new = not progress.exists()
-        with progress.open("a", newline="") as f:
+        row = {**progress(result, scale), "wall_s": time.perf_counter() - t0}
+        new = not progress_csv.exists()
+        with progress_csv.open("a", newline="") as f:
             w = csv.DictWriter(f, fieldnames=PROGRESS_FIELDS)
             if new:
                 w.writeheader()
@@ -257,15 +213,6 @@ def main(argv: list[str] | None = None) -> Path:
     ray.shutdown()
     print(f"policy: {out / 'policy'}  (gatherzoo evaluate --policy rllib:{out})", flush=True)
     return out
-
-
-def _log_deliveries(*, episode: Any, metrics_logger: Any = None, **kw: Any) -> None:
-    """Episode-end callback: the team's deliveries (a team metric of every agent's info)."""
-    infos = episode.get_infos(-1)
-    if infos and metrics_logger is not None:
-        value = next(iter(infos.values())).get("deliveries")
-        if value is not None:
-            metrics_logger.log_value("deliveries", float(value), reduce="mean", window=100)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,11 @@ that gap so that a user writes no wrapper:
   primitive moves or the macro-actions of :mod:`gatherzoo.macro`, an SMDP whose step runs to
   the next decision point).
 * :func:`register` -- registers that creator with Ray Tune under a name.
+* :func:`init_ray` -- the cluster of an address (or ``RAY_ADDRESS``), else a local Ray sized
+  to the machine; :func:`log_deliveries` (an episode-end callback) and :func:`progress` (one
+  iteration's return, length, deliveries and throughput) for the training scripts.
+* :func:`train_config` -- :func:`ppo_config` with the budget and hyperparameters of the
+  training scripts (``train/rllib_ppo.py``, ``train/tune.py``) set.
 * :func:`ppo_config` -- a ``PPOConfig`` on the new API stack with the action-masking module,
   so masked actions are never sampled, and either one policy shared by all agents
   (parameter sharing, as in :mod:`gatherzoo.sb3`) or one policy per role (Sect. 3.1: workers
@@ -32,6 +37,7 @@ Ray is imported only inside the functions: importing this module needs neither r
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Literal
@@ -54,9 +60,13 @@ __all__ = [
     "RLlibObservations",
     "agent_roles",
     "env_creator",
+    "init_ray",
+    "log_deliveries",
     "policy_map",
     "ppo_config",
+    "progress",
     "register",
+    "train_config",
 ]
 
 #: The id of the one policy that every agent maps to with ``policies="shared"``.
@@ -250,4 +260,121 @@ def ppo_config(
         .environment(env=name, disable_env_checking=_split_config(env_kwargs)[0] == "macro")
         .multi_agent(policies=set(ids), policy_mapping_fn=policy_mapping_fn)
         .rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs=specs))
+    )
+
+
+def init_ray(address: str = "", num_cpus: int = 0) -> str:
+    """Connect to the cluster at ``address`` (else ``RAY_ADDRESS``) or start a local Ray.
+
+    A local Ray gets ``num_cpus`` (0: every CPU of the machine). Its workers run at the
+    driver's priority (Ray starts them at niceness 15, which on a machine shared with other
+    work starves the env runners) with one OpenMP/torch thread each (a small MLP runs up to
+    ten times slower with more threads than free cores). Returns a description for logs.
+    """
+    import ray
+
+    address = address or os.environ.get("RAY_ADDRESS", "")
+    if address:
+        ray.init(address=address, log_to_driver=False)
+        return address
+    cpus = num_cpus or os.cpu_count() or 1
+    os.environ.setdefault("RAY_worker_niceness", "0")
+    ray.init(
+        num_cpus=cpus,
+        include_dashboard=False,
+        log_to_driver=False,
+        runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}},
+    )
+    return f"local ({cpus} CPUs)"
+
+
+def log_deliveries(*, episode: Any, metrics_logger: Any = None, **kw: Any) -> None:
+    """Episode-end callback: the team's deliveries (a team metric in every agent's info)."""
+    infos = episode.get_infos(-1)
+    if infos and metrics_logger is not None:
+        value = next(iter(infos.values())).get("deliveries")
+        if value is not None:
+            metrics_logger.log_value("deliveries", float(value), reduce="mean", window=100)
+
+
+def progress(result: Mapping[str, Any], reward_scale: float = 1.0) -> dict[str, float]:
+    """One ``algo.train()`` result as the figures the scripts print and write.
+
+    ``return``: the env's return of the team (the shared reward summed over an episode; the
+    training reward divided by ``reward_scale``), mean over recent episodes; ``length``:
+    episode steps; ``deliveries``: per episode (:func:`log_deliveries`); ``agent_steps``:
+    sampled so far; ``agent_steps_per_s``: sampled in this iteration per second of it
+    (sampling and update); ``sample_s`` and ``learn_s``: the iteration's two phases.
+    """
+    nan = float("nan")
+    er = result.get("env_runners", {})
+    per_agent = er.get("agent_episode_returns_mean") or {}
+    ret = sum(per_agent.values()) / len(per_agent) / reward_scale if per_agent else nan
+    steps = sum(er.get("num_agent_steps_sampled", {}).values())
+    dt = float(result.get("time_this_iter_s", 0.0))
+    timers = result.get("timers", {})
+    return {
+        "iteration": int(result["training_iteration"]),
+        "env_steps": int(result.get("num_env_steps_sampled_lifetime", 0)),
+        "agent_steps": int(sum(er.get("num_agent_steps_sampled_lifetime", {}).values())),
+        "return": float(ret),
+        "length": float(er.get("episode_len_mean", nan)),
+        "deliveries": float(er.get("deliveries", nan)),
+        "agent_steps_per_s": steps / dt if dt > 0 else nan,
+        "sample_s": float(timers.get("env_runner_sampling_timer", nan)),
+        "learn_s": float(timers.get("learner_update_timer", nan)),
+        "iteration_s": dt,
+    }
+
+
+def train_config(
+    scenario: Scenario,
+    *,
+    action_mode: ActionMode = "macro",
+    policies: PolicyMapping = "roles",
+    hidden: int = 128,
+    macro: Mapping[str, Any] | None = None,
+    reward_scale: float = 1.0,
+    env_runners: int = 1,
+    envs_per_runner: int = 1,
+    train_batch: int = 1000,
+    minibatch: int = 256,
+    epochs: int = 4,
+    lr: float = 3e-4,
+    entropy: float = 0.01,
+    gamma: float = 0.99,
+    seed: int = 1,
+    name: str = "gatherzoo-train",
+) -> Any:
+    """The PPO config of the training scripts: :func:`ppo_config` plus budget and settings.
+
+    ``train_batch`` counts env steps (each holds one step of every live agent: RLlib's
+    multi-agent default), ``minibatch`` agent-steps of one module. Episodes report their
+    deliveries (:func:`log_deliveries`); ``seed`` seeds RLlib (modules, env runners' resets).
+    """
+    return (
+        ppo_config(
+            name,
+            hiddens=(hidden, hidden),
+            policies=policies,
+            scenario=scenario,
+            action_mode=action_mode,
+            macro=dict(macro or {}),
+            reward_scale=reward_scale,
+        )
+        .env_runners(
+            num_env_runners=env_runners,
+            num_envs_per_env_runner=envs_per_runner,
+            num_cpus_per_env_runner=1,
+        )
+        .training(
+            train_batch_size_per_learner=train_batch,
+            minibatch_size=minibatch,
+            num_epochs=epochs,
+            lr=lr,
+            entropy_coeff=entropy,
+            gamma=gamma,
+        )
+        .callbacks(on_episode_end=log_deliveries)
+        .debugging(seed=seed)
     )

@@ -35,11 +35,11 @@ import numpy as np
 
 from gatherzoo.learned import UntrustedPolicyError, card_path, read_card, sha256_of
 from gatherzoo.policies.base import Observations, Policy
-from gatherzoo.rllib import ACTION_MODES, ActionMode
+from gatherzoo.rllib import ACTION_MODES, ActionMode, PolicyMapping, agent_roles, policy_map
+from gatherzoo.scenario import Scenario
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
-    from gatherzoo.scenario import Scenario
 
 __all__ = [
     "MANIFEST",
@@ -73,6 +73,23 @@ class RLlibSettings:
     scenario: str = "tiny"
     macro: dict[str, Any] = field(default_factory=dict)
     """:class:`~gatherzoo.macro.controller.MacroConfig` fields (macro mode)."""
+
+    @classmethod
+    def of(
+        cls,
+        scenario: Scenario,
+        action_mode: ActionMode,
+        policies: PolicyMapping = "roles",
+        macro: Mapping[str, Any] | None = None,
+    ) -> RLlibSettings:
+        """The settings of a run on ``scenario`` (its roles and agent -> policy mapping)."""
+        return cls(
+            action_mode=action_mode,
+            policies=policy_map(scenario, policies),
+            roles=[r.label for r in agent_roles(scenario).values()],
+            scenario=scenario.name,
+            macro=dict(macro or {}),
+        )
 
     def __post_init__(self) -> None:
         if self.action_mode not in ACTION_MODES:
