@@ -182,3 +182,14 @@ def test_tune_one_trial_writes_the_table_and_the_best_policy(tmp_path):
     best = make_policy(f"rllib:{out / 'best'}")
     summary = run_episode(gatherzoo.parallel_env("tiny", t_mission=20.0), best, seed=5)
     assert summary["masked_actions_total"] == 0
+
+
+@pytest.mark.slow
+def test_bench_rllib_quick_reports_both_runner_counts(capsys):
+    assert cli.main(["bench", "rllib", "--quick", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert [c["env_runners"] for c in out["cases"]] == [1, 2]
+    assert all(
+        c["agent_steps_per_s_sampling"] > 0 and c["learner_update_s"] > 0 for c in out["cases"]
+    )
+    assert out["ratio_2_over_1_runners"]["primitive"] > 0

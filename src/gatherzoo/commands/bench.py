@@ -12,6 +12,7 @@ BENCHES = {
     "plan": "gatherzoo.bench.plan",
     "expert": "gatherzoo.bench.expert",
     "train": "gatherzoo.bench.train",
+    "rllib": "gatherzoo.bench.rllib",
 }
 
 
