@@ -250,8 +250,8 @@ def ppo_config(
         for pid in ids
     }
 
-    def policy_mapping_fn(agent_id: str, episode: Any = None, **kw: Any) -> str:
-        return mapping[agent_id]
+    def policy_mapping_fn(agent_id: Any, episode: Any, **kw: Any) -> str:
+        return mapping[str(agent_id)]
 
     return (
         PPOConfig()

@@ -300,7 +300,7 @@ def load_policy(path: str | Path, *, trust: bool = False) -> RLlibPolicy:
     modules = {}
     for pid in sorted(set(settings.policies.values())):
         module = RLModule.from_checkpoint(d / pid)
-        module.eval()
+        module.eval()  # type: ignore[attr-defined]  (a torch module: no dropout, no grads)
         modules[pid] = module
     label = d.parent.name if d.name == "policy" else d.name
     return RLlibPolicy(modules, settings, label=f"rllib:{label}")
