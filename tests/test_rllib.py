@@ -119,7 +119,7 @@ def test_saved_policy_names():
 
 # ------------------------------------------------------------------------------ training
 @pytest.mark.slow
-def test_one_iteration_resume_and_a_round_trip_through_evaluate(tmp_path, capsys):
+def test_one_iteration_resume_and_a_round_trip_through_evaluate(tmp_path, capsys, monkeypatch):
     rllib_ppo = script("rllib_ppo")
     out = tmp_path / "run"
     rllib_ppo.main([*SHORT, *SMALL, "--iterations", "1", "--env-runners", "1", "--out", str(out)])
@@ -147,7 +147,8 @@ def test_one_iteration_resume_and_a_round_trip_through_evaluate(tmp_path, capsys
     assert cli.main([*argv, "--processes", "1", "--out", str(ev), "--json"]) == 0
     with (ev / "episodes.csv").open() as f:
         episodes = list(csv.DictReader(f))
-    pol = make_policy(f"rllib:{out}")
+    monkeypatch.chdir(tmp_path)
+    pol = make_policy("rllib:run")  # a relative path, as policies/NAME
     env = gatherzoo.parallel_env("tiny", t_mission=40.0)
     for row in episodes:
         s = run_episode(env, pol, seed=int(row["seed"]))
@@ -193,3 +194,14 @@ def test_bench_rllib_quick_reports_both_runner_counts(capsys):
         c["agent_steps_per_s_sampling"] > 0 and c["learner_update_s"] > 0 for c in out["cases"]
     )
     assert out["ratio_2_over_1_runners"]["primitive"] > 0
+
+
+COMMITTED = sorted(p.parent for p in (ROOT / "policies").glob("*/gatherzoo.json"))
+
+
+@pytest.mark.parametrize("path", COMMITTED, ids=[p.name for p in COMMITTED])
+def test_committed_policies_pass_their_card_and_act_within_the_mask(path):
+    policy = make_policy(f"rllib:{path}")  # manifest and card checked, no trust
+    scenario = policy.settings.scenario
+    summary = run_episode(gatherzoo.parallel_env(scenario), policy, seed=7, max_steps=60)
+    assert summary["masked_actions_total"] == 0 and summary["steps"] == 60

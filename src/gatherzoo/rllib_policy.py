@@ -299,7 +299,7 @@ def load_policy(path: str | Path, *, trust: bool = False) -> RLlibPolicy:
     torch.set_num_threads(1)
     modules = {}
     for pid in sorted(set(settings.policies.values())):
-        module = RLModule.from_checkpoint(d / pid)
+        module = RLModule.from_checkpoint((d / pid).resolve())  # RLlib reads a URI or abs path
         module.eval()  # type: ignore[attr-defined]  (a torch module: no dropout, no grads)
         modules[pid] = module
     label = d.parent.name if d.name == "policy" else d.name
