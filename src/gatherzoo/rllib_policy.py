@@ -242,7 +242,7 @@ class RLlibPolicy(Policy):
         }
         with torch.no_grad():
             out = self.modules[pid].forward_inference(batch)
-        return out["action_dist_inputs"].numpy()
+        return np.asarray(out["action_dist_inputs"].numpy(), dtype=np.float64)
 
     def _decide(self, idx: np.ndarray, obs: np.ndarray, masks: np.ndarray) -> np.ndarray:
         """Argmax of each agent's module over its masked logits, grouped by policy id."""
@@ -300,7 +300,8 @@ def load_policy(path: str | Path, *, trust: bool = False) -> RLlibPolicy:
     modules = {}
     for pid in sorted(set(settings.policies.values())):
         module = RLModule.from_checkpoint((d / pid).resolve())  # RLlib reads a URI or abs path
-        module.eval()  # type: ignore[attr-defined]  (a torch module: no dropout, no grads)
+        if isinstance(module, torch.nn.Module):  # a TorchRLModule: inference mode
+            module.eval()
         modules[pid] = module
     label = d.parent.name if d.name == "policy" else d.name
     return RLlibPolicy(modules, settings, label=f"rllib:{label}")
