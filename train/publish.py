@@ -144,7 +144,7 @@ scenario, in **{mode}** mode, one network shared by every agent (the role is a f
 checkpoint of the periodic evaluations (10 episodes, seeds 100000 ...) was kept.
 
 **Results** on evaluation seeds {seeds} (disjoint from training), env return with a 95%
-confidence interval, deliveries and mean refresh time (tau, per request) per episode; it is {verdict} the best
+confidence interval, deliveries and mean tau per episode; it is {verdict} the best
 scripted policy (expert or direct). Roles: the expert's are its plan's N_c, direct and greedy
 use workers only, macro-nearest (the scripted macro baseline) the scenario's.
 

@@ -91,7 +91,7 @@ class EpisodeTask:
     None: the plan's chosen row (``plan.chosen``), or no plan. The key on which results of
     several configurations are grouped."""
     trust: bool = False
-    """Load a policy file (``.zip``) without checking its model card's sha256."""
+    """Load a saved policy (``.zip``, ``rllib:DIR``) without checking its recorded sha256."""
 
     @property
     def configuration_index(self) -> int | None:
@@ -100,16 +100,16 @@ class EpisodeTask:
         return None if self.plan is None else int(self.plan.chosen)
 
 
-#: Saved policies (``.zip``) loaded per process for the evaluation tasks, least recently used
-#: evicted (a few MB each).
+#: Saved policies (``.zip``, ``rllib:DIR``) loaded per process for the evaluation tasks, least
+#: recently used evicted (a few MB each).
 _SAVED_POLICIES: LRUCache[tuple[str, bool], Any] = LRUCache(4, "saved policies")
 
 
 def _policy(task: EpisodeTask) -> Any:
-    from gatherzoo.policies import make_policy
+    from gatherzoo.policies import is_saved_policy, make_policy
     from gatherzoo.policies.planned import policy_for_plan
 
-    if task.policy.endswith(".zip"):  # a saved policy: load once per process
+    if is_saved_policy(task.policy):  # a saved policy: load once per process
         return _SAVED_POLICIES.get_or_compute(
             (task.policy, task.trust), lambda: make_policy(task.policy, trust=task.trust)
         )
@@ -219,7 +219,14 @@ def evaluate(
     """Run ``episodes`` seeded episodes of ``policy`` on ``scenario`` (see the module docstring)."""
     from gatherzoo.policies.planned import planned_policy
 
-    if policy.endswith(".zip"):
+    if policy.startswith("rllib:"):
+        from gatherzoo.rllib_policy import check_manifest, policy_dir
+
+        d = policy_dir(policy)  # fail here, with the manifest's error, not in a task
+        if not trust:
+            check_manifest(d)
+        planned = None
+    elif policy.endswith(".zip"):
         from gatherzoo.learned import load_model
 
         load_model(policy, trust=trust)  # fail here, with the card's error, not in a task
