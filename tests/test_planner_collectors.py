@@ -10,9 +10,9 @@ import pytest
 from gatherzoo import fmm
 from gatherzoo.planner.collectors import (
     OC,
-    _first_handover,
     collector_upload,
     direct_times,
+    first_handover,
     mission_deliveries,
     plan_collectors,
     tx_split,
@@ -144,7 +144,7 @@ def test_mission_deliveries_count_whole_cycles_after_the_first() -> None:
     # A collector of period 100 passes a cell 20 s from the OC at 20 (out) and 80 (back) s.
     ready = np.array([10.0, 85.0, 150.0, 190.0])
     np.testing.assert_allclose(
-        _first_handover(ready, np.full(4, 40.0), 100.0, 2.0), [100.0, 200.0, 200.0, 300.0]
+        first_handover(ready, np.full(4, 40.0), 100.0, 2.0), [100.0, 200.0, 200.0, 300.0]
     )
 
 
