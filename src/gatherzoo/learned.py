@@ -102,7 +102,12 @@ def save_model(model: Any, path: str | Path, settings: PolicySettings) -> Path:
     if p.suffix != ".zip":
         raise ValueError(f"policy file {str(p)!r}: expected a name ending in .zip")
     p.parent.mkdir(parents=True, exist_ok=True)
-    model.save(p)
+    log = getattr(model, "tensorboard_log", None)
+    model.tensorboard_log = None  # a local folder of the training machine: not for the file
+    try:
+        model.save(p)
+    finally:
+        model.tensorboard_log = log
     with zipfile.ZipFile(p, "a") as z:
         z.writestr(SETTINGS_MEMBER, json.dumps(asdict(settings), sort_keys=True))
     return p
