@@ -45,7 +45,7 @@ def mean_ci(values: list[float]) -> tuple[float, float]:
 
 def figures(rows: list[dict[str, Any]]) -> dict[str, Any]:
     ret, ci = mean_ci([r["return"] for r in rows])
-    tau = [r["mean_refresh"] for r in rows if r["mean_refresh"] is not None]
+    tau = [r["mean_tau"] for r in rows if r["mean_tau"] is not None]
     return {
         "return": round(ret, 4),
         "return_ci95": round(ci, 4),
