@@ -20,10 +20,10 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gatherzoo.experiments.evaluation import evaluate
+from gatherzoo.experiments.evaluation import card_figures, evaluate
 from gatherzoo.learned import read_settings, sha256_of, write_card
 from gatherzoo.scenario import load_scenario
-from gatherzoo.training import BASELINES, mean_ci, parse_args
+from gatherzoo.training import BASELINES, parse_args
 
 
 @dataclass
@@ -39,17 +39,6 @@ class Args:
     notes: str = field(default="", metadata={"help": "a paragraph for the card"})
     machine: str = field(default="", metadata={"help": "the training machine, in words"})
     reuse: bool = field(default=False, metadata={"help": "reuse NAME.eval.json (card only)"})
-
-
-def figures(rows: list[dict]) -> dict:
-    ret, ci = mean_ci([r["return"] for r in rows])
-    tau = [r["mean_tau"] for r in rows if r["mean_tau"] is not None]
-    return {
-        "return": round(ret, 4),
-        "return_ci95": round(ci, 4),
-        "deliveries": round(sum(r["deliveries"] for r in rows) / len(rows), 2),
-        "refresh_s": round(sum(tau) / len(tau), 2) if tau else None,
-    }
 
 
 def row(name: str, v: dict) -> str:
@@ -97,7 +86,7 @@ def main(argv: list[str] | None = None) -> Path:
             trust=True,  # our own file, just written
         )
         key = "this policy" if name == str(zip_path) else name
-        results[key] = figures(ev.rows)
+        results[key] = card_figures(ev.rows)
         print(key, results[key], flush=True)
     seeds = f"{args.seed}..{args.seed + args.episodes - 1}"
     meta = {

@@ -18,40 +18,16 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 import shutil
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from gatherzoo.experiments.evaluation import evaluate
+from gatherzoo.experiments.evaluation import card_figures, evaluate
 from gatherzoo.learned import write_card
 from gatherzoo.rllib_policy import check_manifest, read_settings
 from gatherzoo.scenario import load_scenario, parse_override
 
 BASELINES = ("expert", "direct", "greedy", "random")
-
-
-def mean_ci(values: list[float]) -> tuple[float, float]:
-    """Mean and the half-width of its 95% confidence interval (Student t)."""
-    from scipy import stats
-
-    a = np.asarray(values, dtype=float)
-    if len(a) < 2:
-        return float(a.mean()), math.nan
-    return float(a.mean()), float(stats.t.ppf(0.975, len(a) - 1) * a.std(ddof=1) / len(a) ** 0.5)
-
-
-def figures(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    ret, ci = mean_ci([r["return"] for r in rows])
-    tau = [r["mean_tau"] for r in rows if r["mean_tau"] is not None]
-    return {
-        "return": round(ret, 4),
-        "return_ci95": round(ci, 4),
-        "deliveries": round(sum(r["deliveries"] for r in rows) / len(rows), 2),
-        "refresh_s": round(sum(tau) / len(tau), 2) if tau else None,
-    }
 
 
 def main(argv: list[str] | None = None) -> Path:
@@ -93,7 +69,7 @@ def main(argv: list[str] | None = None) -> Path:
             progress=False,
         )
         key = "this policy" if policy == name else policy
-        results[key] = figures(ev.rows)
+        results[key] = card_figures(ev.rows)
         print(key, results[key], flush=True)
     seeds = f"{args.seed}..{args.seed + args.episodes - 1}"
     ids = sorted(set(settings.policies.values()))

@@ -35,6 +35,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
+from gatherzoo.experiments.evaluation import mean_ci
 from gatherzoo.learned import LearnedPolicy, PolicySettings, save_model
 from gatherzoo.macro.controller import MacroConfig
 from gatherzoo.policies.base import Policy, RunSummary
@@ -147,17 +148,6 @@ def evaluate_policy(policy: Policy, scenario: Scenario, seeds: Sequence[int]) ->
 
     env = DataGatheringEnv(scenario)
     return [run_episode(env, policy, seed=int(s)) for s in seeds]
-
-
-def mean_ci(values: Sequence[float]) -> tuple[float, float]:
-    """Mean and the half-width of its 95% confidence interval (Student t)."""
-    from scipy import stats
-
-    a = np.asarray([float(v) for v in values])
-    if len(a) < 2:
-        return float(a.mean()) if len(a) else math.nan, math.nan
-    half = float(stats.t.ppf(0.975, len(a) - 1) * a.std(ddof=1) / math.sqrt(len(a)))
-    return float(a.mean()), half
 
 
 def baselines(

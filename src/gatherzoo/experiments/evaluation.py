@@ -166,6 +166,30 @@ def _stats(values: Sequence[float]) -> dict[str, float | None]:
     }
 
 
+def mean_ci(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and the half-width of its 95% confidence interval (Student t; NaN below 2 values)."""
+    from scipy import stats
+
+    a = np.asarray([float(v) for v in values])
+    if len(a) < 2:
+        return float(a.mean()) if len(a) else math.nan, math.nan
+    half = float(stats.t.ppf(0.975, len(a) - 1) * a.std(ddof=1) / math.sqrt(len(a)))
+    return float(a.mean()), half
+
+
+def card_figures(rows: Sequence[dict[str, Any]]) -> dict[str, float | None]:
+    """What a model card reports of a set of episodes: mean return with its 95% interval,
+    deliveries and mean tau (over the episodes that delivered)."""
+    ret, ci = mean_ci([r["return"] for r in rows])
+    tau = [float(r["mean_tau"]) for r in rows if r["mean_tau"] is not None]
+    return {
+        "return": round(ret, 4),
+        "return_ci95": round(ci, 4),
+        "deliveries": round(sum(float(r["deliveries"]) for r in rows) / len(rows), 2),
+        "refresh_s": round(sum(tau) / len(tau), 2) if tau else None,
+    }
+
+
 def summarise(
     rows: Sequence[dict[str, Any]], *, scenario: Scenario, policy: str, plan: Any = None
 ) -> dict[str, Any]:
