@@ -1,19 +1,43 @@
-"""``gatherzoo bench NAME [--json]``: benchmark scripts that print figures (never tests)."""
+"""``gatherzoo bench NAME [--json]``: benchmark scripts that print figures (never tests).
+
+Each benchmark is a module of :mod:`gatherzoo.bench` with ``main(json_out, quick) -> dict``,
+imported when it is asked for (``train`` and ``rllib`` need the optional extras).
+"""
 
 from __future__ import annotations
 
 import argparse
-import importlib
+from types import ModuleType
 
-#: name -> module with ``main(json_out: bool, quick: bool) -> dict``
-BENCHES = {
-    "fmm": "gatherzoo.bench.fmm",
-    "env": "gatherzoo.bench.env",
-    "plan": "gatherzoo.bench.plan",
-    "expert": "gatherzoo.bench.expert",
-    "train": "gatherzoo.bench.train",
-    "rllib": "gatherzoo.bench.rllib",
-}
+BENCHES = ("fmm", "env", "plan", "expert", "train", "rllib")
+
+
+def _module(name: str) -> ModuleType:
+    if name == "fmm":
+        from gatherzoo.bench import fmm
+
+        return fmm
+    if name == "env":
+        from gatherzoo.bench import env
+
+        return env
+    if name == "plan":
+        from gatherzoo.bench import plan
+
+        return plan
+    if name == "expert":
+        from gatherzoo.bench import expert
+
+        return expert
+    if name == "train":
+        from gatherzoo.bench import train
+
+        return train
+    if name == "rllib":
+        from gatherzoo.bench import rllib
+
+        return rllib
+    raise ValueError(f"benchmark {name!r}: expected one of {list(BENCHES)}")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -23,6 +47,5 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    mod = importlib.import_module(BENCHES[args.name])
-    mod.main(json_out=args.json, quick=args.quick)
+    _module(args.name).main(json_out=args.json, quick=args.quick)
     return 0

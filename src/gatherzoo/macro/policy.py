@@ -117,7 +117,7 @@ class NearestMacro(MacroPolicy):
 
 
 def _register() -> None:
-    from gatherzoo.policies import POLICIES, register_policy
+    from gatherzoo.policies.registry import POLICIES, register_policy
 
     if NearestMacro.name not in POLICIES:
         register_policy(NearestMacro.name, NearestMacro)

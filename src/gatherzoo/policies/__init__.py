@@ -10,11 +10,11 @@ their ``.zip`` path, through :func:`make_policy`; a later policy (the paper's pl
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable
 from typing import Any
 
 from gatherzoo.policies.base import Policy, run_episode
 from gatherzoo.policies.baselines import GreedyPolicy, RandomPolicy
+from gatherzoo.policies.registry import POLICIES, register_policy
 
 __all__ = [
     "PLUGIN_MODULES",
@@ -28,13 +28,6 @@ __all__ = [
     "register_policy",
     "run_episode",
 ]
-
-#: name -> factory taking keyword arguments and returning a :class:`Policy`.
-POLICIES: dict[str, Callable[..., Policy]] = {
-    "random": RandomPolicy,
-    "greedy": GreedyPolicy,
-}
-
 
 #: Modules that call :func:`register_policy` when imported (loaded lazily, in this order).
 PLUGIN_MODULES: tuple[str, ...] = ("gatherzoo.policies.expert", "gatherzoo.macro.policy")
@@ -52,15 +45,6 @@ def _load_plugins() -> None:
         except ModuleNotFoundError as exc:
             if exc.name != module:
                 raise
-
-
-def register_policy(name: str, factory: Callable[..., Policy], *, replace: bool = False) -> None:
-    """Add a policy factory under ``name`` (an error if taken, unless ``replace``)."""
-    if not isinstance(name, str) or not name:
-        raise ValueError(f"policy name {name!r}: expected a non-empty string")
-    if name in POLICIES and not replace:
-        raise ValueError(f"policy {name!r} is already registered; pass replace=True")
-    POLICIES[name] = factory
 
 
 def is_saved_policy(name: str) -> bool:

@@ -103,9 +103,9 @@ from gatherzoo.fmm import MOVES
 from gatherzoo.planner.cache import plan_for, scenario_key, search_for
 from gatherzoo.planner.plan import Plan
 from gatherzoo.planner.routing import DEFAULT_SWITCH
-from gatherzoo.policies import register_policy
 from gatherzoo.policies.base import Observations
 from gatherzoo.policies.planned import PlanPolicy
+from gatherzoo.policies.registry import register_policy
 from gatherzoo.policies.sync import CollectorTrack, SyncEvent
 from gatherzoo.policies.worker_cycle import (
     CycleSettings,
