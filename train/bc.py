@@ -24,10 +24,8 @@ from __future__ import annotations
 
 import csv
 import json
-import platform
-import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +38,13 @@ from gatherzoo.learned import PolicySettings, load_model
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.policies import make_policy
 from gatherzoo.scenario import Scenario, load_scenario, parse_override
-from gatherzoo.training import EvalCallback, baselines, make_vec_env, parse_args
+from gatherzoo.training import (
+    EvalCallback,
+    baselines,
+    make_vec_env,
+    parse_args,
+    write_run_record,
+)
 
 
 @dataclass
@@ -191,21 +195,18 @@ def main(argv: list[str] | None = None) -> Path:
             wr.writeheader()
         wr.writerows(log_rows)
     wall = time.perf_counter() - t_start
-    run = {
-        "args": asdict(args),
-        "command": " ".join(
-            ["python", "train/bc.py", *(argv if argv is not None else sys.argv[1:])]
-        ),
-        "env_steps": int(sum(len(d[2]) for d in demos)),
-        "wall_seconds": round(wall, 1),
-        "best_return": evaluator.best,
-        "eval_seeds": eval_seeds,
-        "baselines": base,
-        "bc": log_rows,
-        "machine": f"{platform.machine()} {platform.processor() or ''} "
-        f"{torch.get_num_threads()} torch thread(s), python {platform.python_version()}",
-    }
-    (out / "run.json").write_text(json.dumps(run, indent=2) + "\n")
+    write_run_record(
+        out,
+        "bc.py",
+        args,
+        argv,
+        env_steps=sum(len(d[2]) for d in demos),
+        wall=wall,
+        best_return=evaluator.best,
+        eval_seeds=eval_seeds,
+        baselines=base,
+        bc=log_rows,
+    )
     print(f"done in {wall:.0f} s; best return {evaluator.best:.3f}")
     return out / "best.zip"
 

@@ -17,10 +17,8 @@ elapsed time of each decision is in ``infos["elapsed_s"]`` for an SMDP learner.
 from __future__ import annotations
 
 import json
-import platform
-import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
@@ -38,6 +36,7 @@ from gatherzoo.training import (
     macro_settings,
     make_vec_env,
     parse_args,
+    write_run_record,
 )
 
 
@@ -159,20 +158,17 @@ def main(argv: list[str] | None = None) -> Path:
         tb_log_name="ppo",
     )
     wall = evaluator.wall_offset + time.perf_counter() - t_start
-    run = {
-        "args": asdict(args),
-        "command": " ".join(
-            ["python", "train/ppo.py", *(argv if argv is not None else sys.argv[1:])]
-        ),
-        "env_steps": int(model.num_timesteps),
-        "wall_seconds": round(wall, 1),
-        "best_return": evaluator.best,
-        "eval_seeds": seeds,
-        "baselines": base,
-        "machine": f"{platform.machine()} {platform.processor() or ''} "
-        f"{torch.get_num_threads()} torch thread(s), python {platform.python_version()}",
-    }
-    (out / "run.json").write_text(json.dumps(run, indent=2) + "\n")
+    run = write_run_record(
+        out,
+        "ppo.py",
+        args,
+        argv,
+        env_steps=model.num_timesteps,
+        wall=wall,
+        best_return=evaluator.best,
+        eval_seeds=seeds,
+        baselines=base,
+    )
     print(f"done: {run['env_steps']} agent-steps in {wall:.0f} s; best {evaluator.best:.3f}")
     return out / "best.zip"
 

@@ -23,7 +23,10 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import json
 import math
+import platform
+import sys
 import time
 import typing
 from collections.abc import Mapping, Sequence
@@ -53,6 +56,7 @@ __all__ = [
     "mean_ci",
     "parse_args",
     "plot_curve",
+    "write_run_record",
 ]
 
 BASELINES = ("expert", "direct", "greedy", "random")
@@ -309,3 +313,38 @@ class EvalCallback(BaseCallback):
 def macro_settings(k: int, wait_s: float) -> dict[str, Any]:
     """The ``macro`` field of :class:`PolicySettings` from the scripts' arguments."""
     return dataclasses.asdict(MacroConfig(k=k, wait_s=wait_s))
+
+
+def write_run_record(
+    out: Path,
+    script: str,
+    args: Any,
+    argv: Sequence[str] | None,
+    *,
+    env_steps: int,
+    wall: float,
+    best_return: float,
+    eval_seeds: Sequence[int],
+    baselines: Mapping[str, float],
+    **extra: Any,
+) -> dict[str, Any]:
+    """Write ``out/run.json``: the arguments (a dataclass), the command line, the budget (samples,
+    wall seconds), the best evaluation, its seeds and baselines, the machine, and ``extra``."""
+    import torch
+
+    run: dict[str, Any] = {
+        "args": dataclasses.asdict(args),
+        "command": " ".join(
+            ["python", f"train/{script}", *(argv if argv is not None else sys.argv[1:])]
+        ),
+        "env_steps": int(env_steps),
+        "wall_seconds": round(wall, 1),
+        "best_return": best_return,
+        "eval_seeds": list(eval_seeds),
+        "baselines": dict(baselines),
+        **extra,
+        "machine": f"{platform.machine()} {platform.processor() or ''} "
+        f"{torch.get_num_threads()} torch thread(s), python {platform.python_version()}",
+    }
+    (out / "run.json").write_text(json.dumps(run, indent=2) + "\n")
+    return run
