@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from gatherzoo import fmm
+from gatherzoo.planner import steady_state
 from gatherzoo.planner.collectors import (
     OC,
     collector_upload,
@@ -296,3 +297,30 @@ def test_too_many_collectors_is_infeasible() -> None:
     assert not col.feasible and np.isnan(col.t_refresh) and "N_c" in col.reason
     with pytest.raises(ValueError, match="n_c"):
         _setup("small-rooms", "BAP", -1)
+
+
+def test_steady_state_goal_bisection_is_numpys_elementwise_bisection() -> None:
+    # The per-worker bisection is compiled; it must give what the same bisection over numpy
+    # arrays gives (``_cycle_time`` elementwise), bit for bit, so M_d does not move.
+    def by_arrays(rate_share, base, travel, k, per_goal, top):
+        cycle = steady_state._cycle_time
+        lo, hi = np.zeros_like(rate_share), np.full_like(rate_share, top)
+        beyond = hi - rate_share * cycle(hi, base, travel, k, per_goal) < 0
+        for _ in range(steady_state._BISECTIONS):
+            mid = 0.5 * (lo + hi)
+            below = mid - rate_share * cycle(mid, base, travel, k, per_goal) < 0
+            lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+        return np.where(beyond, top, 0.5 * (lo + hi))
+
+    rng = np.random.default_rng(3)
+    for trial in range(300):
+        n = int(rng.integers(1, 25))
+        rate_share = rng.exponential(0.05, n) * [1e-3, 1.0, 30.0][trial % 3]  # some beyond top
+        base = rng.exponential(50.0, n)
+        travel = rng.exponential(100.0, n) * (rng.random(n) > 0.2)
+        k = rng.integers(0, 12, n).astype(np.float64)  # k = 0: no route term
+        per_goal = rng.exponential(5.0, n)
+        top = float(rng.integers(1, 200))
+        want = by_arrays(rate_share, base, travel, k, per_goal, top)
+        got = steady_state._direct_goals(rate_share, base, travel, k, per_goal, top)
+        assert got.tobytes() == want.tobytes(), trial

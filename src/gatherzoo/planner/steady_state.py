@@ -40,6 +40,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from gatherzoo import fmm
@@ -92,6 +93,40 @@ def _largest_fitting(
     return np.where(full, hi, np.where(ok0, lo, 0.0))
 
 
+@numba.njit(cache=True)
+def _cycle_time_one(n: float, base: float, travel: float, k: float, per_goal: float) -> float:
+    """:func:`_cycle_time` of one worker, with the same floating-point operations in order."""
+    root = np.sqrt(n / k) if k > 0 else 0.0
+    return base + travel * root + n * per_goal
+
+
+@numba.njit(cache=True)
+def _direct_goals_kernel(
+    rate_share: np.ndarray,
+    base: np.ndarray,
+    travel: np.ndarray,
+    k: np.ndarray,
+    per_goal: np.ndarray,
+    top: float,
+    bisections: int,
+) -> np.ndarray:
+    out = np.empty(len(rate_share))
+    for i in range(len(rate_share)):
+        r, b, t, g, p = rate_share[i], base[i], travel[i], k[i], per_goal[i]
+        if top - r * _cycle_time_one(top, b, t, g, p) < 0:
+            out[i] = top
+            continue
+        lo, hi = 0.0, top
+        for _ in range(bisections):
+            mid = 0.5 * (lo + hi)
+            if mid - r * _cycle_time_one(mid, b, t, g, p) < 0:
+                lo = mid
+            else:
+                hi = mid
+        out[i] = 0.5 * (lo + hi)
+    return out
+
+
 def _direct_goals(
     rate_share: np.ndarray,
     base: np.ndarray,
@@ -100,16 +135,22 @@ def _direct_goals(
     per_goal: np.ndarray,
     top: float,
 ) -> np.ndarray:
-    """Per direct worker, the ``n`` in ``[0, top]`` with ``n = rate_share T(n)`` (else ``top``)."""
-    lo = np.zeros_like(rate_share)
-    hi = np.full_like(rate_share, top)
-    beyond = hi - rate_share * _cycle_time(hi, base, travel, k, per_goal) < 0
-    for _ in range(_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        below = mid - rate_share * _cycle_time(mid, base, travel, k, per_goal) < 0
-        lo = np.where(below, mid, lo)
-        hi = np.where(below, hi, mid)
-    return np.where(beyond, top, 0.5 * (lo + hi))
+    """Per direct worker, the ``n`` in ``[0, top]`` with ``n = rate_share T(n)`` (else ``top``).
+
+    A bisection per worker, compiled: it runs once per step of the rate's bisection, and its
+    scalar operations are those of :func:`_cycle_time` in the same order, so the result is
+    the one numpy's elementwise arrays give, bit for bit.
+    """
+    f = np.float64
+    return _direct_goals_kernel(
+        np.ascontiguousarray(rate_share, dtype=f),
+        np.ascontiguousarray(base, dtype=f),
+        np.ascontiguousarray(travel, dtype=f),
+        np.ascontiguousarray(k, dtype=f),
+        np.ascontiguousarray(per_goal, dtype=f),
+        float(top),
+        _BISECTIONS,
+    )
 
 
 def steady_deliveries(
