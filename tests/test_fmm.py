@@ -341,6 +341,29 @@ def test_partition_equals_per_source_argmin_except_at_ties(use_speed):
     assert mismatched / total < 0.02
 
 
+def test_partition_parents_follow_the_rule_of_descend():
+    # ``partition`` labels a cell by the source its chain of steepest-descent parents ends
+    # at; the parent table must be ``descend``'s rule at every cell, the grid border, inf
+    # cells (diagonals between two of them are skipped) and tied drops included. Random
+    # fields, not FMM ones, so that every branch of the rule is taken.
+    rng = np.random.default_rng(5)
+    for trial in range(60):
+        rows, cols = (int(v) for v in rng.integers(1, 9, size=2))
+        t = rng.integers(0, 6, size=(rows, cols)).astype(np.float64)  # many ties
+        if trial % 2:
+            t += rng.random((rows, cols))
+        t[rng.random((rows, cols)) < 0.3] = np.inf
+        parent = fmm._parents(t)
+        for r in range(rows):
+            for c in range(cols):
+                i = r * cols + c
+                if not np.isfinite(t[r, c]):
+                    assert parent[i] == -1
+                    continue
+                arg = fmm._steepest(t, r, c, fmm.MOVES, fmm.MOVE_LENGTHS)
+                assert parent[i] == (i if arg < 0 else arg), (trial, r, c)
+
+
 # --------------------------------------------------------------------------- D_o and F
 
 

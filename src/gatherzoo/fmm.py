@@ -111,6 +111,16 @@ def _as_sources(free: BoolArray, sources: npt.ArrayLike) -> IntArray:
         raise ValueError(f"sources: cells must be integer (row, col) pairs, got {sources!r}")
     src = src.astype(np.int64)
     rows, cols = free.shape
+    # The checks below cell by cell, vectorised; the loop runs only to name a bad cell.
+    r, c = src[:, 0], src[:, 1]
+    inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
+    if inside.all():
+        pad = np.zeros((rows + 2, cols + 2), dtype=bool)
+        pad[1:-1, 1:-1] = free
+        rr, cc = r + 1, c + 1
+        open_side = pad[rr - 1, cc] | pad[rr + 1, cc] | pad[rr, cc - 1] | pad[rr, cc + 1]
+        if (free[r, c] & open_side).all():
+            return src
     for r, c in src:
         cell = (int(r), int(c))
         if not (0 <= r < rows and 0 <= c < cols):
@@ -209,19 +219,46 @@ def _steepest(t: FloatArray, r: int, c: int, moves: IntArray, lengths: FloatArra
     return arg
 
 
+#: :data:`MOVES` and :data:`MOVE_LENGTHS` as tuples: compiled code reads them as constants.
+_MOVE_STEPS = tuple((int(dr), int(dc)) for dr, dc in MOVES)
+_STEP_LENGTHS = tuple(float(x) for x in MOVE_LENGTHS)
+
+
 @numba.njit(cache=True)
-def _parents(t: FloatArray, moves: IntArray, lengths: FloatArray) -> IntArray:
-    """Steepest-descent parent of every cell: itself at a minimum, -1 where ``t`` is inf."""
+def _parents(t: FloatArray) -> IntArray:
+    """Steepest-descent parent of every cell: itself at a minimum, -1 where ``t`` is inf.
+
+    The rule of :func:`_steepest` (first largest drop per unit length in :data:`MOVES` order,
+    no diagonal between two non-finite side cells) on a copy of ``t`` padded with ``inf``,
+    which stands for the cells outside the grid, so the loop needs no bounds checks.
+    """
     rows, cols = t.shape
+    pad = np.full((rows + 2, cols + 2), np.inf)
+    pad[1:-1, 1:-1] = t
     parent = np.empty(rows * cols, dtype=np.int64)
     for r in range(rows):
         for c in range(cols):
             i = r * cols + c
-            if not np.isfinite(t[r, c]):
+            tc = pad[r + 1, c + 1]
+            if not np.isfinite(tc):
                 parent[i] = -1
                 continue
-            arg = _steepest(t, r, c, moves, lengths)
-            parent[i] = i if arg < 0 else arg
+            best = 0.0
+            arg = i
+            for k in range(8):
+                dr, dc = _MOVE_STEPS[k]
+                tn = pad[r + 1 + dr, c + 1 + dc]
+                if not (tn < tc) or not np.isfinite(tn):
+                    continue
+                if k % 2 == 1 and not (
+                    np.isfinite(pad[r + 1 + dr, c + 1]) or np.isfinite(pad[r + 1, c + 1 + dc])
+                ):
+                    continue
+                drop = (tc - tn) / _STEP_LENGTHS[k]
+                if drop > best:
+                    best = drop
+                    arg = (r + dr) * cols + c + dc
+            parent[i] = arg
     return parent
 
 
@@ -238,7 +275,7 @@ def partition(
     free = _as_free(free)
     src = _as_sources(free, sources)
     times = travel_time(free, src, speed)
-    parent = _parents(times, MOVES, MOVE_LENGTHS)
+    parent = _parents(times)
     flat_src = src[:, 0] * free.shape[1] + src[:, 1]
     root_label = np.full(parent.size, -1, dtype=np.int64)
     root_label[flat_src[::-1]] = np.arange(len(src))[::-1]
