@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import os
+import time
 
 import pytest
 
@@ -14,6 +16,28 @@ def test_local_pool_keeps_input_order() -> None:
     assert parallel_map(math.factorial, items, processes=2, progress=False) == [
         math.factorial(x) for x in items
     ]
+
+
+def _slow_pid(x: int) -> tuple[int, int]:
+    time.sleep(0.2)
+    if x < 0:
+        raise ValueError(f"negative item {x}")
+    return x, os.getpid()
+
+
+def test_in_parent_shares_the_items_with_the_workers() -> None:
+    # One spawned worker holds at most two items at a time (its own and one queued), so of
+    # eight items this process runs some; each item runs once, results in input order.
+    out = parallel_map(_slow_pid, range(8), processes=2, progress=False, in_parent=True)
+    assert [x for x, _ in out] == list(range(8))
+    pids = {pid for _, pid in out}
+    assert os.getpid() in pids and len(pids) == 2
+    # processes=1 (or one item): everything here, without a pool.
+    assert {
+        p for _, p in parallel_map(_slow_pid, [1, 2], processes=1, progress=False, in_parent=True)
+    } == {os.getpid()}
+    with pytest.raises(ValueError, match="negative item -3"):
+        parallel_map(_slow_pid, [1, 2, -3, 4, 5, 6], processes=2, progress=False, in_parent=True)
 
 
 def test_one_process_runs_in_process_with_any_callable() -> None:

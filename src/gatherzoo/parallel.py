@@ -11,7 +11,12 @@ completed items:
   workers (default: the CPU count, capped at the number of items). ``fn`` and the items must
   be picklable (a module-level function; the default start method is ``"spawn"``, so nothing
   relies on state inherited from the parent). ``processes=1`` runs in this process without
-  a pool (no pickling; easiest to debug).
+  a pool (no pickling; easiest to debug). With ``in_parent=True`` this process works too:
+  the pool has ``processes - 1`` workers, and this process takes the next item not yet
+  handed to a worker (in input order) whenever it is free. It starts at once, with its
+  modules and caches warm, while the workers start up, and its results need no pickling;
+  ``fn`` then runs in this process as well, so it must leave no state behind that matters
+  (the Ray backend ignores ``in_parent``).
 * ``backend="ray"``: one ``ray.remote`` task per item (``num_cpus=1`` each) on the cluster
   named by ``RAY_ADDRESS`` when set, else on a local Ray started with ``ray.init()``; an
   already initialised Ray (for example ``ray.init(num_cpus=2)`` in a test) is used as is.
@@ -73,6 +78,7 @@ def parallel_map(
     desc: str | None = None,
     progress: bool = True,
     start_method: StartMethod = "spawn",
+    in_parent: bool = False,
 ) -> list[R]:
     """``[fn(x) for x in items]`` computed in parallel; results in input order."""
     _check_processes(processes)
@@ -89,15 +95,28 @@ def parallel_map(
                 out.append(fn(x))
                 bar.update(1)
             return out
-        return _local_map(fn, work, processes, bar, start_method)
+        return _local_map(fn, work, processes, bar, start_method, in_parent)
     finally:
         bar.close()
 
 
 def _local_map(
-    fn: Callable[[T], R], work: list[T], processes: int | None, bar: tqdm, start_method: str
+    fn: Callable[[T], R],
+    work: list[T],
+    processes: int | None,
+    bar: tqdm,
+    start_method: str,
+    in_parent: bool = False,
 ) -> list[R]:
     n = min(processes or os.cpu_count() or 1, len(work))
+    if in_parent:
+        n -= 1
+        if n < 1:
+            out = []
+            for x in work:
+                out.append(fn(x))
+                bar.update(1)
+            return out
     results: list[Any] = [None] * len(work)
     ctx = multiprocessing.get_context(start_method)
     # A forkserver's workers are the server's children, not ours: they watch whichever
@@ -110,6 +129,14 @@ def _local_map(
         futures = {pool.submit(fn, x): i for i, x in enumerate(work)}
         pending = set(futures)
         try:
+            if in_parent:
+                # A future not yet handed to a worker can still be cancelled: this process
+                # then runs its item (cancel() is atomic, so no item runs twice).
+                for f, i in futures.items():
+                    if f.cancel():
+                        pending.discard(f)
+                        results[i] = fn(work[i])
+                        bar.update(1)
             while pending:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for f in done:

@@ -13,10 +13,12 @@ with the scenario's ``alpha`` and ``beta``, the maxima taken over all feasible
 configurations of the table, as in the paper. Choices:
 
 * Configurations are independent, so they run in parallel processes
-  (:func:`gatherzoo.parallel.parallel_map`; scikit-fmm holds the GIL), heaviest first; the
-  table is always in the order BAP, PAP, RAP x ``N_c`` ascending. Each process computes
-  ``D_OC`` once per map and OC (a cache of :data:`OC_FIELD_CACHE_SIZE` fields). Worker
-  processes are spawned, so a script calling
+  (:func:`gatherzoo.parallel.parallel_map`; scikit-fmm holds the GIL), dearest first
+  (:func:`_cost_rank`); the table is always in the order BAP, PAP, RAP x ``N_c``
+  ascending. ``processes`` counts the calling process, which evaluates configurations too
+  (``in_parent``: it starts at once while the ``processes - 1`` spawned workers start up).
+  Each process computes ``D_OC`` once per map and OC (a cache of
+  :data:`OC_FIELD_CACHE_SIZE` fields). Worker processes are spawned, so a script calling
   :func:`search_configurations` with more than one process needs the ``if __name__ == "__main__":``
   guard; ``processes=1`` runs in-process.
 * Infeasible configurations (see :mod:`gatherzoo.planner.collectors`) stay in the table with
@@ -283,6 +285,18 @@ def _evaluate_task(task: tuple[Scenario, Partition, int, PlannerOptions]) -> Con
     return evaluate(*task)
 
 
+def _cost_rank(
+    scenario: Scenario, partition: Partition, n_collectors: int, index: int
+) -> tuple[bool, bool, bool, int, int]:
+    """Sort key putting the dearest configurations first, so that the pool ends balanced.
+
+    Infeasible ones (``N_c > N_w - 1``: a segmentation only) come last, then those without
+    collectors (no collector step), then BAP (no ``it_part``); more collectors cost more.
+    """
+    infeasible = n_collectors > scenario.n_agents - n_collectors - 1
+    return (infeasible, n_collectors == 0, partition == "BAP", -n_collectors, index)
+
+
 def _row(c: Configuration, u: float) -> dict[str, Any]:
     def num(x: float) -> float | None:
         return float(x) if np.isfinite(x) else None
@@ -357,8 +371,7 @@ def search_configurations(
     t0 = time.perf_counter()
     counts = collector_counts(scenario)
     tasks = [(scenario, p, n, opt) for p in partitions for n in counts]
-    # Heaviest first (PAP/RAP iterate, more collectors cost more) for a balanced pool.
-    order = sorted(range(len(tasks)), key=lambda i: (tasks[i][1] == "BAP", -tasks[i][2], i))
+    order = sorted(range(len(tasks)), key=lambda i: _cost_rank(scenario, *tasks[i][1:3], i))
     done = parallel_map(
         _evaluate_task,
         [tasks[i] for i in order],
@@ -366,6 +379,7 @@ def search_configurations(
         backend=backend,
         desc="Alg. 3 configurations",
         progress=progress,
+        in_parent=True,
     )
     configs: list[Configuration] = [None] * len(tasks)  # type: ignore[list-item]
     for i, c in zip(order, done):
