@@ -111,16 +111,9 @@ def _as_sources(free: BoolArray, sources: npt.ArrayLike) -> IntArray:
         raise ValueError(f"sources: cells must be integer (row, col) pairs, got {sources!r}")
     src = src.astype(np.int64)
     rows, cols = free.shape
-    # The checks below cell by cell, vectorised; the loop runs only to name a bad cell.
-    r, c = src[:, 0], src[:, 1]
-    inside = (r >= 0) & (r < rows) & (c >= 0) & (c < cols)
-    if inside.all():
-        pad = np.zeros((rows + 2, cols + 2), dtype=bool)
-        pad[1:-1, 1:-1] = free
-        rr, cc = r + 1, c + 1
-        open_side = pad[rr - 1, cc] | pad[rr + 1, cc] | pad[rr, cc - 1] | pad[rr, cc + 1]
-        if (free[r, c] & open_side).all():
-            return src
+    if _first_bad_source(free, src) < 0:
+        return src
+    # Name the first bad cell.
     for r, c in src:
         cell = (int(r), int(c))
         if not (0 <= r < rows and 0 <= c < cols):
@@ -132,6 +125,24 @@ def _as_sources(free: BoolArray, sources: npt.ArrayLike) -> IntArray:
         ):
             raise ValueError(f"source cell {cell} is walled in: none of its 4 neighbours is free")
     return src
+
+
+@numba.njit(cache=True)
+def _first_bad_source(free: BoolArray, src: IntArray) -> int:
+    """Index of the first source outside the grid, on an obstacle or walled in; -1 if none."""
+    rows, cols = free.shape
+    for i in range(len(src)):
+        r, c = src[i, 0], src[i, 1]
+        if not (0 <= r < rows and 0 <= c < cols) or not free[r, c]:
+            return i
+        if not (
+            (r > 0 and free[r - 1, c])
+            or (r + 1 < rows and free[r + 1, c])
+            or (c > 0 and free[r, c - 1])
+            or (c + 1 < cols and free[r, c + 1])
+        ):
+            return i
+    return -1
 
 
 def _speed_array(free: BoolArray, speed: float | FloatArray | None) -> FloatArray | None:
