@@ -4,12 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy import ndimage
 
 from gatherzoo import fmm
 from gatherzoo.maps import from_ascii
 from gatherzoo.planner.iterative_partition import initialize_centroids, it_part
-from gatherzoo.planner.regions import adjacency, enforce_connectivity, frontier, graph_levels
-from gatherzoo.planner.segmentation import PARTITIONS, bap, pap, rap, segment
+from gatherzoo.planner.regions import (
+    FOUR,
+    adjacency,
+    enforce_connectivity,
+    frontier,
+    graph_levels,
+)
+from gatherzoo.planner.segmentation import PARTITIONS, _touching, bap, pap, rap, segment
 from planner_helpers import check_segmentation, mission_of, planner_maps
 
 MAPS = planner_maps()
@@ -63,6 +70,21 @@ def test_bap_segments_are_balanced_and_ordered_from_the_oc() -> None:
     d_oc = fmm.travel_time(free, [oc])
     nearest = [d_oc[seg.labels == i].min() for i in range(10)]
     assert nearest[0] == 0.0
+
+
+def test_bap_merges_into_the_labels_4_adjacent_to_the_piece() -> None:
+    # The labels on the 4-neighbour ring of a piece (scipy's dilation with FOUR), sorted,
+    # on random pieces touching the grid border or not.
+    rng = np.random.default_rng(2)
+    for _ in range(400):
+        shape = tuple(int(v) for v in rng.integers(1, 12, size=2))
+        cells = rng.random(shape) < rng.random()
+        if not cells.any():
+            continue
+        labels = rng.integers(-1, 4, size=shape)
+        ring = ndimage.binary_dilation(cells, structure=FOUR) & ~cells
+        want = np.unique(labels[ring][labels[ring] >= 0])
+        np.testing.assert_array_equal(_touching(labels, cells), want)
 
 
 def test_bap_halves_the_biggest_segment_when_too_few_remain() -> None:

@@ -129,7 +129,11 @@ def _ball(region: np.ndarray, origin: tuple[int, int], count: int) -> np.ndarray
     if int(np.isfinite(t).sum()) < count:
         t = fmm.travel_time(sub, [o])
     flat = t.ravel()
-    order = np.argsort(flat, kind="stable")[:count]
+    finite = np.flatnonzero(np.isfinite(flat))
+    if len(finite) >= count:  # the same cells as a stable sort of the whole box, cheaper
+        order = finite[np.argsort(flat[finite], kind="stable")[:count]]
+    else:
+        order = np.argsort(flat, kind="stable")[:count]
     pick = np.zeros(sub.size, dtype=bool)
     pick[order] = True
     out = np.zeros(region.shape, dtype=bool)
@@ -216,8 +220,14 @@ def bap(
 
 def _touching(labels: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """Sorted labels >= 0 of the 4-neighbours of ``cells``."""
-    ring = ndimage.binary_dilation(cells, structure=FOUR) & ~cells
-    lab = labels[ring]
+    box = crop_box(cells, pad=1)
+    sub = cells[box]
+    grown = sub.copy()  # the 4-neighbour dilation, in the box around the cells
+    grown[1:, :] |= sub[:-1, :]
+    grown[:-1, :] |= sub[1:, :]
+    grown[:, 1:] |= sub[:, :-1]
+    grown[:, :-1] |= sub[:, 1:]
+    lab = labels[box][grown & ~sub]
     return np.unique(lab[lab >= 0])
 
 
