@@ -1,7 +1,7 @@
 """``gatherzoo bench plan``: wall time of Alg. 3 and of the worker routing methods.
 
 * Alg. 3 on ``paper-a`` and ``paper-d`` (N = 20, M = 100; 3 x 11 configurations) with the
-  default process pool (one process per CPU): wall time of
+  default processes (one per CPU, the calling one included): wall time of
   :func:`search_configurations` including the pool start, the summed per-configuration wall
   (``compute``) and CPU (``cpu``) times, and the chosen configuration. The goal is at
   most 10 s wall on a 2-core machine (the paper's C++: under a minute).
