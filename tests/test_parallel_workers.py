@@ -108,3 +108,39 @@ def test_the_sigterm_handler_is_restored_after_a_local_map() -> None:
     before = signal.getsignal(signal.SIGTERM)
     assert parallel_map(_double, [1, 2, 3], processes=2, progress=False) == [2, 4, 6]
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+DYING_WORKER = """
+import multiprocessing
+import os
+import time
+
+from gatherzoo.parallel import parallel_map
+
+
+def item(x):
+    if multiprocessing.parent_process() is not None:
+        os._exit(3)  # a worker dies abruptly on the first item it runs
+    time.sleep(0.2)
+    return x
+
+
+if __name__ == "__main__":
+    try:
+        parallel_map(item, range(12), processes=2, progress=False, in_parent=True)
+    except Exception as exc:
+        print(type(exc).__name__)
+"""
+
+
+def test_a_dead_worker_of_an_in_parent_map_raises_instead_of_hanging(tmp_path: Path) -> None:
+    # The calling process runs items beside the worker; when the worker dies, the map must
+    # end with the pool's error (no future may stay pending forever).
+    script = tmp_path / "dying.py"
+    script.write_text(DYING_WORKER)
+    src = str(Path(gatherzoo.__file__).resolve().parents[1])
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([src, os.environ.get("PYTHONPATH", "")]))
+    done = subprocess.run(
+        [sys.executable, str(script)], env=env, capture_output=True, text=True, timeout=START_BOUND
+    )
+    assert done.stdout.strip() == "BrokenProcessPool", done.stdout + done.stderr

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from pathlib import Path
 
 import pytest
 
@@ -18,26 +19,39 @@ def test_local_pool_keeps_input_order() -> None:
     ]
 
 
-def _slow_pid(x: int) -> tuple[int, int]:
-    time.sleep(0.2)
+def _run_once(item: tuple[int, int, str]) -> tuple[int, int]:
+    """Record who runs item ``x``; the parent holds item 0 until a worker has run one."""
+    x, parent, folder = item
+    me = os.getpid()
+    (Path(folder) / f"{x}-{me}").write_text("")
+    if me == parent and x == 0:
+        deadline = time.monotonic() + 120.0  # a bound for a loaded machine, not a speed test
+        while time.monotonic() < deadline:
+            if any(not p.name.endswith(f"-{parent}") for p in Path(folder).iterdir()):
+                break
+            time.sleep(0.05)
     if x < 0:
         raise ValueError(f"negative item {x}")
-    return x, os.getpid()
+    return x, me
 
 
-def test_in_parent_shares_the_items_with_the_workers() -> None:
-    # One spawned worker holds at most two items at a time (its own and one queued), so of
-    # eight items this process runs some; each item runs once, results in input order.
-    out = parallel_map(_slow_pid, range(8), processes=2, progress=False, in_parent=True)
-    assert [x for x, _ in out] == list(range(8))
+def test_in_parent_shares_the_items_with_the_workers(tmp_path: Path) -> None:
+    me = os.getpid()
+    items = [(x, me, str(tmp_path)) for x in range(8)]
+    out = parallel_map(_run_once, items, processes=2, progress=False, in_parent=True)
+    assert [x for x, _ in out] == list(range(8))  # input order
+    ran = sorted(p.name for p in tmp_path.iterdir())
+    assert sorted(int(name.split("-")[0]) for name in ran) == list(range(8))  # each item once
     pids = {pid for _, pid in out}
-    assert os.getpid() in pids and len(pids) == 2
-    # processes=1 (or one item): everything here, without a pool.
+    assert me in pids and len(pids) == 2  # this process and the one worker both ran items
+    # processes=1: everything here, without a pool; errors propagate from either side.
     assert {
-        p for _, p in parallel_map(_slow_pid, [1, 2], processes=1, progress=False, in_parent=True)
-    } == {os.getpid()}
+        pid
+        for _, pid in parallel_map(_run_once, [(5, -1, str(tmp_path))], processes=1, progress=False)
+    } == {me}
+    bad = [(x, -1, str(tmp_path)) for x in (1, 2, -3, 4, 5, 6)]
     with pytest.raises(ValueError, match="negative item -3"):
-        parallel_map(_slow_pid, [1, 2, -3, 4, 5, 6], processes=2, progress=False, in_parent=True)
+        parallel_map(_run_once, bad, processes=2, progress=False, in_parent=True)
 
 
 def test_one_process_runs_in_process_with_any_callable() -> None:

@@ -12,9 +12,11 @@ completed items:
   be picklable (a module-level function; the default start method is ``"spawn"``, so nothing
   relies on state inherited from the parent). ``processes=1`` runs in this process without
   a pool (no pickling; easiest to debug). With ``in_parent=True`` this process works too:
-  the pool has ``processes - 1`` workers, and this process takes the next item not yet
-  handed to a worker (in input order) whenever it is free. It starts at once, with its
-  modules and caches warm, while the workers start up, and its results need no pickling;
+  the pool has ``processes - 1`` workers, and this process takes the next item no worker
+  has taken (in input order) whenever it is free; a shared flag per item decides who runs
+  it, and a worker handed an item this process took skips it. This process starts at once,
+  with its modules and caches warm, while the workers start up, and its results need no
+  pickling;
   ``fn`` then runs in this process as well, so it must leave no state behind that matters
   (the Ray backend ignores ``in_parent``).
 * ``backend="ray"``: one ``ray.remote`` task per item (``num_cpus=1`` each) on the cluster
@@ -44,7 +46,7 @@ import signal
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
 from types import FrameType
 from typing import Any, Literal, TypeVar
@@ -119,29 +121,45 @@ def _local_map(
             return out
     results: list[Any] = [None] * len(work)
     ctx = multiprocessing.get_context(start_method)
+    # in_parent: one shared flag per item; whoever sets it first (this process, or a worker
+    # when the item reaches it) runs the item, so each runs once and nothing is cancelled.
+    claims = ctx.Array("b", len(work)) if in_parent else None
     # A forkserver's workers are the server's children, not ours: they watch whichever
     # parent they start with.
     parent = None if start_method == "forkserver" else os.getpid()
     pool = ProcessPoolExecutor(
-        max_workers=n, mp_context=ctx, initializer=_watch_parent, initargs=(parent,)
+        max_workers=n, mp_context=ctx, initializer=_init_worker, initargs=(parent, claims)
     )
     with pool, _stop_on_sigterm(pool):
-        futures = {pool.submit(fn, x): i for i, x in enumerate(work)}
+        futures: dict[Future[Any], int]
+        if claims is None:
+            futures = {pool.submit(fn, x): i for i, x in enumerate(work)}
+        else:
+            futures = {pool.submit(_run_claimed, fn, i, x): i for i, x in enumerate(work)}
         pending = set(futures)
+
+        def collect(f: Future[Any]) -> None:
+            value = f.result()  # a worker's exception (or a broken pool) is raised here
+            if claims is not None:
+                ran, value = value
+                if not ran:  # this process took the item
+                    return
+            results[futures[f]] = value
+            bar.update(1)
+
         try:
-            if in_parent:
-                # A future not yet handed to a worker can still be cancelled: this process
-                # then runs its item (cancel() is atomic, so no item runs twice).
-                for f, i in futures.items():
-                    if f.cancel():
-                        pending.discard(f)
-                        results[i] = fn(work[i])
+            if claims is not None:
+                for i, x in enumerate(work):
+                    if _claim(claims, i):
+                        results[i] = fn(x)
                         bar.update(1)
+                    for f in [f for f in pending if f.done()]:
+                        pending.discard(f)
+                        collect(f)
             while pending:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
                 for f in done:
-                    results[futures[f]] = f.result()
-                    bar.update(1)
+                    collect(f)
         except BaseException:
             for f in pending:
                 f.cancel()
@@ -149,6 +167,33 @@ def _local_map(
             pool.shutdown(wait=True, cancel_futures=True)
             raise
     return results
+
+
+#: In a worker of an ``in_parent`` map: the shared claim flags of its items.
+_CLAIMS: Any = None
+
+
+def _init_worker(parent: int | None, claims: Any) -> None:
+    global _CLAIMS
+    _CLAIMS = claims
+    _watch_parent(parent)
+
+
+def _claim(claims: Any, i: int) -> bool:
+    """Take item ``i`` unless another process has: True for the one that takes it."""
+    with claims.get_lock():
+        if claims[i]:
+            return False
+        claims[i] = 1
+        return True
+
+
+def _run_claimed(fn: Callable[[T], R], i: int, x: T) -> tuple[bool, R | None]:
+    """A worker's task in an ``in_parent`` map: ``(True, fn(x))``, or ``(False, None)`` when
+    the calling process took item ``i``."""
+    if not _claim(_CLAIMS, i):
+        return False, None
+    return True, fn(x)
 
 
 def _stop_workers(pool: ProcessPoolExecutor) -> None:
