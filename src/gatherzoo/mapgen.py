@@ -14,24 +14,47 @@ benchmark); these generators are our reading of "homogeneous obstacle distributi
 diaphanous areas and narrow corridors". Both return a :class:`~gatherzoo.maps.GridMap` whose
 free cells form one 4-connected region (anything cut off is dropped), with an obstacle border.
 Same arguments and seed, same map: all randomness comes from one ``numpy`` Generator.
+
+**Map specs.** A generated map can also be named by a string, ``mapgen:KIND:ROWSxCOLS:SEED``
+with the generator's keyword parameters as a query (``mapgen:halls:44x52:17?n_halls=4&
+corridor=2``): :func:`map_spec` writes one, :func:`parse_spec` reads it back and
+:func:`from_spec` makes the map. A scenario's ``map`` field takes such a string
+(:mod:`gatherzoo.scenario`), so a scenario on a generated map stays a plain, frozen value that
+pickles, compares and keys the caches by its text, with no file written. :func:`from_spec`
+keeps the last :data:`SPEC_CACHE_SIZE` maps (a 60 x 60 map is 3.6 kB).
 """
 
 from __future__ import annotations
 
+import functools
 import itertools
 import sys
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
+from urllib.parse import parse_qsl, urlencode
 
 import numpy as np
 from scipy import ndimage
 from scipy.sparse.csgraph import minimum_spanning_tree
 
-from gatherzoo.maps import GridMap
+from gatherzoo.maps import GridMap, MapFormatError
 
-__all__ = ["MapKind", "generate", "halls", "rooms", "write_project_maps"]
+__all__ = [
+    "MAP_KINDS",
+    "SPEC_PREFIX",
+    "MapKind",
+    "from_spec",
+    "generate",
+    "halls",
+    "is_spec",
+    "map_spec",
+    "parse_spec",
+    "rooms",
+    "write_project_maps",
+]
 
 MapKind = Literal["rooms", "halls"]
+MAP_KINDS: tuple[MapKind, ...] = get_args(MapKind)
 
 
 def _check(rows: int, cols: int, lo: int) -> None:
@@ -197,6 +220,86 @@ def generate(kind: MapKind, rows: int, cols: int, seed: int = 0, **kw: object) -
     if kind == "halls":
         return halls(rows, cols, seed, **kw)  # type: ignore[arg-type]
     raise ValueError(f"map kind {kind!r}: expected 'rooms' or 'halls'")
+
+
+#: The prefix that marks a map spec (a generated map named by a string, not a file).
+SPEC_PREFIX = "mapgen:"
+#: Generated maps kept by :func:`from_spec` (least recently used evicted).
+SPEC_CACHE_SIZE = 64
+
+SpecParams = dict[str, int | float]
+
+
+def is_spec(name: str | Path) -> bool:
+    """Whether ``name`` is a map spec (``mapgen:...``) rather than a file or a name in maps/."""
+    return isinstance(name, str) and name.startswith(SPEC_PREFIX)
+
+
+def map_spec(kind: MapKind, rows: int, cols: int, seed: int, **params: int | float) -> str:
+    """The spec string of ``generate(kind, rows, cols, seed, **params)`` (parameters sorted)."""
+    if kind not in MAP_KINDS:
+        raise ValueError(f"map kind {kind!r}: expected one of {list(MAP_KINDS)}")
+    for k, v in params.items():
+        if isinstance(v, bool) or not isinstance(v, int | float | np.number):
+            raise ValueError(f"map spec parameter {k}={v!r}: expected a number")
+    query = urlencode(
+        sorted(
+            (k, str(int(v)) if isinstance(v, int | np.integer) else repr(float(v)))
+            for k, v in params.items()
+        )
+    )
+    return f"{SPEC_PREFIX}{kind}:{int(rows)}x{int(cols)}:{int(seed)}" + (
+        f"?{query}" if query else ""
+    )
+
+
+def _number(spec: str, key: str, text: str) -> int | float:
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        raise MapFormatError(
+            f"map spec {spec!r}: parameter {key}={text!r} is not a number"
+        ) from None
+
+
+def parse_spec(spec: str) -> tuple[MapKind, int, int, int, SpecParams]:
+    """``(kind, rows, cols, seed, params)`` of a spec string; :class:`MapFormatError` if bad."""
+    form = (
+        f"expected {SPEC_PREFIX}KIND:ROWSxCOLS:SEED[?param=value&...], KIND one of "
+        f"{list(MAP_KINDS)}"
+    )
+    if not is_spec(spec):
+        raise MapFormatError(f"map spec {spec!r}: {form}")
+    head, _, query = spec[len(SPEC_PREFIX) :].partition("?")
+    parts = head.split(":")
+    if len(parts) != 3 or parts[0] not in MAP_KINDS:
+        raise MapFormatError(f"map spec {spec!r}: {form}")
+    kind: MapKind = "rooms" if parts[0] == "rooms" else "halls"
+    size = parts[1].split("x")
+    try:
+        rows, cols = (int(v) for v in size)
+        seed = int(parts[2])
+    except ValueError:
+        raise MapFormatError(f"map spec {spec!r}: {form}") from None
+    if seed < 0:
+        raise MapFormatError(f"map spec {spec!r}: seed {seed}, expected an integer >= 0")
+    params = {k: _number(spec, k, v) for k, v in parse_qsl(query, keep_blank_values=True)}
+    return kind, rows, cols, seed, params
+
+
+@functools.lru_cache(maxsize=SPEC_CACHE_SIZE)
+def from_spec(spec: str) -> GridMap:
+    """The map a spec string names (see the module docstring); cached, read-only."""
+    kind, rows, cols, seed, params = parse_spec(spec)
+    try:
+        grid = generate(kind, rows, cols, seed, **params)
+    except (TypeError, ValueError) as exc:
+        raise MapFormatError(f"map spec {spec!r}: {exc}") from None
+    return GridMap(grid.free, name=spec)
 
 
 #: How each map in ``maps/`` was made: name -> (kind, rows, cols, seed, parameters).

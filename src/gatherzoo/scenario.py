@@ -24,6 +24,10 @@ Fields that the paper does not fix, and our defaults:
 * ``k_requests`` -- how many nearest open requests the observation lists.
 * ``downsample`` -- coarsening factor applied to the map on load (for large real maps); the OC
   is given in coarse cells.
+* ``map`` -- a map file, a name in ``maps/``, or a generator spec ``mapgen:KIND:ROWSxCOLS:SEED
+  ?param=value...`` (:mod:`gatherzoo.mapgen`): a map made in memory from its text, so that a
+  scenario on a generated map is still a plain value (the generated family of
+  :mod:`gatherzoo.generated` draws such scenarios, one per seed).
 * ``tx_mode`` -- how ``t_tx`` reads (Sect. 7: "the time to gather data at one goal is 5
   seconds and to transmit this data is 1 second"; eq. 6: "t_tx is the time to transmit the
   data of already collected information"). ``"package"`` (default): one package crosses per
@@ -91,6 +95,10 @@ def transmission_time(packages: float, t_tx: float, tx_mode: TxMode) -> float:
 ENVS_DIR = project_folder("envs")
 
 
+#: The prefix of a generator spec in the ``map`` field (:data:`gatherzoo.mapgen.SPEC_PREFIX`;
+#: a test keeps the two equal, mapgen is imported only when such a map is read).
+MAP_SPEC_PREFIX = "mapgen:"
+
 #: Slack of the checks on sums and products of float fields (alpha + beta, dt * speed).
 _TOLERANCE = 1e-9
 
@@ -104,12 +112,20 @@ def _load_grid(path: str, mtime: float, factor: int) -> GridMap:
     return load_map(path).downsample(factor)
 
 
+@functools.lru_cache(maxsize=32)
+def _spec_grid(spec: str, factor: int) -> GridMap:
+    from gatherzoo.mapgen import from_spec
+
+    return from_spec(spec).downsample(factor)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Scenario:
     """A mission: map, OC, team, and the paper's timing and utility parameters."""
 
     map: str
-    """Path to a map file, or the name of one in ``maps/`` (suffix optional)."""
+    """Path to a map file, the name of one in ``maps/`` (suffix optional), or a generator spec
+    ``mapgen:...`` (:func:`gatherzoo.mapgen.map_spec`)."""
     oc: tuple[int, int]
     """The operation centre's cell (row, col); must lie on a free cell."""
     name: str = "custom"
@@ -252,15 +268,21 @@ class Scenario:
     # ---------------------------------------------------------------- derived
     @property
     def map_path(self) -> Path:
+        """The map file (a :class:`ScenarioError` for a generator spec, which has none)."""
+        if self.map.startswith(MAP_SPEC_PREFIX):
+            raise ScenarioError(f"scenario field 'map' = {self.map!r}: a generated map, no file")
         base = self.source.parent if self.source is not None else None
         try:
             return resolve_map_path(self.map, base)
         except FileNotFoundError as exc:
-            raise ScenarioError(f"scenario field 'map' = {self.map!r}: {exc}") from None
+            where = f" (in scenario file {str(self.source)!r})" if self.source is not None else ""
+            raise ScenarioError(f"scenario field 'map' = {self.map!r}{where}: {exc}") from None
 
     @property
     def grid(self) -> GridMap:
-        """The (downsampled) map; cached across scenarios that share the file."""
+        """The (downsampled) map; cached across scenarios that share the file or spec."""
+        if self.map.startswith(MAP_SPEC_PREFIX):
+            return _spec_grid(self.map, self.downsample)
         p = self.map_path
         return _load_grid(str(p), p.stat().st_mtime, self.downsample)
 
