@@ -8,6 +8,10 @@ evaluation under the env's own reward, and the final policy file.
 
     python train/ppo.py --scenario tiny --action-mode macro --total-steps 300000 --out runs/x
 
+``--scenario generated`` trains the generalist: every episode of every copy is played on a new
+map of ``gatherzoo.generated`` drawn by its seed (training seeds below 100000), and each
+evaluation episode on the held-out map of its seed (100000 ...).
+
 Writes into ``--out``: ``best.zip`` / ``last.zip`` (policy files of ``gatherzoo.learned``),
 ``curve.csv``, ``curve.png``, ``baselines.json``, TensorBoard logs in ``tb/``, ``run.json``.
 The macro mode discounts per decision (SB3's fixed ``gamma``), not per elapsed second: the
@@ -27,8 +31,9 @@ import torch
 from sb3_contrib import MaskablePPO
 from stable_baselines3.common.callbacks import CallbackList
 
+from gatherzoo.generated import load_source, scenario_for
 from gatherzoo.learned import PolicySettings, load_model
-from gatherzoo.scenario import load_scenario, parse_override
+from gatherzoo.scenario import parse_override
 from gatherzoo.training import (
     EvalCallback,
     ProgressCallback,
@@ -42,7 +47,10 @@ from gatherzoo.training import (
 
 @dataclass
 class Args:
-    scenario: str = field(default="tiny", metadata={"help": "a name in envs/ or a TOML path"})
+    scenario: str = field(
+        default="tiny",
+        metadata={"help": "a name in envs/, a TOML path, or 'generated' (a new map per episode)"},
+    )
     set: list[str] = field(default_factory=list, metadata={"help": "FIELD=VALUE overrides"})
     action_mode: Literal["macro", "primitive"] = field(
         default="macro", metadata={"help": "macro-actions or primitive moves"}
@@ -94,7 +102,7 @@ def main(argv: list[str] | None = None) -> Path:
     torch.manual_seed(args.seed)
     np.random.seed(args.seed)
 
-    scenario = load_scenario(args.scenario, **dict(parse_override(t) for t in args.set))
+    scenario = load_source(args.scenario, **dict(parse_override(t) for t in args.set))
     settings = PolicySettings(
         action_mode=args.action_mode,
         scenario=scenario.name,
@@ -102,7 +110,7 @@ def main(argv: list[str] | None = None) -> Path:
         roles=args.roles,
         geodesic=args.geodesic and args.action_mode == "primitive",
     )
-    scale = args.reward_scale or float(scenario.n_goals)
+    scale = args.reward_scale or float(scenario_for(scenario, args.eval_seed).n_goals)
     venv = make_vec_env(
         scenario, settings, args.n_copies, args.seed, args.shaping, args.gamma, scale
     )

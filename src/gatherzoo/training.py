@@ -16,6 +16,11 @@
 Seeds: training copy ``c`` of a run with seed ``s`` starts from reset seed ``1000 * s + c``
 and continues its own seed sequence; evaluation uses reset seeds ``eval_seed ..
 eval_seed + n - 1`` (default from 100000), so the two never share an episode.
+
+Every function that takes a scenario also takes a :class:`~gatherzoo.generated.ScenarioFamily`
+(``--scenario generated``): each training copy is then a
+:class:`~gatherzoo.generated_env.RedrawnEnv`, a new map per episode, drawn by the episode seed
+(below 100000 for training), and each evaluation episode plays the map of its seed.
 """
 
 from __future__ import annotations
@@ -39,11 +44,12 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from gatherzoo.experiments.evaluation import mean_ci
+from gatherzoo.generated import EpisodeSource, ScenarioFamily, load_source, scenario_for
 from gatherzoo.learned import LearnedPolicy, PolicySettings, save_model
 from gatherzoo.macro.controller import MacroConfig
 from gatherzoo.policies.base import Policy, RunSummary
 from gatherzoo.sb3 import ParallelVecEnv
-from gatherzoo.scenario import Scenario, load_scenario
+from gatherzoo.scenario import Scenario
 
 __all__ = [
     "BASELINES",
@@ -114,7 +120,7 @@ class ScaleReward(VecEnvWrapper):
 
 
 def make_vec_env(
-    scenario: Scenario,
+    scenario: EpisodeSource,
     settings: PolicySettings,
     n_copies: int,
     seed: int,
@@ -122,15 +128,22 @@ def make_vec_env(
     gamma: float = 0.99,
     reward_scale: float = 1.0,
 ) -> Any:
-    """``n_copies`` copies of ``scenario`` in the settings' action mode as one SB3 VecEnv."""
+    """``n_copies`` copies of ``scenario`` in the settings' action mode as one SB3 VecEnv (of a
+    family: copies that draw a new map per episode)."""
+    from gatherzoo.generated_env import RedrawnEnv
     from gatherzoo.macro.env import MacroEnv
     from gatherzoo.mission.data_gathering import DataGatheringEnv
     from gatherzoo.shaping import PotentialShaping
 
-    over: dict[str, Any] = {"n_collectors": 0} if settings.roles == "workers" else {}
+    source = load_source(scenario, n_collectors=0) if settings.roles == "workers" else scenario
 
     def build() -> Any:
-        env: Any = DataGatheringEnv(load_scenario(scenario, **over))
+        if isinstance(source, ScenarioFamily):
+            return RedrawnEnv(source, wrap)
+        return wrap(source)
+
+    def wrap(sc: Scenario) -> Any:
+        env: Any = DataGatheringEnv(sc)
         if settings.action_mode == "macro":
             env = MacroEnv(env, settings.macro_config())
         elif settings.geodesic:
@@ -145,17 +158,24 @@ def make_vec_env(
     return venv if reward_scale == 1.0 else ScaleReward(venv, reward_scale)
 
 
-def evaluate_policy(policy: Policy, scenario: Scenario, seeds: Sequence[int]) -> list[RunSummary]:
-    """One episode per seed on the primitive env; the env's summaries."""
+def evaluate_policy(
+    policy: Policy, scenario: EpisodeSource, seeds: Sequence[int]
+) -> list[RunSummary]:
+    """One episode per seed on the primitive env (of a family: on the map of each seed)."""
     from gatherzoo.mission.data_gathering import DataGatheringEnv
     from gatherzoo.policies import run_episode
 
-    env = DataGatheringEnv(scenario)
-    return [run_episode(env, policy, seed=int(s)) for s in seeds]
+    if isinstance(scenario, Scenario):
+        env = DataGatheringEnv(scenario)
+        return [run_episode(env, policy, seed=int(s)) for s in seeds]
+    return [
+        run_episode(DataGatheringEnv(scenario_for(scenario, int(s))), policy, seed=int(s))
+        for s in seeds
+    ]
 
 
 def baselines(
-    scenario: Scenario, seeds: Sequence[int], names: Sequence[str] = BASELINES
+    scenario: EpisodeSource, seeds: Sequence[int], names: Sequence[str] = BASELINES
 ) -> dict[str, float]:
     """Mean env return of each scripted policy on ``seeds`` (consecutive, from ``seeds[0]``)."""
     from gatherzoo.experiments.evaluation import evaluate
@@ -231,7 +251,7 @@ class EvalCallback(BaseCallback):
 
     def __init__(
         self,
-        scenario: Scenario,
+        scenario: EpisodeSource,
         settings: PolicySettings,
         out: str | Path,
         every: int,

@@ -3,15 +3,24 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from gatherzoo.io import fmt as fmt  # the commands' table formatter lives in io
 from gatherzoo.scenario import Scenario, load_scenario, parse_overrides
 
+if TYPE_CHECKING:  # pragma: no cover
+    from gatherzoo.generated import EpisodeSource
 
-def add_scenario_args(parser: argparse.ArgumentParser, default: str = "tiny") -> None:
+
+def add_scenario_args(
+    parser: argparse.ArgumentParser, default: str = "tiny", families: bool = False
+) -> None:
+    """``--scenario`` and ``--set``; with ``families``, ``--scenario generated`` is offered too."""
+    also = ", 'generated' (a new generated map per episode seed)" if families else ""
     parser.add_argument(
-        "--scenario", default=default, help=f"name in envs/ or a TOML path (default {default})"
+        "--scenario",
+        default=default,
+        help=f"name in envs/ or a TOML path{also} (default {default})",
     )
     parser.add_argument(
         "--set",
@@ -25,6 +34,13 @@ def add_scenario_args(parser: argparse.ArgumentParser, default: str = "tiny") ->
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     return load_scenario(args.scenario, **parse_overrides(args.overrides))
+
+
+def source_from_args(args: argparse.Namespace) -> EpisodeSource:
+    """A scenario, or a family of :mod:`gatherzoo.generated` by name (``generated``)."""
+    from gatherzoo.generated import load_source
+
+    return load_source(args.scenario, **parse_overrides(args.overrides))
 
 
 def parse_cell(text: str, what: str = "--oc") -> tuple[int, int]:

@@ -1,13 +1,15 @@
 """``gatherzoo evaluate``: K seeded episodes of a policy, a per-episode CSV and a summary.
 
-``gatherzoo evaluate --scenario S --policy expert|direct|greedy|random|FILE.zip|rllib:DIR [--trust]
-[--episodes K] [--seed X] [--set FIELD=VALUE ...] [--processes P] [--backend local|ray]
---out DIR [--json]``
+``gatherzoo evaluate --scenario S|generated
+--policy expert|direct|greedy|random|FILE.zip|rllib:DIR [--trust] [--episodes K] [--seed X]
+[--set FIELD=VALUE ...] [--processes P] [--backend local|ray] --out DIR [--json]``
 
 Writes ``DIR/episodes.csv`` and ``DIR/summary.json`` (:mod:`gatherzoo.experiments.evaluation`);
 prints a short table, or with ``--json`` the summary and nothing else on stdout (the progress
 bar goes to stderr). ``--backend ray`` runs the episodes as Ray tasks (the optional extra ``ray``):
-on the cluster named by ``RAY_ADDRESS`` when set, else on a local Ray.
+on the cluster named by ``RAY_ADDRESS`` when set, else on a local Ray. ``--scenario generated``
+plays each episode on the generated map of its seed (:mod:`gatherzoo.generated`; seeds from
+200000 are the published held-out maps).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from gatherzoo.commands.common import (
     fmt,
     non_negative_int,
     positive_int,
-    scenario_from_args,
+    source_from_args,
 )
 from gatherzoo.io import print_json
 from gatherzoo.parallel import BACKENDS
@@ -39,7 +41,7 @@ def policy_arg(text: str) -> str:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    add_scenario_args(parser)
+    add_scenario_args(parser, families=True)
     parser.add_argument(
         "--policy",
         required=True,
@@ -58,7 +60,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from gatherzoo.experiments.evaluation import evaluate, write_outputs
 
-    scenario = scenario_from_args(args)
+    scenario = source_from_args(args)
     ev = evaluate(
         scenario,
         args.policy,

@@ -20,6 +20,11 @@ Choices:
 * Episodes are independent tasks for :func:`gatherzoo.parallel.parallel_map` (``local``
   processes or ``ray`` tasks, same code); results come back in episode order, so the output
   does not depend on the backend or the number of processes.
+* A :class:`~gatherzoo.generated.ScenarioFamily` (``--scenario generated``) in place of a
+  scenario gives each episode the map of its seed (``family.draw(seed + k)``): the same maps
+  for every policy evaluated from the same seed. Plan-based policies then plan each episode's
+  map in the task that runs it (Alg. 3 once per map and process, through
+  :func:`gatherzoo.planner.cache.plan_for`), and the summary carries no plan estimates.
 * ``t_refresh`` is the mean over episodes of each episode's executed ``T_refresh`` (the
   paper's mean upload period of the uploaders, the env's page "Refresh time"; episodes
   without an uploader are left out and counted in ``episodes_without_uploader``);
@@ -41,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from gatherzoo.caching import LRUCache
+from gatherzoo.generated import EpisodeSource, ScenarioFamily, scenario_for
 from gatherzoo.parallel import Backend, parallel_map
 from gatherzoo.scenario import Scenario
 
@@ -191,9 +197,10 @@ def card_figures(rows: Sequence[dict[str, Any]]) -> dict[str, float | None]:
 
 
 def summarise(
-    rows: Sequence[dict[str, Any]], *, scenario: Scenario, policy: str, plan: Any = None
+    rows: Sequence[dict[str, Any]], *, scenario: EpisodeSource, policy: str, plan: Any = None
 ) -> dict[str, Any]:
-    """The summary of ``summary.json`` (means, with min/max/std) of episode rows."""
+    """The summary of ``summary.json`` (means, with min/max/std) of episode rows (of a family:
+    its fields under ``family``)."""
     d = _stats([r["deliveries"] for r in rows])
     t = _stats([r["t_refresh"] for r in rows])
     tau = _stats([r["mean_tau"] for r in rows])
@@ -213,8 +220,14 @@ def summarise(
         "return_stats": g,
         "episodes_without_delivery": sum(1 for r in rows if r["mean_tau"] is None),
         "episodes_without_uploader": sum(1 for r in rows if r["t_refresh"] is None),
-        "t_mission": scenario.t_mission,
+        "t_mission": (
+            float(scenario.value("t_mission"))  # type: ignore[arg-type]
+            if isinstance(scenario, ScenarioFamily)
+            else scenario.t_mission
+        ),
     }
+    if isinstance(scenario, ScenarioFamily):
+        out["family"] = scenario.to_dict()
     if plan is not None:
         out.update(
             {
@@ -229,7 +242,7 @@ def summarise(
 
 
 def evaluate(
-    scenario: Scenario,
+    scenario: EpisodeSource,
     policy: str,
     *,
     episodes: int = 20,
@@ -261,12 +274,22 @@ def evaluate(
         raise ValueError(f"episodes {episodes!r}: expected an integer >= 1")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed {seed!r}: expected an integer >= 0")
+    family = isinstance(scenario, ScenarioFamily)
+    if family and plan is not None:
+        raise ValueError(
+            f"plan: a family ({scenario.name!r}) is planned per episode, not given one"
+        )
     t0 = time.perf_counter()
-    if plan is None and planned is not None:
-        plan = planned.scenario_plan(scenario, processes=processes)
+    if plan is None and planned is not None and not family:
+        plan = planned.scenario_plan(scenario_for(scenario, seed), processes=processes)
     tasks = [
         EpisodeTask(
-            scenario, policy, seed + k, k, plan if planned is not None else None, trust=trust
+            scenario_for(scenario, seed + k),
+            policy,
+            seed + k,
+            k,
+            plan if planned is not None else None,
+            trust=trust,
         )
         for k in range(episodes)
     ]
