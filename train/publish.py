@@ -9,6 +9,13 @@ and ``NAME.eval.json`` beside it with every figure.
 
     python train/publish.py --run runs/ppo-macro-tiny --name ppo-macro-tiny
 
+``--scenario`` (repeatable) evaluates on other scenarios too, each with the same baselines:
+``generated`` (the held-out generated maps of seeds 200000 ...), scenario files such as
+``train/scenarios/unseen-1r5.toml``, or any name in ``envs/``; the default is the scenario the
+policy was trained on, with the run's ``--set`` overrides. ``NAME.eval.json`` holds
+``{"scenarios": {SCENARIO: {POLICY: figures}}}`` (``train/table.py`` reads it, and the flat
+``{POLICY: figures}`` of earlier files).
+
 Evaluation seeds start at 200000 by default: disjoint from training (seeds ``1000 * s + c``
 and their own sequences) and from the evaluations during training (100000 ...).
 """
@@ -21,8 +28,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gatherzoo.experiments.evaluation import card_figures, evaluate
-from gatherzoo.learned import read_settings, sha256_of, write_card
-from gatherzoo.scenario import load_scenario
+from gatherzoo.generated import load_source
+from gatherzoo.learned import read_evaluations, read_settings, sha256_of, write_card
+from gatherzoo.scenario import parse_override
 from gatherzoo.training import BASELINES, parse_args
 
 
@@ -31,6 +39,14 @@ class Args:
     run: str = field(default="", metadata={"help": "the training output folder"})
     name: str = field(default="", metadata={"help": "policy name: policies/NAME.zip"})
     checkpoint: str = field(default="best.zip", metadata={"help": "file in the run folder"})
+    scenario: list[str] = field(
+        default_factory=list,
+        metadata={"help": "evaluate on this scenario too (repeatable; default: the training one)"},
+    )
+    set: list[str] = field(
+        default_factory=list,
+        metadata={"help": "FIELD=VALUE overrides of every evaluated scenario (quick checks)"},
+    )
     episodes: int = field(default=20, metadata={"help": "evaluation episodes"})
     seed: int = field(default=200_000, metadata={"help": "first evaluation seed"})
     processes: int = field(default=1, metadata={"help": "evaluation processes"})
@@ -68,26 +84,35 @@ def main(argv: list[str] | None = None) -> Path:
     dest.mkdir(parents=True, exist_ok=True)
     zip_path = dest / f"{args.name}.zip"
     shutil.copyfile(src, zip_path)
-    over = run["args"].get("set", [])
-    scenario = load_scenario(settings.scenario, **dict(t.split("=", 1) for t in over))
+    over = dict(parse_override(t) for t in run["args"].get("set", []))
+    extra = dict(parse_override(t) for t in args.set)
+    names = args.scenario or [settings.scenario]
+    # The run's --set overrides belong to the training scenario, not to the others.
+    sources = [
+        load_source(n, **{**(over if n == settings.scenario else {}), **extra}) for n in names
+    ]
 
-    results = {}
     saved = dest / f"{args.name}.eval.json"
+    results: dict[str, dict[str, dict]] = {}
     if args.reuse and saved.exists():
-        results = json.loads(saved.read_text())
-    for name in () if results else (str(zip_path), *BASELINES, "macro-nearest"):
-        ev = evaluate(
-            scenario,
-            name,
-            episodes=args.episodes,
-            seed=args.seed,
-            processes=args.processes,
-            progress=False,
-            trust=True,  # our own file, just written
-        )
-        key = "this policy" if name == str(zip_path) else name
-        results[key] = card_figures(ev.rows)
-        print(key, results[key], flush=True)
+        results = read_evaluations(saved, settings.scenario)
+    for source in sources:
+        if source.name in results:
+            continue
+        figures = results.setdefault(source.name, {})
+        for name in (str(zip_path), *BASELINES, "macro-nearest"):
+            ev = evaluate(
+                source,
+                name,
+                episodes=args.episodes,
+                seed=args.seed,
+                processes=args.processes,
+                progress=False,
+                trust=True,  # our own file, just written
+            )
+            key = "this policy" if name == str(zip_path) else name
+            figures[key] = card_figures(ev.rows)
+            print(source.name, key, figures[key], flush=True)
     seeds = f"{args.seed}..{args.seed + args.episodes - 1}"
     meta = {
         "library_name": "stable-baselines3",
@@ -118,9 +143,16 @@ def main(argv: list[str] | None = None) -> Path:
         if mode == "macro"
         else ("demonstration samples" if args.algorithm.startswith("BC") else "agent-steps")
     )
-    best = max(results[b]["return"] for b in ("expert", "direct"))
-    verdict = "at or above" if results["this policy"]["return"] >= best else "below"
-    table = "\n".join(row(k, v) for k, v in results.items())
+    tables = []
+    for sc, figures in results.items():
+        best = max(figures[b]["return"] for b in ("expert", "direct"))
+        verdict = "at or above" if figures["this policy"]["return"] >= best else "below"
+        rows = "\n".join(row(k, v) for k, v in figures.items())
+        tables.append(
+            f"On `{sc}` it is {verdict} the best scripted policy (expert or direct).\n\n"
+            f"| policy | return | deliveries | refresh (s) |\n|---|---|---|---|\n{rows}"
+        )
+    table = "\n\n".join(tables)
     body = f"""# {args.name}
 
 A {args.algorithm} policy for `gatherzoo/DataGathering-v0` on the `{settings.scenario}`
@@ -132,13 +164,11 @@ scenario, in **{mode}** mode, one network shared by every agent (the role is a f
 {run["wall_seconds"]:.0f} s of wall time (evaluations included) on {run["machine"]}. The best
 checkpoint of the periodic evaluations (10 episodes, seeds 100000 ...) was kept.
 
-**Results** on evaluation seeds {seeds} (disjoint from training), env return with a 95%
-confidence interval, deliveries and mean tau per episode; it is {verdict} the best
-scripted policy (expert or direct). Roles: the expert's are its plan's N_c, direct and greedy
-use workers only, macro-nearest (the scripted macro baseline) the scenario's.
+**Results** on evaluation seeds {seeds} (disjoint from training; on `generated`, each seed
+is a held-out map), env return with a 95% confidence interval, deliveries and mean tau per
+episode. Roles: the expert's are its plan's N_c, direct and greedy use workers only,
+macro-nearest (the scripted macro baseline) the scenario's.
 
-| policy | return | deliveries | refresh (s) |
-|---|---|---|---|
 {table}
 
 {args.notes}
@@ -148,7 +178,7 @@ Load it with `gatherzoo.policies.make_policy("{zip_path}")`, or
 checks the sha256 above first: an SB3 zip holds pickled objects.
 """
     card = write_card(dest / f"{args.name}.md", meta, body)
-    (dest / f"{args.name}.eval.json").write_text(json.dumps(results, indent=2) + "\n")
+    saved.write_text(json.dumps({"scenarios": results}, indent=2) + "\n")
     print(f"wrote {zip_path} and {card}")
     return card
 

@@ -1,25 +1,37 @@
 """Print the comparison table of ``docs/learning.md`` from the published evaluations.
 
 Reads every ``policies/NAME.eval.json`` (written by ``train/publish.py``: the policy and the
-scripted ones on the same evaluation seeds) with its card, and prints one Markdown table: a row
-per policy (a learned variant is its name without the scenario: ``ppo-macro-tiny-workers`` is
-``ppo-macro-workers``), a column per scenario, each cell the mean env return ± the half-width
-of its 95% confidence interval, then deliveries and mean refresh time per episode.
+scripted ones on the same evaluation seeds, on one scenario or several) with its card, and
+prints one Markdown table: a row per policy (a learned variant is its name without the
+scenario it was trained on: ``ppo-macro-tiny-workers`` is ``ppo-macro-workers``; the policy
+trained on ``generated`` is named ``generalist``), a column per scenario (the ``envs/`` ones,
+then ``generated (held-out)`` and the unseen maps), each cell the mean env return ± the
+half-width of its 95% confidence interval, then deliveries and mean refresh time per episode.
 
     python train/table.py [--dest policies]
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gatherzoo.learned import read_card
+from gatherzoo.learned import read_card, read_evaluations
 from gatherzoo.training import parse_args
 
 SCRIPTED = ("random", "greedy", "direct", "expert", "macro-nearest")
-COLUMNS = ("tiny", "small-rooms", "small-halls", "paper-a", "paper-d")
+COLUMNS = (
+    "tiny",
+    "small-rooms",
+    "small-halls",
+    "paper-a",
+    "paper-d",
+    "generated",
+    "unseen-1r5",
+    "unseen-move_base_arena",
+)
+#: Column headers that say more than the scenario's name.
+HEADERS = {"generated": "generated (held-out)"}
 
 
 @dataclass
@@ -43,20 +55,21 @@ def main(argv: list[str] | None = None) -> str:
         name = ev.name[: -len(".eval.json")]
         card = read_card(ev.with_name(f"{name}.md"))
         sc = card["scenario"]
-        if sc not in scenarios:
-            scenarios.append(sc)
-        results = json.loads(ev.read_text())
+        per_scenario = read_evaluations(ev, sc)  # one scenario or several
         variant = name.replace(f"-{sc}", "")  # ppo-macro-tiny-workers -> ppo-macro-workers
-        for k, v in results.items():
-            key = variant if k == "this policy" else k
-            rows.setdefault(key, {})[sc] = v
+        for column, results in per_scenario.items():
+            if column not in scenarios:
+                scenarios.append(column)
+            for k, v in results.items():
+                key = variant if k == "this policy" else k
+                rows.setdefault(key, {})[column] = v
         budgets.setdefault(variant, []).append(
             f"{sc}: {card['env_steps'] / 1e6:.2f} M samples, {card['wall_seconds'] / 60:.0f} min"
         )
     scenarios.sort(key=lambda sc: (COLUMNS.index(sc) if sc in COLUMNS else len(COLUMNS), sc))
     order = [k for k in SCRIPTED if k in rows] + sorted(k for k in rows if k not in SCRIPTED)
     lines = [
-        "| policy | budget | " + " | ".join(scenarios) + " |",
+        "| policy | budget | " + " | ".join(HEADERS.get(sc, sc) for sc in scenarios) + " |",
         "|---|---|" + "---|" * len(scenarios),
     ]
     for k in order:

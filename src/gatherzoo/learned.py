@@ -43,6 +43,7 @@ __all__ = [
     "card_path",
     "load_policy",
     "read_card",
+    "read_evaluations",
     "read_settings",
     "save_model",
     "sha256_of",
@@ -146,6 +147,20 @@ def read_card(path: str | Path) -> dict[str, Any]:
     if not isinstance(meta, dict):
         raise ValueError(f"model card {str(p)!r}: the front matter is not a mapping")
     return meta
+
+
+def read_evaluations(path: str | Path, scenario: str) -> dict[str, dict[str, Any]]:
+    """The figures of a ``NAME.eval.json`` by scenario, then by policy.
+
+    ``train/publish.py`` writes ``{"scenarios": {SCENARIO: {POLICY: figures}}}``; files written
+    before it evaluated on several scenarios hold the flat ``{POLICY: figures}`` of the policy's
+    own ``scenario`` (its card's), which is returned as ``{scenario: {POLICY: figures}}``.
+    """
+    saved = json.loads(Path(path).read_text(encoding="utf-8"))
+    if not isinstance(saved, dict):
+        raise ValueError(f"evaluation file {str(path)!r}: expected a JSON object")
+    per_scenario: dict[str, dict[str, Any]] = saved.get("scenarios", {scenario: saved})
+    return per_scenario
 
 
 def write_card(path: str | Path, meta: Mapping[str, Any], body: str) -> Path:
