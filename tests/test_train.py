@@ -143,3 +143,39 @@ def test_macro_vec_env_reports_the_env_episode(shaping):
     assert all(i["episode"]["l"] == n_steps for i in infos)  # inner steps, not macro steps
     if shaping == 0.0:
         assert infos[0]["episode"]["r"] == pytest.approx(total, rel=1e-5, abs=1e-6)
+
+
+def test_generalist_smoke_publish_on_several_scenarios_and_table(tmp_path):
+    """ppo.py on generated maps, then publish.py on held-out maps, tiny and (when ../shared is
+    there) an unseen map, then table.py's columns and row."""
+    from conftest import have_shared_maps
+
+    ppo = script("ppo")
+    run = tmp_path / "run"
+    ppo.main(
+        ["--scenario", "generated", "--roles", "workers", *PPO_SMALL, *PPO_EVAL,
+         "--total-steps", "64", "--eval-every", "64", "--out", str(run)]
+    )  # fmt: skip
+    assert read_settings(run / "best.zip").scenario == "generated"
+    dest = tmp_path / "policies"
+    scenarios = ["generated", "tiny"]
+    if have_shared_maps():
+        scenarios.append(str(ROOT / "train" / "scenarios" / "unseen-move_base_arena.toml"))
+    publish = script("publish")
+    argv = ["--run", str(run), "--name", "generalist", "--dest", str(dest), "--episodes", "2",
+            "--set", "t_mission=15"]  # fmt: skip
+    for sc in scenarios:
+        argv += ["--scenario", sc]
+    publish.main(argv)
+    saved = json.loads((dest / "generalist.eval.json").read_text())["scenarios"]
+    names = ["generated", "tiny"] + (["unseen-move_base_arena"] if have_shared_maps() else [])
+    assert list(saved) == names
+    for figures in saved.values():
+        assert {"this policy", "expert", "direct", "greedy", "random", "macro-nearest"} <= set(
+            figures
+        )
+    text = script("table").main(["--dest", str(dest)])
+    header = text.splitlines()[0]
+    assert "generated (held-out)" in header and "| tiny |" in header
+    assert header.index("tiny") < header.index("generated (held-out)")
+    assert any(line.startswith("| generalist | generated: ") for line in text.splitlines())
