@@ -11,8 +11,9 @@ whether it is the first reset or the hundredth.
 ``reset()`` without a seed draws the next episode seed, uniformly below
 :data:`~gatherzoo.generated.TRAIN_SEED_LIMIT`, from a generator of this env seeded by the last
 explicit seed (or 0): the training copies of :func:`gatherzoo.training.make_vec_env` start from
-seeds ``1000 * s + c`` and then follow these sequences, always below the evaluation seeds
-(100000 ... during training, 200000 ... when published).
+the seeds ``train/ppo.py`` gives them (``1000 * s + N * c`` for copy ``c`` of N agents, run
+seed ``s``) and then follow these sequences, always below the evaluation seeds (100000 ...
+during training, 200000 ... when published).
 
 Spaces: those of the current episode's env (seeded by its reset), equal to those of a probe
 env built on the family's seed-0 draw at construction: every drawn env must have equal spaces
