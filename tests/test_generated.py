@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import have_shared_maps
 
+from conftest import have_shared_maps
 from gatherzoo import cli, mapgen
 from gatherzoo.experiments.evaluation import evaluate
 from gatherzoo.generated import (
@@ -182,9 +182,12 @@ def test_caches_stay_bounded_over_many_maps():
     env = RedrawnEnv(SHORT, DataGatheringEnv)
     for s in range(80):
         env.reset(seed=s)
-    for cached in (mapgen.from_spec, get_layout):
+    from gatherzoo import generated, scenario
+
+    caches = (mapgen.from_spec, generated._draw, scenario._spec_grid, scenario._mission, get_layout)
+    for cached in caches:
         info = cached.cache_info()
-        assert info.currsize <= info.maxsize
+        assert 0 < info.currsize <= info.maxsize < 80, cached
 
 
 def test_training_copies_play_a_new_map_after_each_episode():
@@ -198,7 +201,7 @@ def test_training_copies_play_a_new_map_after_each_episode():
     rng = np.random.default_rng(0)
     for _ in range(2000):
         masks = venv.action_masks()
-        _, _, dones, _ = venv.step(np.argmax(rng.random(masks.shape) * masks, axis=1))
+        venv.step(np.argmax(rng.random(masks.shape) * masks, axis=1))
         for c, e in enumerate(venv.envs):
             maps[c].add(e.scenario.map)
         if all(len(m) >= 3 for m in maps):

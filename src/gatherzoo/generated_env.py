@@ -20,9 +20,12 @@ env built on the family's seed-0 draw at construction: every drawn env must have
 (they depend on ``n_agents``, ``d_com`` / ``obs_radius`` and ``k_requests``, which the family
 shares; the map size does not enter), and a mismatch raises ``ValueError``.
 
-Nothing is cached here across episodes: the previous env is dropped at each reset; the map,
-layout and planning caches it used are the bounded LRUs of the package
-(:mod:`gatherzoo.planner.cache` lists them), so thousands of maps do not grow memory.
+Nothing is cached here across episodes: the previous env is dropped at each reset. What the
+episodes share lives in bounded LRUs, so thousands of maps do not grow memory: maps by spec
+(:func:`gatherzoo.mapgen.from_spec`, 64), draws of a family (64), a scenario's grid and
+mission mask (32 each), layouts (:func:`gatherzoo.mission.layout.get_layout`, 16), and the
+planning caches listed in :mod:`gatherzoo.planner.cache` (a test checks the first five stay
+within their sizes over 80 maps).
 """
 
 from __future__ import annotations
