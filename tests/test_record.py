@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import importlib.util
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
 from gatherzoo.cli import main
-from gatherzoo.experiments.demo import run_demo
+from gatherzoo.experiments.demo import default_learned_policy, run_demo
 from gatherzoo.experiments.recording import record_episode
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.render import COLORS
@@ -67,8 +68,11 @@ def test_record_episode_frames_come_from_env_render_with_the_plan_overlay():
 def test_demo_pipeline_returns_its_result_and_writes_a_readable_gif(tmp_path):
     lines: list[str] = []
     sc = load_scenario("tiny", n_agents=5, t_mission=30)
-    res = run_demo(sc, tmp_path, seed=0, every=6, processes=1, progress=False, log=lines.append)
+    res = run_demo(
+        sc, tmp_path, seed=0, every=6, processes=1, progress=False, log=lines.append, learned=False
+    )
     assert lines[0] == "scenario tiny: map tiny 24x32 cells"
+    assert res.learned is None and "  no learned policy run: not asked for" in lines
     assert any(ln.startswith("plan (Alg. 3, ") for ln in lines)
     assert lines[-1].startswith("  wrote ") and str(tmp_path / "episode.gif") in lines[-1]
     assert res.frames == 11 and res.episode["steps"] == 60  # steps 0, 6, ..., 60
@@ -82,6 +86,24 @@ def test_demo_pipeline_returns_its_result_and_writes_a_readable_gif(tmp_path):
         gif.seek(5)
         colors = {c for _, c in gif.convert("RGB").getcolors(maxcolors=4096)}
     assert {COLORS["path"], COLORS["text"], COLORS["tint0"]} <= colors  # overlay, HUD
+
+
+def test_demo_runs_the_committed_learned_policy_beside_the_expert(tmp_path):
+    lines: list[str] = []
+    sc = load_scenario("tiny", t_mission=30)
+    res = run_demo(sc, tmp_path, seed=3, every=6, processes=1, progress=False, log=lines.append)
+    assert default_learned_policy(sc) == Path(__file__).parents[1] / "policies/ppo-macro-tiny.zip"
+    assert res.learned is not None and res.learned["steps"] == res.episode["steps"] == 60
+    header = next(ln for ln in lines if "estimated" in ln)
+    assert header.split() == ["estimated", "expert", "ppo-macro-tiny"]
+    ret = next(ln for ln in lines if ln.startswith("  return (env reward)"))
+    assert ret.split()[-2:] == [f"{res.episode['return']:.3f}", f"{res.learned['return']:.3f}"]
+    assert res.summary["learned"]["deliveries"] == res.learned["deliveries"]
+    assert res.summary["learned"]["policy"].endswith("ppo-macro-tiny.zip")
+    with Image.open(tmp_path / "learned.gif") as gif:
+        assert gif.n_frames == 11
+    with pytest.raises(FileNotFoundError, match="learned policy 'nonesuch.zip': no such file"):
+        run_demo(sc, tmp_path, processes=1, progress=False, learned=Path("nonesuch.zip"))
 
 
 @pytest.mark.skipif(importlib.util.find_spec("imageio_ffmpeg") is None, reason="no ffmpeg")

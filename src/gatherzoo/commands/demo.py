@@ -1,9 +1,10 @@
-"""``gatherzoo demo [--scenario paper-a] [--set FIELD=VALUE ...] [--seed X] [--out DIR]``.
+"""``gatherzoo demo [--scenario paper-a] [--set FIELD=VALUE ...] [--seed X] [--learned PATH] [--out DIR]``.
 
 The main job (``make demo``) on the embedded default ``paper-a`` (the paper's experiment of
 Sect. 7): plan with Alg. 3, execute one episode with the expert policy, print the table of
 estimated against executed values, and write the figures, the episode's GIF (with the plan
-overlay), the plan and ``summary.json`` into ``DIR``. The pipeline is
+overlay), the plan and ``summary.json`` into ``DIR``; the committed learned policy for the
+scenario runs the same seed beside the expert (``--learned PATH|none``; GIF ``learned.gif``). The pipeline is
 :func:`gatherzoo.experiments.demo.run_demo`; ``--scenario tiny`` runs it in a few seconds.
 """
 
@@ -27,6 +28,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--every", type=int, default=None, help="GIF: one frame every N steps (auto)"
     )
+    parser.add_argument(
+        "--learned",
+        default="auto",
+        metavar="PATH",
+        help="policy file to run beside the expert on the same seed: 'auto' (default: the "
+        "committed policies/ppo-macro-SCENARIO.zip if there is one) or 'none'",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,5 +49,6 @@ def run(args: argparse.Namespace) -> int:
         every=args.every,
         processes=args.processes,
         log=print,
+        learned={"auto": True, "none": False}.get(args.learned, Path(args.learned)),
     )
     return 0

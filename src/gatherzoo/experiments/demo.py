@@ -12,7 +12,13 @@ refresh time and deliveries, and writes into ``out``:
   (:func:`gatherzoo.experiments.recording.record_episode`), one every ``every`` steps
   (default: about 150 frames);
 * ``plan/`` (``plan.json``, ``segments.npy``) and ``summary.json`` (scenario, map, plan
-  estimates, episode summary).
+  estimates, episode summary);
+* ``learned.gif`` -- the same episode seed run by the committed learned policy for the
+  scenario (:func:`default_learned_policy`: ``policies/ppo-macro-<scenario>.zip`` of the
+  source checkout, hash-checked against its card), whose deliveries, refresh time and env
+  return are printed beside the expert's. It is skipped, with a line saying why, when there is
+  no such file (an installed wheel carries no policies) or torch is not installed (the
+  ``train`` extra).
 
 Its report lines (the scenario, the plan, the table of estimated against executed values, the
 files written) go to ``log`` as each stage ends; the command prints them.
@@ -36,7 +42,17 @@ from gatherzoo.planner.plan import Plan
 from gatherzoo.policies.base import RunSummary
 from gatherzoo.scenario import Scenario
 
-__all__ = ["DemoResult", "run_demo", "scenario_summary"]
+__all__ = ["DemoResult", "default_learned_policy", "run_demo", "scenario_summary"]
+
+
+def default_learned_policy(scenario: Scenario) -> Path | None:
+    """The committed learned policy for ``scenario`` (``policies/ppo-macro-NAME.zip`` of the
+    source checkout), or None when there is none."""
+    from gatherzoo.project_files import checkout_root
+
+    root = checkout_root()
+    path = None if root is None else root / "policies" / f"ppo-macro-{scenario.name}.zip"
+    return path if path is not None and path.is_file() else None
 
 
 def scenario_summary(scenario: Scenario, times: np.ndarray) -> dict[str, Any]:
@@ -65,6 +81,8 @@ class DemoResult:
     plan: Plan
     episode: RunSummary
     """The episode summary (:func:`gatherzoo.policies.run_episode`)."""
+    learned: RunSummary | None
+    """The learned policy's episode on the same seed (None when it was skipped)."""
     summary: dict[str, Any]
     """What ``summary.json`` holds."""
     frames: int
@@ -82,8 +100,12 @@ def run_demo(
     processes: int | None = None,
     progress: bool = True,
     log: Callable[[str], None] | None = None,
+    learned: Path | None | bool = True,
 ) -> DemoResult:
-    """Plan ``scenario``, run the expert on the plan, write the figures, GIF and summaries."""
+    """Plan ``scenario``, run the expert on the plan, write the figures, GIF and summaries.
+
+    ``learned``: a policy file to run beside the expert on the same seed, True for
+    :func:`default_learned_policy`, False or None for none."""
     from gatherzoo.experiments.recording import record_episode
     from gatherzoo.figures import plan as plan_figures
     from gatherzoo.figures.maps import save_map_figure
@@ -94,6 +116,7 @@ def run_demo(
 
     if every is not None and (isinstance(every, bool) or not isinstance(every, int) or every < 1):
         raise ValueError(f"every {every!r}: expected None or an integer >= 1")
+    lp, why = _learned_path(scenario, learned)  # a missing file fails before any work
     say = log or (lambda _line: None)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -150,13 +173,37 @@ def run_demo(
     write_gif(rec.frames, out / "episode.gif", fps=10)
     written.append(out / "episode.gif")
 
+    lep: RunSummary | None = None
+    t_learned = 0.0
+    if lp is not None:
+        from gatherzoo.learned import load_policy
+
+        t2 = time.perf_counter()
+        lenv = DataGatheringEnv(scenario, render_mode="rgb_array")
+        lrec = record_episode(lenv, load_policy(lp), seed=seed, every=every)
+        t_learned = time.perf_counter() - t2
+        lep = lrec.summary
+        write_gif(lrec.frames, out / "learned.gif", fps=10)
+        written.append(out / "learned.gif")
+
     say(f"episode (seed {seed}, {scenario.t_mission:g} s, {t_run:.1f} s wall):")
-    say(f"  {'':<22} {'estimated':>10} {'executed':>10}")
-    say(f"  {'T_refresh (s)':<22} {fmt(plan.t_refresh):>10} {fmt(ep['t_refresh']):>10}")
-    say(f"  {'mean tau (s)':<22} {'':>10} {fmt(ep['mean_tau']):>10}")
-    say(f"  {'M_d (deliveries)':<22} {fmt(plan.deliveries):>10} {ep['deliveries']:>10}")
-    say(f"  {'return (env reward)':<22} {'':>10} {fmt(ep['return'], 3):>10}")
-    say(f"  relayed by collectors {ep['relayed']}, held at the end {ep['held_at_end']}")
+    cols = [("estimated", None), ("expert", ep)] + ([(lp.stem, lep)] if lep is not None else [])
+    width = max(10, *(len(c) for c, _ in cols))
+    say(f"  {'':<22}" + "".join(f" {c:>{width}}" for c, _ in cols))
+    rows: list[tuple[str, str, Callable[[RunSummary], str]]] = [
+        ("T_refresh (s)", fmt(plan.t_refresh), lambda e: fmt(e["t_refresh"])),
+        ("mean tau (s)", "", lambda e: fmt(e["mean_tau"])),
+        ("M_d (deliveries)", fmt(plan.deliveries), lambda e: str(e["deliveries"])),
+        ("return (env reward)", "", lambda e: fmt(e["return"], 3)),
+    ]
+    for label, est, val in rows:
+        cells = [est] + [val(e) for _, e in cols[1:] if e is not None]
+        say(f"  {label:<22}" + "".join(f" {c:>{width}}" for c in cells))
+    say(f"  expert: relayed by collectors {ep['relayed']}, held at the end {ep['held_at_end']}")
+    if lep is not None:
+        say(f"  {lp.name}: {t_learned:.1f} s wall, its roles {lep['n_collectors']} collectors")
+    else:
+        say(f"  no learned policy run: {why}")
     summary["plan"] = {
         "partition": plan.partition,
         "n_collectors": plan.n_collectors,
@@ -167,6 +214,9 @@ def run_demo(
     }
     summary["episode"] = {k: v for k, v in ep.items() if not isinstance(v, tuple)}
     summary["episode"]["seconds"] = round(t_run, 2)
+    if lep is not None and lp is not None:
+        summary["learned"] = {k: v for k, v in lep.items() if not isinstance(v, tuple)}
+        summary["learned"].update(policy=str(lp), seconds=round(t_learned, 2))
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     written.append(out / "summary.json")
     say("  wrote " + ", ".join(str(p) for p in written))
@@ -174,9 +224,26 @@ def run_demo(
         scenario=scenario,
         plan=plan,
         episode=ep,
+        learned=lep,
         summary=summary,
         frames=len(rec.frames),
         written=written,
         plan_seconds=t_plan,
         episode_seconds=t_run,
     )
+
+
+def _learned_path(scenario: Scenario, learned: Path | None | bool) -> tuple[Path | None, str]:
+    """The policy file to run beside the expert, or None and the reason why not."""
+    if learned is False or learned is None:
+        return None, "not asked for"
+    path = default_learned_policy(scenario) if learned is True else Path(learned)
+    if path is None:
+        return None, f"no committed policies/ppo-macro-{scenario.name}.zip in this checkout"
+    if not path.is_file():
+        raise FileNotFoundError(f"learned policy {str(path)!r}: no such file")
+    try:
+        import torch  # noqa: F401
+    except ImportError:
+        return None, "torch is not installed (pip install 'gatherzoo[train]')"
+    return path, ""
