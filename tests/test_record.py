@@ -102,7 +102,7 @@ def test_demo_runs_the_committed_learned_policy_beside_the_expert(tmp_path):
     assert res.summary["learned"]["policy"].endswith("ppo-macro-tiny.zip")
     with Image.open(tmp_path / "learned.gif") as gif:
         assert gif.n_frames == 11
-    with pytest.raises(FileNotFoundError, match="learned policy 'nonesuch.zip': no such file"):
+    with pytest.raises(FileNotFoundError, match=r"learned policy 'nonesuch\.zip': no such file"):
         run_demo(sc, tmp_path, processes=1, progress=False, learned=Path("nonesuch.zip"))
 
 

@@ -1,11 +1,11 @@
-"""``gatherzoo demo [--scenario paper-a] [--set FIELD=VALUE ...] [--seed X] [--learned PATH] [--out DIR]``.
+"""``gatherzoo demo [--scenario S] [--set FIELD=VALUE ...] [--seed X] [--learned P] [--out D]``.
 
 The main job (``make demo``) on the embedded default ``paper-a`` (the paper's experiment of
 Sect. 7): plan with Alg. 3, execute one episode with the expert policy, print the table of
 estimated against executed values, and write the figures, the episode's GIF (with the plan
-overlay), the plan and ``summary.json`` into ``DIR``; the committed learned policy for the
-scenario runs the same seed beside the expert (``--learned PATH|none``; GIF ``learned.gif``). The pipeline is
-:func:`gatherzoo.experiments.demo.run_demo`; ``--scenario tiny`` runs it in a few seconds.
+overlay), the plan and ``summary.json`` into ``D``; the committed learned policy for the
+scenario runs the same seed beside the expert (``--learned PATH|none``; GIF ``learned.gif``).
+The pipeline is :func:`gatherzoo.experiments.demo.run_demo`; ``--scenario tiny`` runs it in a few seconds.
 """
 
 from __future__ import annotations

@@ -100,7 +100,7 @@ def run_demo(
     processes: int | None = None,
     progress: bool = True,
     log: Callable[[str], None] | None = None,
-    learned: Path | None | bool = True,
+    learned: Path | bool | None = True,
 ) -> DemoResult:
     """Plan ``scenario``, run the expert on the plan, write the figures, GIF and summaries.
 
@@ -200,7 +200,7 @@ def run_demo(
         cells = [est] + [val(e) for _, e in cols[1:] if e is not None]
         say(f"  {label:<22}" + "".join(f" {c:>{width}}" for c in cells))
     say(f"  expert: relayed by collectors {ep['relayed']}, held at the end {ep['held_at_end']}")
-    if lep is not None:
+    if lep is not None and lp is not None:
         say(f"  {lp.name}: {t_learned:.1f} s wall, its roles {lep['n_collectors']} collectors")
     else:
         say(f"  no learned policy run: {why}")
@@ -233,7 +233,7 @@ def run_demo(
     )
 
 
-def _learned_path(scenario: Scenario, learned: Path | None | bool) -> tuple[Path | None, str]:
+def _learned_path(scenario: Scenario, learned: Path | bool | None) -> tuple[Path | None, str]:
     """The policy file to run beside the expert, or None and the reason why not."""
     if learned is False or learned is None:
         return None, "not asked for"
