@@ -5,7 +5,8 @@ Sect. 7): plan with Alg. 3, execute one episode with the expert policy, print th
 estimated against executed values, and write the figures, the episode's GIF (with the plan
 overlay), the plan and ``summary.json`` into ``D``; the committed learned policy for the
 scenario runs the same seed beside the expert (``--learned PATH|none``; GIF ``learned.gif``).
-The pipeline is :func:`gatherzoo.experiments.demo.run_demo`; ``--scenario tiny`` runs it in a few seconds.
+The pipeline is :func:`gatherzoo.experiments.demo.run_demo`; ``--scenario tiny`` runs it in a
+few seconds.
 """
 
 from __future__ import annotations
