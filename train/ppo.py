@@ -10,8 +10,9 @@ evaluation under the env's own reward, and the final policy file.
 
 Writes into ``--out``: ``best.zip`` / ``last.zip`` (policy files of ``gatherzoo.learned``),
 ``curve.csv``, ``curve.png``, ``baselines.json``, TensorBoard logs in ``tb/``, ``run.json``.
-The macro mode discounts per decision (SB3's fixed ``gamma``), not per elapsed second: the
-elapsed time of each decision is in ``infos["elapsed_s"]`` for an SMDP learner.
+The macro mode discounts per decision (SB3's fixed ``gamma``) by default; ``--smdp`` discounts
+each decision by ``gamma ** elapsed seconds`` instead (:mod:`gatherzoo.smdp`; ``--gamma`` is
+then per second of mission time).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -29,6 +30,7 @@ from stable_baselines3.common.callbacks import CallbackList
 
 from gatherzoo.learned import PolicySettings, load_model
 from gatherzoo.scenario import load_scenario, parse_override
+from gatherzoo.smdp import ElapsedTime, SMDPRolloutBuffer
 from gatherzoo.training import (
     EvalCallback,
     ProgressCallback,
@@ -56,7 +58,12 @@ class Args:
     batch_size: int = field(default=512, metadata={"help": "minibatch size"})
     n_epochs: int = field(default=4, metadata={"help": "PPO epochs per rollout"})
     learning_rate: float = field(default=3e-4, metadata={"help": "Adam step size"})
-    gamma: float = field(default=0.99, metadata={"help": "discount per step or decision"})
+    gamma: float = field(
+        default=0.99, metadata={"help": "discount per step or decision (per second: --smdp)"}
+    )
+    smdp: bool = field(
+        default=False, metadata={"help": "macro mode: discount by gamma ** elapsed seconds"}
+    )
     gae_lambda: float = field(default=0.95, metadata={"help": "GAE lambda"})
     clip_range: float = field(default=0.2, metadata={"help": "PPO clip range"})
     ent_coef: float = field(default=0.01, metadata={"help": "entropy bonus"})
@@ -108,8 +115,13 @@ def main(argv: list[str] | None = None) -> Path:
     )
     venv.seed(1000 * args.seed)
 
+    if args.smdp and args.action_mode != "macro":
+        raise ValueError("--smdp: only for --action-mode macro (primitive steps all last dt)")
+    smdp: dict[str, Any] = {"rollout_buffer_class": SMDPRolloutBuffer} if args.smdp else {}
     if args.resume:
         model, _ = load_model(args.resume, trust=args.trust)
+        if args.smdp != isinstance(model.rollout_buffer, SMDPRolloutBuffer):
+            raise ValueError(f"--resume {args.resume!r}: pass --smdp as the run did, or leave it")
         model.set_env(venv)
         model.tensorboard_log = str(out / "tb")
     else:
@@ -129,6 +141,7 @@ def main(argv: list[str] | None = None) -> Path:
             seed=args.seed,
             device="cpu",
             verbose=0,
+            **smdp,
         )
         if args.init:
             init, init_settings = load_model(args.init, trust=args.trust)
@@ -153,7 +166,10 @@ def main(argv: list[str] | None = None) -> Path:
     remaining = max(args.total_steps - model.num_timesteps, 0)
     model.learn(
         total_timesteps=remaining,
-        callback=CallbackList([evaluator, ProgressCallback(args.total_steps, args.wall_budget_s)]),
+        callback=CallbackList(
+            [evaluator, ProgressCallback(args.total_steps, args.wall_budget_s)]
+            + ([ElapsedTime()] if args.smdp else [])
+        ),
         reset_num_timesteps=not args.resume,
         tb_log_name="ppo",
     )

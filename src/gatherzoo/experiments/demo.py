@@ -187,7 +187,9 @@ def run_demo(
         written.append(out / "learned.gif")
 
     say(f"episode (seed {seed}, {scenario.t_mission:g} s, {t_run:.1f} s wall):")
-    cols = [("estimated", None), ("expert", ep)] + ([(lp.stem, lep)] if lep is not None else [])
+    cols = [("estimated", None), ("expert", ep)]
+    if lep is not None and lp is not None:
+        cols.append((lp.stem, lep))
     width = max(10, *(len(c) for c, _ in cols))
     say(f"  {'':<22}" + "".join(f" {c:>{width}}" for c, _ in cols))
     rows: list[tuple[str, str, Callable[[RunSummary], str]]] = [
