@@ -179,3 +179,13 @@ def test_generalist_smoke_publish_on_several_scenarios_and_table(tmp_path):
     assert "generated (held-out)" in header and "| tiny |" in header
     assert header.index("tiny") < header.index("generated (held-out)")
     assert any(line.startswith("| generalist | generated: ") for line in text.splitlines())
+    # Scripted rows: today's figures of train/baselines.py win over the publish-time ones.
+    script("baselines").main(["--scenario", "tiny", "--episodes", "1", "--set", "t_mission=15",
+                              "--out", str(dest / "scripted.eval.json")])  # fmt: skip
+    fresh = json.loads((dest / "scripted.eval.json").read_text())["scenarios"]["tiny"]
+    assert set(fresh) == {"expert", "direct", "greedy", "random", "macro-nearest"}
+    table = script("table")
+    rows = {ln.split(" | ")[0][2:]: ln for ln in table.main(["--dest", str(dest)]).splitlines()}
+    column = header.split(" | ").index("tiny")
+    assert rows["direct"].split(" | ")[column] == table.cell(fresh["direct"])
+    assert "scripted" not in rows  # the file is no policy

@@ -8,6 +8,10 @@ trained on ``generated`` is named ``generalist``), a column per scenario (the ``
 then ``generated (held-out)`` and the unseen maps), each cell the mean env return ± the
 half-width of its 95% confidence interval, then deliveries and mean refresh time per episode.
 
+The scripted rows come from ``policies/scripted.eval.json`` (``train/baselines.py``: measured
+once with today's planner, on every column) where it has the scenario, else from the policy
+files' own baselines.
+
     python train/table.py [--dest policies]
 """
 
@@ -30,6 +34,8 @@ COLUMNS = (
     "unseen-1r5",
     "unseen-move_base_arena",
 )
+#: The scripted policies' figures on every column (``train/baselines.py``).
+SCRIPTED_FILE = "scripted.eval.json"
 #: Column headers that say more than the scenario's name.
 HEADERS = {"generated": "generated (held-out)"}
 
@@ -51,7 +57,10 @@ def main(argv: list[str] | None = None) -> str:
     rows: dict[str, dict[str, dict]] = {}
     budgets: dict[str, list[str]] = {}
     scenarios: list[str] = []
+    scripted_file = Path(args.dest) / SCRIPTED_FILE
     for ev in sorted(Path(args.dest).glob("*.eval.json")):
+        if ev == scripted_file:
+            continue
         name = ev.name[: -len(".eval.json")]
         card = read_card(ev.with_name(f"{name}.md"))
         sc = card["scenario"]
@@ -66,6 +75,11 @@ def main(argv: list[str] | None = None) -> str:
         budgets.setdefault(variant, []).append(
             f"{sc}: {card['env_steps'] / 1e6:.2f} M samples, {card['wall_seconds'] / 60:.0f} min"
         )
+    if scripted_file.exists():  # today's scripted figures over the publish-time ones
+        for column, results in read_evaluations(scripted_file, "").items():
+            if column in scenarios:
+                for k, v in results.items():
+                    rows.setdefault(k, {})[column] = v
     scenarios.sort(key=lambda sc: (COLUMNS.index(sc) if sc in COLUMNS else len(COLUMNS), sc))
     order = [k for k in SCRIPTED if k in rows] + sorted(k for k in rows if k not in SCRIPTED)
     lines = [
