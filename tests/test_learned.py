@@ -12,6 +12,7 @@ pytest.importorskip("sb3_contrib")
 from sb3_contrib import MaskablePPO
 
 from gatherzoo.cli import main as cli_main
+from gatherzoo.generated import load_source, scenario_for
 from gatherzoo.learned import (
     SETTINGS_MEMBER,
     LearnedPolicy,
@@ -111,7 +112,8 @@ def test_committed_policy_loads_and_beats_random(path):
     card = read_card(path.with_suffix(".md"))
     assert card["sha256"] == sha256_of(path)
     assert path.stat().st_size < 5_000_000  # a few MB at most
-    env = DataGatheringEnv(card["scenario"])
+    # a policy of the generated family plays the map that the seed draws
+    env = DataGatheringEnv(scenario_for(load_source(card["scenario"]), 12345))
     mine = run_episode(env, pol, seed=12345)
     rnd = run_episode(env, make_policy("random"), seed=12345)
     assert mine["return"] > rnd["return"]

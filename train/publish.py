@@ -71,10 +71,12 @@ def main(argv: list[str] | None = None) -> Path:
         raise SystemExit("publish.py: --run and --name are required")
     run_dir = Path(args.run)
     run = json.loads((run_dir / "run.json").read_text())
-    # The command as a reader reruns it: the output folder under runs/, whatever it was.
+    # The command as a reader reruns it: the output folder under runs/, whatever it was (and a
+    # resumed run's checkpoint in it).
     words = run["command"].split()
-    if "--out" in words:
-        words[words.index("--out") + 1] = f"runs/{args.name}"
+    for flag, value in (("--out", f"runs/{args.name}"), ("--resume", f"runs/{args.name}/last.zip")):
+        if flag in words:
+            words[words.index(flag) + 1] = value
     run["command"] = " ".join(words)
     if args.machine:
         run["machine"] = args.machine
