@@ -92,14 +92,16 @@ def test_demo_runs_the_committed_learned_policy_beside_the_expert(tmp_path):
     lines: list[str] = []
     sc = load_scenario("tiny", t_mission=30)
     res = run_demo(sc, tmp_path, seed=3, every=6, processes=1, progress=False, log=lines.append)
-    assert default_learned_policy(sc) == Path(__file__).parents[1] / "policies/ppo-macro-tiny.zip"
+    # the best published return on tiny among the committed policies
+    best = Path(__file__).parents[1] / "policies" / "ppo-macro-tiny-workers.zip"
+    assert default_learned_policy(sc) == best
     assert res.learned is not None and res.learned["steps"] == res.episode["steps"] == 60
     header = next(ln for ln in lines if "estimated" in ln)
-    assert header.split() == ["estimated", "expert", "ppo-macro-tiny"]
+    assert header.split() == ["estimated", "expert", "ppo-macro-tiny-workers"]
     ret = next(ln for ln in lines if ln.startswith("  return (env reward)"))
     assert ret.split()[-2:] == [f"{res.episode['return']:.3f}", f"{res.learned['return']:.3f}"]
     assert res.summary["learned"]["deliveries"] == res.learned["deliveries"]
-    assert res.summary["learned"]["policy"].endswith("ppo-macro-tiny.zip")
+    assert res.summary["learned"]["policy"].endswith("ppo-macro-tiny-workers.zip")
     with Image.open(tmp_path / "learned.gif") as gif:
         assert gif.n_frames == 11
     with pytest.raises(FileNotFoundError, match=r"learned policy 'nonesuch\.zip': no such file"):

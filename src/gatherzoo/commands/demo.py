@@ -3,10 +3,10 @@
 The main job (``make demo``) on the embedded default ``paper-a`` (the paper's experiment of
 Sect. 7): plan with Alg. 3, execute one episode with the expert policy, print the table of
 estimated against executed values, and write the figures, the episode's GIF (with the plan
-overlay), the plan and ``summary.json`` into ``D``; the committed learned policy for the
-scenario runs the same seed beside the expert (``--learned PATH|none``; GIF ``learned.gif``).
-The pipeline is :func:`gatherzoo.experiments.demo.run_demo`; ``--scenario tiny`` runs it in a
-few seconds.
+overlay), the plan and ``summary.json`` into ``D``; the committed learned policy that scored
+best on the scenario runs the same seed beside the expert (``--learned PATH|none``; GIF
+``learned.gif``). The pipeline is :func:`gatherzoo.experiments.demo.run_demo`; ``--scenario
+tiny`` runs it in a few seconds.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default="auto",
         metavar="PATH",
         help="policy file to run beside the expert on the same seed: 'auto' (default: the "
-        "committed policies/ppo-macro-SCENARIO.zip if there is one) or 'none'",
+        "committed policy with the best published return on the scenario) or 'none'",
     )
 
 

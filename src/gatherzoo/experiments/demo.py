@@ -13,10 +13,10 @@ refresh time and deliveries, and writes into ``out``:
   (default: about 150 frames);
 * ``plan/`` (``plan.json``, ``segments.npy``) and ``summary.json`` (scenario, map, plan
   estimates, episode summary);
-* ``learned.gif`` -- the same episode seed run by the committed learned policy for the
-  scenario (:func:`default_learned_policy`: ``policies/ppo-macro-<scenario>.zip`` of the
-  source checkout, hash-checked against its card), whose deliveries, refresh time and env
-  return are printed beside the expert's. It is skipped, with a line saying why, when there is
+* ``learned.gif`` -- the same episode seed run by the committed learned policy that scored
+  best on the scenario (:func:`default_learned_policy`, from the policies' published
+  evaluations; hash-checked against its card), whose deliveries, refresh time and env return
+  are printed beside the expert's. It is skipped, with a line saying why, when there is
   no such file (an installed wheel carries no policies) or torch is not installed (the
   ``train`` extra).
 
@@ -46,13 +46,28 @@ __all__ = ["DemoResult", "default_learned_policy", "run_demo", "scenario_summary
 
 
 def default_learned_policy(scenario: Scenario) -> Path | None:
-    """The committed learned policy for ``scenario`` (``policies/ppo-macro-NAME.zip`` of the
-    source checkout), or None when there is none."""
+    """The committed learned policy that scored best on ``scenario``, or None.
+
+    Among the source checkout's ``policies/NAME.zip`` files, the one whose published
+    evaluation (``NAME.eval.json``, 20 held-out seeds, ``train/publish.py``) has the highest
+    mean env return on the scenario's name; None without a checkout or such an evaluation."""
+    from gatherzoo.learned import read_card, read_evaluations
     from gatherzoo.project_files import checkout_root
 
     root = checkout_root()
-    path = None if root is None else root / "policies" / f"ppo-macro-{scenario.name}.zip"
-    return path if path is not None and path.is_file() else None
+    if root is None:
+        return None
+    best: tuple[float, Path] | None = None
+    for ev in sorted((root / "policies").glob("*.eval.json")):
+        path = ev.with_name(ev.name[: -len(".eval.json")] + ".zip")
+        card = path.with_suffix(".md")
+        if not (path.is_file() and card.is_file()):
+            continue  # scripted figures, or an RLlib directory
+        own = read_evaluations(ev, read_card(card)["scenario"]).get(scenario.name, {})
+        figures = own.get("this policy")
+        if figures is not None and (best is None or figures["return"] > best[0]):
+            best = (float(figures["return"]), path)
+    return None if best is None else best[1]
 
 
 def scenario_summary(scenario: Scenario, times: np.ndarray) -> dict[str, Any]:
@@ -241,7 +256,7 @@ def _learned_path(scenario: Scenario, learned: Path | bool | None) -> tuple[Path
         return None, "not asked for"
     path = default_learned_policy(scenario) if learned is True else Path(learned)
     if path is None:
-        return None, f"no committed policies/ppo-macro-{scenario.name}.zip in this checkout"
+        return None, f"no committed policy of this checkout was evaluated on {scenario.name!r}"
     if not path.is_file():
         raise FileNotFoundError(f"learned policy {str(path)!r}: no such file")
     try:
