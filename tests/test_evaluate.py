@@ -130,3 +130,23 @@ def test_ray_backend_gives_the_local_results():
     strip = [{k: v for k, v in r.items() if k != "seconds"} for r in local.rows]
     assert [{k: v for k, v in r.items() if k != "seconds"} for r in remote.rows] == strip
     assert remote.summary["backend"] == "ray"
+
+
+def test_collectors_override_the_roles_of_a_policy_without_a_plan(tmp_path):
+    pytest.importorskip("sb3_contrib")
+    sc = load_scenario("tiny", t_mission=20)
+    zip_ = "policies/ppo-macro-tiny-workers.zip"  # a workers-only policy
+    own = evaluate(sc, zip_, episodes=1, seed=7, processes=1, progress=False)
+    assert own.rows[0]["n_collectors"] == 0
+    one = evaluate(sc, zip_, episodes=1, seed=7, processes=1, progress=False, collectors=1)
+    assert one.rows[0]["n_collectors"] == 1
+    rc = cli.main(["evaluate", "--scenario", "tiny", "--set", "t_mission=20", "--policy",
+                   "greedy", "--collectors", "2", "--episodes", "1", "--processes", "1",
+                   "--out", str(tmp_path)])  # fmt: skip
+    assert rc == 0
+    with (tmp_path / "episodes.csv").open() as f:
+        assert [r["n_collectors"] for r in csv.DictReader(f)] == ["2"]
+    with pytest.raises(ValueError, match="takes its roles from its plan"):
+        evaluate(sc, "expert", episodes=1, processes=1, progress=False, collectors=1)
+    with pytest.raises(ValueError, match="expected 0 to 3 of 4 agents"):
+        evaluate(sc, "greedy", episodes=1, processes=1, progress=False, collectors=4)

@@ -14,6 +14,7 @@ from PIL import Image
 from gatherzoo.cli import main
 from gatherzoo.experiments.demo import default_learned_policy, run_demo
 from gatherzoo.experiments.recording import record_episode
+from gatherzoo.learned import read_card, read_evaluations
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.render import COLORS
 from gatherzoo.policies import make_policy
@@ -92,16 +93,26 @@ def test_demo_runs_the_committed_learned_policy_beside_the_expert(tmp_path):
     lines: list[str] = []
     sc = load_scenario("tiny", t_mission=30)
     res = run_demo(sc, tmp_path, seed=3, every=6, processes=1, progress=False, log=lines.append)
-    # the best published return on tiny among the committed policies
-    best = Path(__file__).parents[1] / "policies" / "ppo-macro-tiny-workers.zip"
-    assert default_learned_policy(sc) == best
+    # the committed policy with the best published return on tiny
+    chosen = default_learned_policy(sc)
+    assert chosen is not None and chosen.parent == Path(__file__).parents[1] / "policies"
+    returns = {}
+    for ev in chosen.parent.glob("*.eval.json"):
+        name = ev.name[: -len(".eval.json")]
+        if (chosen.parent / f"{name}.zip").is_file():
+            card = read_card(chosen.parent / f"{name}.md")
+            tiny = read_evaluations(ev, card["scenario"]).get("tiny")
+            if tiny is not None:
+                returns[name] = tiny["this policy"]["return"]
+    assert len(returns) >= 5  # old flat files and new per-scenario ones
+    assert chosen.stem in returns and returns[chosen.stem] == max(returns.values())
     assert res.learned is not None and res.learned["steps"] == res.episode["steps"] == 60
     header = next(ln for ln in lines if "estimated" in ln)
-    assert header.split() == ["estimated", "expert", "ppo-macro-tiny-workers"]
+    assert header.split() == ["estimated", "expert", chosen.stem]
     ret = next(ln for ln in lines if ln.startswith("  return (env reward)"))
     assert ret.split()[-2:] == [f"{res.episode['return']:.3f}", f"{res.learned['return']:.3f}"]
     assert res.summary["learned"]["deliveries"] == res.learned["deliveries"]
-    assert res.summary["learned"]["policy"].endswith("ppo-macro-tiny-workers.zip")
+    assert res.summary["learned"]["policy"] == str(chosen)
     with Image.open(tmp_path / "learned.gif") as gif:
         assert gif.n_frames == 11
     with pytest.raises(FileNotFoundError, match=r"learned policy 'nonesuch\.zip': no such file"):

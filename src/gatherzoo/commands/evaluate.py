@@ -55,6 +55,13 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backend", choices=BACKENDS, default="local", help="local or ray")
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder")
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+    parser.add_argument(
+        "--collectors",
+        type=non_negative_int,
+        default=None,
+        metavar="K",
+        help="the last K agents are collectors, whatever the policy's own roles (no plan)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -70,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
         backend=args.backend,
         progress=True,
         trust=args.trust,
+        collectors=args.collectors,
     )
     csv_path, js = write_outputs(ev, args.out)
     s = ev.summary

@@ -30,6 +30,11 @@ Choices:
   without an uploader are left out and counted in ``episodes_without_uploader``);
   ``mean_tau`` is the mean over episodes of each episode's mean ``tau = t_delivery -
   t_request`` (episodes without a delivery are counted in ``episodes_without_delivery``).
+* ``collectors=K`` runs a policy without a plan (a saved policy, greedy, random) with the last
+  K agents as collectors, whatever roles the policy itself would set (a learned policy's
+  ``roles`` setting): on scenarios that leave ``N_c`` to the planner, a learned team can thus
+  be measured with the expert's chosen ``N_c`` as well as with none. Plan-based policies take
+  their roles from their plan and refuse it.
 """
 
 from __future__ import annotations
@@ -252,6 +257,7 @@ def evaluate(
     progress: bool = True,
     plan: Any = None,
     trust: bool = False,
+    collectors: int | None = None,
 ) -> Evaluation:
     """Run ``episodes`` seeded episodes of ``policy`` on ``scenario`` (see the module docstring)."""
     from gatherzoo.policies.planned import planned_policy
@@ -274,6 +280,16 @@ def evaluate(
         raise ValueError(f"episodes {episodes!r}: expected an integer >= 1")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed {seed!r}: expected an integer >= 0")
+    options = None
+    if collectors is not None:
+        n = scenario_for(scenario, seed).n_agents
+        if isinstance(collectors, bool) or not isinstance(collectors, int):
+            raise ValueError(f"collectors {collectors!r}: expected an integer")
+        if not 0 <= collectors < n:
+            raise ValueError(f"collectors {collectors}: expected 0 to {n - 1} of {n} agents")
+        if planned is not None:
+            raise ValueError(f"collectors: {policy!r} takes its roles from its plan")
+        options = {"roles": ["worker"] * (n - collectors) + ["collector"] * collectors}
     family = isinstance(scenario, ScenarioFamily)
     if family and plan is not None:
         raise ValueError(
@@ -289,6 +305,7 @@ def evaluate(
             seed + k,
             k,
             plan if planned is not None else None,
+            options=options,
             trust=trust,
         )
         for k in range(episodes)
