@@ -98,7 +98,7 @@ class ElapsedTime(BaseCallback):
                 f"ElapsedTime needs the model's rollout buffer to be an SMDPRolloutBuffer, got "
                 f"{type(buf).__name__}"
             )
-        infos = self.locals["infos"]
-        if buf.pos < buf.buffer_size:
-            buf.durations[buf.pos] = [float(i.get("elapsed_s", 1.0)) for i in infos]
+        # SB3 calls the callback before it adds the step at ``pos``, which is then below
+        # ``buffer_size``.
+        buf.durations[buf.pos] = [float(i.get("elapsed_s", 1.0)) for i in self.locals["infos"]]
         return True

@@ -190,6 +190,7 @@ def run_demo(
 
     lep: RunSummary | None = None
     t_learned = 0.0
+    runs: list[tuple[str, RunSummary]] = [("expert", ep)]  # the executed columns
     if lp is not None:
         from gatherzoo.learned import load_policy
 
@@ -198,15 +199,14 @@ def run_demo(
         lrec = record_episode(lenv, load_policy(lp), seed=seed, every=every)
         t_learned = time.perf_counter() - t2
         lep = lrec.summary
+        runs.append((lp.stem, lep))
         write_gif(lrec.frames, out / "learned.gif", fps=10)
         written.append(out / "learned.gif")
 
     say(f"episode (seed {seed}, {scenario.t_mission:g} s, {t_run:.1f} s wall):")
-    cols = [("estimated", None), ("expert", ep)]
-    if lep is not None and lp is not None:
-        cols.append((lp.stem, lep))
-    width = max(10, *(len(c) for c, _ in cols))
-    say(f"  {'':<22}" + "".join(f" {c:>{width}}" for c, _ in cols))
+    heads = ["estimated"] + [name for name, _ in runs]
+    width = max(10, *(len(h) for h in heads))
+    say(f"  {'':<22}" + "".join(f" {h:>{width}}" for h in heads))
     rows: list[tuple[str, str, Callable[[RunSummary], str]]] = [
         ("T_refresh (s)", fmt(plan.t_refresh), lambda e: fmt(e["t_refresh"])),
         ("mean tau (s)", "", lambda e: fmt(e["mean_tau"])),
@@ -214,10 +214,10 @@ def run_demo(
         ("return (env reward)", "", lambda e: fmt(e["return"], 3)),
     ]
     for label, est, val in rows:
-        cells = [est] + [val(e) for _, e in cols[1:] if e is not None]
+        cells = [est] + [val(e) for _, e in runs]
         say(f"  {label:<22}" + "".join(f" {c:>{width}}" for c in cells))
     say(f"  expert: relayed by collectors {ep['relayed']}, held at the end {ep['held_at_end']}")
-    if lep is not None and lp is not None:
+    if lp is not None and lep is not None:
         say(f"  {lp.name}: {t_learned:.1f} s wall, its roles {lep['n_collectors']} collectors")
     else:
         say(f"  no learned policy run: {why}")
@@ -231,7 +231,7 @@ def run_demo(
     }
     summary["episode"] = {k: v for k, v in ep.items() if not isinstance(v, tuple)}
     summary["episode"]["seconds"] = round(t_run, 2)
-    if lep is not None and lp is not None:
+    if lp is not None and lep is not None:
         summary["learned"] = {k: v for k, v in lep.items() if not isinstance(v, tuple)}
         summary["learned"].update(policy=str(lp), seconds=round(t_learned, 2))
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
