@@ -146,6 +146,34 @@ def test_receiver_choice_prefers_oc_then_nearest_collector(tmp_path):
     assert w.tx_to[1] == 3  # both collectors linked: 2 cells (3) beats 3 cells (2)
 
 
+def test_direct_workers_send_to_the_oc_only(tmp_path):
+    env = make(tmp_path, n_agents=3, n_goals=2, t_gather=1.0, t_tx=1.0, d_com=4.0)
+    opts = {"roles": ["worker", "worker", "collector"],
+            "positions": [(3, 10), (3, 10), (3, 12)], "requests": [(3, 10), (3, 11)]}  # fmt: skip
+    env.reset(seed=0, options={**opts, "direct": {"agent_0": True}})
+    env.step(actions(env))  # agent_0 gathers slot 0; agent_1 waits (one gatherer per request)
+    env.step(actions(env, agent_1=Action.E))
+    env.step(actions(env))  # agent_1 gathers slot 1
+    env.step(actions(env))
+    w = env.world
+    assert w.held[0] == 1 and w.tx_to[0] < -1  # linked with the collector, sends nothing
+    assert w.held[1] == 0 and w.held[2] == 1  # the plain worker handed its package over
+    while w.held[0]:  # walking to the OC, agent_0 delivers there itself
+        env.step(actions(env, agent_0=Action.W))
+    assert w.ledger["sender"] == [0] and w.ledger["hops"] == [0]
+
+
+@pytest.mark.parametrize(
+    "direct, message",
+    [({"agent_0": 1}, "expected True or False"), ({"agent_2": True}, "workers only"),
+     ([True], "expected 3 values")],
+)  # fmt: skip
+def test_direct_option_errors(tmp_path, direct, message):
+    env = make(tmp_path, n_agents=3)
+    with pytest.raises(ValueError, match=message):
+        env.reset(seed=0, options={"n_collectors": 1, "direct": direct})
+
+
 def test_oldest_package_is_sent_first(tmp_path):
     env = make(tmp_path, n_agents=1, n_goals=2, t_gather=1.0, t_tx=1.0, d_com=2.0)
     env.reset(seed=0, options={"positions": [(3, 8)], "requests": [(3, 8), (3, 9)]})

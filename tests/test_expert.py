@@ -32,11 +32,17 @@ def test_golden_values_on_tiny():
     pol = ExpertPolicy(tiny_plan)
     s = run_episode(env, pol, seed=0)
     assert (tiny_plan.partition, tiny_plan.n_collectors) == ("PAP", 1)
-    assert s["deliveries"] == 26
-    assert s["mean_tau"] == pytest.approx(30.9808, abs=1e-3)
-    assert s["relayed"] == 24
-    # the collector (agent 3) is the one uploader with two sessions or more
-    assert s["uploaders"] == (3,) and s["t_refresh"] == pytest.approx(18.0)
+    assert s["deliveries"] == 23
+    assert s["mean_tau"] == pytest.approx(32.8913, abs=1e-3)
+    assert s["relayed"] == 10
+    # the uploaders: the direct worker of the OC's segment (agent 0, which P_cw keeps off
+    # the passing collector) and the collector (agent 3)
+    assert tiny_plan.delivery.tolist() == [-1, 0, 0]
+    assert s["uploaders"] == (0, 3) and s["t_refresh"] == pytest.approx(24.625)
+    # Without the pairing (reset option direct off) agent 0 hands its packages to the
+    # collector as it passes: 26 deliveries, 24 relayed, the collector the one uploader.
+    loose = run_episode(env, ExpertPolicy(tiny_plan), seed=0, options={"direct": [False] * 4})
+    assert (loose["deliveries"], loose["relayed"], loose["uploaders"]) == (26, 24, (3,))
     again = run_episode(env, ExpertPolicy(tiny_plan), seed=0)
     assert again["deliveries"] == s["deliveries"] and again["return"] == s["return"]
 
@@ -55,9 +61,9 @@ def test_golden_values_on_tiny_under_batch_transmission_with_never_stopping_coll
 
     s = run_episode(env, pol, seed=0, on_step=watch)
     assert (plan.partition, plan.n_collectors) == ("PAP", 1)
-    assert s["deliveries"] == 28 and s["relayed"] == 25
-    assert s["mean_tau"] == pytest.approx(30.5893, abs=1e-3)
-    assert s["uploaders"] == (0, 3) and s["t_refresh"] == pytest.approx(23.5)
+    assert s["deliveries"] == 24 and s["relayed"] == 15
+    assert s["mean_tau"] == pytest.approx(33.9375, abs=1e-3)
+    assert s["uploaders"] == (0, 3) and s["t_refresh"] == pytest.approx(22.45)
     assert not any(stays[1:]), "a collector stopped under batch transmission"
 
 
@@ -80,10 +86,13 @@ def test_plan_is_cached_per_scenario(tiny_plan):
     assert plan_for(sc) is tiny_plan
     pol = ExpertPolicy()
     assert pol.plan_for(sc) is tiny_plan
-    assert pol.reset_options(sc) == {"roles": [Role.WORKER] * 3 + [Role.COLLECTOR]}
+    assert pol.reset_options(sc) == {
+        "roles": [Role.WORKER] * 3 + [Role.COLLECTOR],
+        "direct": [d < 0 for d in tiny_plan.delivery] + [False],  # P_cw's direct workers
+    }
     direct = DirectPolicy()
     assert direct.plan_for(sc).n_collectors == 0
-    assert direct.reset_options(sc) == {"roles": [Role.WORKER] * 4}
+    assert direct.reset_options(sc) == {"roles": [Role.WORKER] * 4, "direct": [True] * 4}
 
 
 def test_plan_based_policies_say_which_plan_they_execute(tiny_plan):

@@ -44,6 +44,7 @@ def _setup(name: str, method: str, n_c: int, model: str = "steady", **over):
         t_mission=sc.t_mission,
         tx_mode=sc.tx_mode,
         model=model,
+        refresh=model,
     )
     return sc, free, d_oc, seg, work, col
 
@@ -94,9 +95,17 @@ def test_without_collectors_every_worker_goes_to_the_oc() -> None:
     cycles = np.where(first <= sc.t_mission, np.floor((sc.t_mission - first) / t_i) + 1, 0)
     assert col.deliveries == pytest.approx((work.goals * cycles).sum())
     assert col.deliveries < sc.t_mission * (work.goals / t_i).sum()  # below the steady state
-    # The steady-state default: the same first cycles, then fewer goals per cycle.
+    # The steady-state default: the same first cycles, then fewer goals per cycle; the
+    # periods are the steady state's upload periods of the workers that upload twice.
     steady = _setup("small-halls", "PAP", 0)[-1]
-    assert steady.t_refresh == col.t_refresh and steady.deliveries < col.deliveries
+    assert steady.deliveries < col.deliveries
+    est = steady_deliveries(work, reach, np.full(seg.n, np.nan), work.goals, first,
+                            n_goals=sc.n_goals, t_tx=sc.t_tx, tx_mode=sc.tx_mode,
+                            t_mission=sc.t_mission)  # fmt: skip
+    r = est.rate * work.share / sc.n_goals
+    assert np.allclose(est.upload_period, est.period + np.exp(-r * est.period) / r)
+    kept = est.upload_period <= sc.t_mission / 2
+    assert steady.t_refresh == pytest.approx(est.upload_period[kept].mean())
     assert steady.deliveries >= (work.goals * (first <= sc.t_mission)).sum()
 
 
@@ -222,7 +231,7 @@ def test_collector_paths_association_and_eq3(name: str, method: str, n_c: int) -
 def test_steady_state_estimate_keeps_littles_law(tx_mode: str) -> None:
     sc, _, _, seg, work, paper = _setup("small-rooms", "PAP", 2, model="paper", tx_mode=tx_mode)
     steady = _setup("small-rooms", "PAP", 2, tx_mode=tx_mode)[-1]
-    assert steady.t_refresh == paper.t_refresh  # T_refresh keeps the paper's period formula
+    assert np.array_equal(steady.delivery, paper.delivery)  # the same P_cw here
     via = paper.delivery >= 0
     t_col = np.where(via, paper.t_c[np.maximum(paper.delivery, 0)], np.nan)
     lead = np.zeros(seg.n)  # every stream starts at 0 here: only the steady part is tested
@@ -249,12 +258,15 @@ def test_steady_state_estimate_keeps_littles_law(tx_mode: str) -> None:
     t_i = 2 * paper.t_reach + work.travel * np.sqrt(est.per_cycle / np.maximum(k, 1))
     t_i += est.per_cycle * gather + tx
     assert np.allclose(est.period[d], t_i[d])
-    # collector workers: the collector's period, at most what eq. (6) lets them bring
+    # collector workers: the collector's period, the goals that arrive in it
     assert np.allclose(est.period[via], t_col[via])
-    assert (est.per_cycle[via] <= est.rate * a[via] * t_col[via] + 1e-9).all()
-    assert (t_i[via] <= t_col[via] + 1e-6).all()
+    assert np.allclose(est.per_cycle[via], est.rate * a[via] * t_col[via])
     later = np.floor(sc.t_mission / est.period + 1e-9)
     assert est.deliveries == pytest.approx((paper.delivered + est.per_cycle * later).sum())
+    # T_refresh: the collectors and the direct workers' upload periods (two in the mission)
+    up = est.upload_period[d]
+    periods = np.concatenate([up[up <= sc.t_mission / 2], steady.t_c])
+    assert steady.t_refresh == pytest.approx(periods.mean())
 
 
 def test_contraction_on_a_corridor_matches_eq3_by_hand() -> None:
@@ -290,6 +302,26 @@ def test_contraction_on_a_corridor_matches_eq3_by_hand() -> None:
     assert 2 * (e - 1) / speed < need[e - 1]  # one cell shorter violates eq. (3)
     assert col.delivered[far] == work.goals[far]
     assert tuple(col.delivery_cell[far]) == tuple(path[min(e, int(s_l))])
+
+
+def test_a_worker_meeting_its_collector_in_the_ocs_link_area_is_paired_with_the_oc() -> None:
+    # The corridor of the test above with d_com = 150 cells: the far segment's delivery cell
+    # (where the contracted path ends) lies within d_com of the OC, in line of sight; in the
+    # env that worker talks to the OC there, so the plan pairs it with the OC.
+    free = np.zeros((3, 202), dtype=bool)
+    free[1, 1:201] = True
+    oc = (1, 1)
+    d_oc = fmm.travel_time(free, [oc])
+    seg = segment("BAP", free, 2, oc=oc, d_oc=d_oc)
+    work = estimate_work(seg, n_goals=4, speed=2.0, t_gather=2.0)
+    kw = dict(speed=2.0, t_tx=1.0, t_mission=1000.0, refresh="paper")
+    col = plan_collectors(free, oc, d_oc, seg, work, 1, d_com=150.0, **kw)
+    t_i, _ = direct_times(seg, work, d_oc, speed=2.0, d_com=150.0, t_tx=1.0)
+    assert col.feasible and (col.delivery == OC).all()
+    assert (col.delivery_cell == oc).all() and np.allclose(col.t_cycle, t_i)
+    assert col.t_refresh == pytest.approx(t_i.mean())  # no collector uploads
+    near = plan_collectors(free, oc, d_oc, seg, work, 1, d_com=5.0, **kw)
+    assert (near.delivery >= 0).sum() == 1  # with d_com = 5 the far worker keeps its collector
 
 
 def test_too_many_collectors_is_infeasible() -> None:

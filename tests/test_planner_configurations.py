@@ -24,22 +24,28 @@ from gatherzoo.utility import eq5_utilities
 # small-rooms with N_c free, computed once and pinned (docs/planner.md, "Golden values", has
 # the command that prints them); rows: partition, N_c, T_refresh (s), M_d, U.
 GOLDEN = [
-    ("BAP", 0, 37.809473017572536, 70.14149624308311, 0.5146867479999261),
-    ("BAP", 1, 34.21617820953143, 69.97883226628025, 0.5580799466903756),
-    ("BAP", 2, 32.81354955921257, 71.20430236365326, 0.5838954770228826),
+    ("BAP", 0, 41.64688140590483, 70.14149624308311, 0.5904807262879478),
+    ("BAP", 1, 37.1672904394069, 69.97883226628025, 0.6312432051035128),
+    ("BAP", 2, 31.7348926376699, 71.20430236365326, 0.6904078914802534),
     ("BAP", 3, None, None, None),
-    ("PAP", 0, 37.80330733377041, 64.82445232416359, 0.47814440041633804),
-    ("PAP", 1, 31.47330371715841, 72.60006373837885, 0.6101110176042319),
-    ("PAP", 2, 31.675466975521257, 71.45888555792004, 0.5997472869994291),
+    ("PAP", 0, 46.0463173267033, 64.82445232416359, 0.5129841891383592),
+    ("PAP", 1, 35.47506596482624, 72.60006373837885, 0.6649923489656293),
+    ("PAP", 2, 30.856703808490135, 73.09523253011028, 0.7115518928572167),
     ("PAP", 3, None, None, None),
-    ("RAP", 0, 40.36187881453203, 57.8258440340479, 0.39824926492095625),
-    ("RAP", 1, 33.20793745809219, 55.04963677824044, 0.4677518988332848),
-    ("RAP", 2, 28.34838223450782, 64.24938744071358, 0.5913108219083749),
+    ("RAP", 0, 53.48744374532487, 57.8258440340479, 0.395551406244091),
+    ("RAP", 1, 45.92825795567434, 57.901019134203864, 0.4667288139081607),
+    ("RAP", 2, 29.990858267939306, 72.17001305949844, 0.7133169435568163),
     ("RAP", 3, None, None, None),
 ]
-GOLDEN_CHOSEN = ("PAP", 1)
-#: M_d of the same table under the paper's estimate (``PlannerOptions(deliveries="paper")``:
-#: every cycle gathers the whole share k_i), the planner's default before the steady state.
+GOLDEN_CHOSEN = ("RAP", 2)
+#: T_refresh and M_d of the same table under the paper's estimate
+#: (``PlannerOptions(deliveries="paper", refresh="paper")``: every cycle gathers the whole
+#: share k_i), the planner's default before the steady state.
+GOLDEN_PAPER_T_REFRESH = [
+    37.809473017572536, 34.21617820953143, 32.81354955921257, None,
+    37.80330733377041, 31.47330371715841, 31.675466975521257, None,
+    40.36187881453203, 33.20793745809219, 28.34838223450782, None,
+]  # fmt: skip
 GOLDEN_PAPER_DELIVERIES = [
     104.0, 97.23908700224892, 87.77394484706679, None,
     97.0, 105.0, 92.28441828349543, None,
@@ -90,19 +96,27 @@ def test_golden_table_for_small_rooms(small_rooms) -> None:
     assert (plan.partition, plan.n_collectors) == GOLDEN_CHOSEN
 
 
-def test_the_papers_deliveries_estimate_stays_an_option() -> None:
+def test_the_papers_estimate_stays_an_option() -> None:
     sc = load_scenario("small-rooms", n_collectors=None, n_goals=12)
-    res = search_configurations(
+    paper = PlannerOptions(deliveries="paper", refresh="paper")
+    res = search_configurations(sc, processes=1, progress=False, options=paper)
+    for key, golden in (
+        ("deliveries", GOLDEN_PAPER_DELIVERIES),
+        ("t_refresh", GOLDEN_PAPER_T_REFRESH),
+    ):
+        got = [r[key] for r in res.plan.configurations]
+        assert [g is None for g in got] == [e is None for e in golden]
+        for g, e in zip(got, golden):
+            if e is not None:
+                assert g == pytest.approx(e, rel=1e-9)
+    # The two models are independent: the paper's M_d beside the steady-state T_refresh.
+    mixed = search_configurations(
         sc, processes=1, progress=False, options=PlannerOptions(deliveries="paper")
     )
-    got = [r["deliveries"] for r in res.plan.configurations]
-    assert [g is None for g in got] == [e is None for e in GOLDEN_PAPER_DELIVERIES]
-    for g, e in zip(got, GOLDEN_PAPER_DELIVERIES):
-        if e is not None:
-            assert g == pytest.approx(e, rel=1e-9)
-    assert [r["t_refresh"] for r in res.plan.configurations] == [g[2] for g in GOLDEN]
-    with pytest.raises(ValueError, match="deliveries"):
-        PlannerOptions(deliveries="mean")  # type: ignore[arg-type]
+    assert [r["t_refresh"] for r in mixed.plan.configurations] == [g[2] for g in GOLDEN]
+    for name in ("deliveries", "refresh"):
+        with pytest.raises(ValueError, match=name):
+            PlannerOptions(**{name: "mean"})  # type: ignore[arg-type]
 
 
 def test_chosen_is_the_argmax_of_eq5_over_the_table(small_rooms) -> None:

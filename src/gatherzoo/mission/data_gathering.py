@@ -62,15 +62,15 @@ then lowest slot). Under ``"batch"`` a transmission carries every package the se
 when it starts: all cross together after one ``t_tx`` of unbroken contact, a broken link
 loses none of them (they all stay with the sender), and packages the sender gets while its
 batch is in flight wait for the next batch. Receiver choice when a transmission starts: the
-OC if linked, else (workers only) the nearest linked enabled collector (Euclidean, ties to
-the lowest index). Workers send to a collector or the OC, collectors to the OC only, so a
-package is relayed at most once (as in the paper); workers never send to workers. The
-package (or batch) crosses after ``ceil(t_tx / dt)`` further steps in which the same link
-holds at every step end; a broken link resets the transmission and the packages stay with
-their sender, which picks a receiver again at the same instant. A transmission in progress is
-not switched to a better receiver. A sender that completes a transmission may start the next
-at the same instant; with ``t_tx = 0`` each sender passes at most one package (one batch) per
-step.
+OC if linked, else (workers only, and not those of reset option ``direct``) the nearest
+linked enabled collector (Euclidean, ties to the lowest index). Workers send to a collector
+or the OC, collectors to the OC only, so a package is relayed at most once (as in the
+paper); workers never send to workers. The package (or batch) crosses after
+``ceil(t_tx / dt)`` further steps in which the same link holds at every step end; a broken
+link resets the transmission and the packages stay with their sender, which picks a receiver
+again at the same instant. A transmission in progress is not switched to a better receiver.
+A sender that completes a transmission may start the next at the same instant; with
+``t_tx = 0`` each sender passes at most one package (one batch) per step.
 
 **Delivery.** When the OC receives a package its ``tau = t_delivery - t_request`` is recorded
 in the ledger and a new request replaces it.
@@ -123,6 +123,11 @@ Reset options
     ``{agent: role}`` (agents not named are workers).
 ``n_collectors``
     an int in ``[0, N-1]``: the last ones are collectors (not together with ``roles``).
+``direct``
+    N bools or ``{agent: bool}`` (default all False): workers that send to the OC only, never
+    to a collector they pass: the workers that a plan's ``P_cw`` pairs with the OC (Sect.
+    3.1). Without it a worker hands its packages to any collector it is linked with; the
+    expert sets it from its plan, learned policies leave it off.
 ``positions``
     N cells ``(row, col)`` or ``{agent: cell}`` (others start on the OC); mission cells only.
 ``requests``
@@ -245,9 +250,9 @@ Version history
   strict options), size-1 action arrays are accepted, infos keep one layout for the whole
   episode (no ``None``, no last-step ``summary``: see :meth:`DataGatheringEnv.episode_summary`,
   which replaced ``summary()``), optional ``action_mask`` in infos; scenario field
-  ``tx_mode`` (``"batch"`` transmission); ``t_refresh`` is the paper's period measure (info
-  and summary) and the per-request mean is ``mean_tau`` (was ``mean_refresh``; the summary's
-  ``max_refresh`` is ``max_tau``).
+  ``tx_mode`` (``"batch"`` transmission); reset option ``direct``; ``t_refresh`` is the
+  paper's period measure (info and summary) and the per-request mean is ``mean_tau`` (was
+  ``mean_refresh``; the summary's ``max_refresh`` is ``max_tau``).
 """
 
 from __future__ import annotations
@@ -418,7 +423,7 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
             isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0
         ):
             raise OptionError(f"reset seed {seed!r}: expected None or an integer >= 0")
-        roles, positions, requests, faults = self._options.parse(options)
+        roles, direct, positions, requests, faults = self._options.parse(options)
         if seed is not None:
             self._root = np.random.SeedSequence(int(seed))
         elif self._root is None:
@@ -431,7 +436,7 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
                 self._act_spaces[a].seed(int(space_seeds[2 * i]))
                 self._obs_spaces[a].seed(int(space_seeds[2 * i + 1]))
         rng = np.random.Generator(np.random.PCG64(req_ss))
-        self.world.reset(rng, roles, positions, requests, faults)
+        self.world.reset(rng, roles, direct, positions, requests, faults)
         self.agents = self.possible_agents[:]
         self._started = True
         self._masked_counts[:] = 0

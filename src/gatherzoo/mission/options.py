@@ -1,7 +1,8 @@
 """Reset options of ``DataGathering-v0``, parsed and checked (paper Sect. 6.2 and 7).
 
 The options let a caller fix what the paper's experiments fix by hand: the roles (workers and
-collectors, Sect. 6.2), start cells, the request stream and agent faults (Sect. 7). They are
+collectors, Sect. 6.2), the workers that the plan's ``P_cw`` pairs with the OC (Sect. 3.1),
+start cells, the request stream and agent faults (Sect. 7). They are
 documented on the env's page (:mod:`gatherzoo.mission.data_gathering`, "Reset options"). Every
 bad value raises :class:`OptionError` naming the option, the agent or cell and what was
 expected, before anything in the env changes; unknown keys are ignored with a ``UserWarning``
@@ -24,7 +25,7 @@ from gatherzoo.scenario import Scenario
 
 __all__ = ["OPTION_KEYS", "ResetOptionParser"]
 
-OPTION_KEYS = ("roles", "n_collectors", "positions", "requests", "faults")
+OPTION_KEYS = ("roles", "n_collectors", "direct", "positions", "requests", "faults")
 
 
 class ResetOptionParser:
@@ -38,7 +39,8 @@ class ResetOptionParser:
 
     def parse(
         self, options: Mapping[str, Any] | None
-    ) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]], np.ndarray]:
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[int, int]], np.ndarray]:
+        """``(roles, direct, positions, requests, faults)`` for :meth:`World.reset`."""
         sc = self.scenario
         n = sc.n_agents
         if options is None:
@@ -66,6 +68,19 @@ class ResetOptionParser:
             roles[n - int(k) :] = Role.COLLECTOR
         if not np.any(roles == Role.WORKER):
             raise OptionError("reset option 'roles': expected at least one worker")
+        direct = np.zeros(n, dtype=bool)
+        if "direct" in options:
+            for i, v in self._per_agent("direct", options["direct"]):
+                if not isinstance(v, bool | np.bool_):
+                    raise OptionError(
+                        f"reset option 'direct' for agent_{i}: {v!r}, expected True or False"
+                    )
+                if v and roles[i] != Role.WORKER:
+                    raise OptionError(
+                        f"reset option 'direct' for agent_{i}: a collector sends to the OC "
+                        "only anyway; expected True for workers only"
+                    )
+                direct[i] = bool(v)
         positions = np.tile(np.asarray(sc.oc, dtype=np.int64), (n, 1))
         if "positions" in options:
             for i, cell in self._per_agent("positions", options["positions"]):
@@ -99,7 +114,7 @@ class ResetOptionParser:
                         f"reset option 'faults' for {a!r}: time {t!r}, expected seconds >= 0"
                     )
                 faults[i] = float(t)
-        return roles, positions, requests, faults
+        return roles, direct, positions, requests, faults
 
     def _agent_id(self, option: str, agent: Any) -> int:
         if agent not in self._index:

@@ -15,10 +15,11 @@ states 0 open / 1 held / 2 delivered, the last only until the world refills the 
    own kernel :func:`gatherzoo.fmm.link_matrix` (one owner of the rule for env and policies).
 4. :func:`transmit` -- transmissions in progress continue or break, complete ones hand the
    package over, idle senders holding packages start their oldest towards the OC or the
-   nearest linked collector. Under ``tx_mode = "batch"`` a transmission carries every package
-   its sender holds when it starts (marked in ``slot_tx``); they cross together after
-   ``ceil(t_tx / dt)`` linked steps, a broken link unmarks them (none is lost), and packages
-   received meanwhile wait for the next batch.
+   nearest linked collector (the ``direct`` workers towards the OC only). Under
+   ``tx_mode = "batch"`` a transmission carries every package its sender holds when it
+   starts (marked in ``slot_tx``); they cross together after ``ceil(t_tx / dt)`` linked
+   steps, a broken link unmarks them (none is lost), and packages received meanwhile wait
+   for the next batch.
 5. :func:`upload_sessions` -- the OC upload sessions behind the executed ``t_refresh``.
 
 The rules themselves, and the choices the paper leaves open, are documented on the env's page
@@ -155,6 +156,7 @@ def _receiver(
     i: int,
     pos: IntArray,
     role: Int8Array,
+    direct: BoolArray,
     enabled: BoolArray,
     oc_link: BoolArray,
     link: BoolArray,
@@ -163,7 +165,7 @@ def _receiver(
     if oc_link[pos[i, 0], pos[i, 1]]:
         return OC
     best = NOBODY
-    if role[i] == 0:
+    if role[i] == 0 and not direct[i]:
         bd = 1 << 62
         for j in range(pos.shape[0]):
             if role[j] == 1 and enabled[j] and link[i, j] and d2[i, j] < bd:
@@ -245,6 +247,7 @@ def _drop_batch(i: int, slot_holder: IntArray, slot_tx: BoolArray) -> None:
 def transmit(
     pos: IntArray,
     role: Int8Array,
+    direct: BoolArray,
     enabled: BoolArray,
     held: IntArray,
     tx_slot: IntArray,
@@ -304,7 +307,7 @@ def transmit(
     for i in range(n):  # start the oldest held package (or all held: a batch) towards a receiver
         if tx_slot[i] >= 0 or held[i] == 0 or not enabled[i]:
             continue
-        j = _receiver(i, pos, role, enabled, oc_link, link, d2)
+        j = _receiver(i, pos, role, direct, enabled, oc_link, link, d2)
         if j == NOBODY:
             continue
         best = -1

@@ -119,6 +119,8 @@ class World:
         self.credit = np.zeros(n)
         self.arrived = np.zeros(n, dtype=bool)
         self.role = np.zeros(n, dtype=np.int8)
+        self.direct = np.zeros(n, dtype=bool)
+        """Workers that send to the OC only (reset option ``direct``)."""
         self.enabled = np.ones(n, dtype=bool)
         self.fault_time = np.full(n, np.inf)
         self.gather_slot = np.full(n, -1, dtype=np.int64)
@@ -172,6 +174,7 @@ class World:
         self,
         rng: np.random.Generator,
         roles: np.ndarray,
+        direct: np.ndarray,
         positions: np.ndarray,
         requests: list[tuple[int, int]],
         faults: np.ndarray,
@@ -185,6 +188,7 @@ class World:
         self.credit[:] = 0.0
         self.arrived[:] = False
         self.role[:] = roles
+        self.direct[:] = direct
         self.enabled[:] = True
         self.fault_time[:] = faults
         self.gather_slot[:] = -1
@@ -323,6 +327,7 @@ class World:
         nd = rules.transmit(
             self.pos,
             self.role,
+            self.direct,
             self.enabled,
             self.held,
             self.tx_slot,

@@ -47,11 +47,14 @@ from gatherzoo.planner.estimate import WorkEstimate
 from gatherzoo.planner.iterative_partition import StepRule, it_part
 from gatherzoo.planner.periods import (
     DELIVERY_MODELS,
+    REFRESH_MODELS,
     DeliveryModel,
+    RefreshModel,
+    Streams,
     collector_upload,
     direct_leads,
     direct_times,
-    estimate_deliveries,
+    estimate_uploads,
     first_handover,
     mission_deliveries,
     tx_split,
@@ -64,14 +67,15 @@ from gatherzoo.utility import WEIGHTINGS, Weighting, refresh_time
 
 __all__ = [
     "DELIVERY_MODELS",
+    "REFRESH_MODELS",
     "WEIGHTINGS",
     "CollectorPlan",
     "DeliveryModel",
+    "RefreshModel",
     "Uploads",
     "Weighting",
     "collector_upload",
     "direct_times",
-    "estimate_deliveries",
     "infeasible_plan",
     "mission_deliveries",
     "plan_collectors",
@@ -206,6 +210,7 @@ def _level(
     t_mission: float,
     weighting: Weighting,
     model: DeliveryModel,
+    refresh: RefreshModel,
     step: StepRule,
     gamma: float,
     max_iter: int,
@@ -250,11 +255,12 @@ def _level(
     paths: list[np.ndarray] = []
     t_c = np.zeros(n_c)
     x_col = np.zeros((n_c, 2), dtype=np.int64)
-    periods: list[float] = [float(t) for t in t_direct[delivery == OC]]
-    packages: list[float] = [float(k) for k in work.goals[delivery == OC]]
     # Per worker: its uploader's period, the first delivery of its stream (M_d).
     w_period = t_direct.copy()
-    w_lead = direct_leads(seg, work, d_oc, reach_direct, speed=speed, t_tx=t_tx, tx_mode=tx_mode)
+    lead_direct = direct_leads(
+        seg, work, d_oc, reach_direct, speed=speed, t_tx=t_tx, tx_mode=tx_mode
+    )
+    w_lead = lead_direct.copy()
     w_collector = np.full(n_w, np.nan)
     per_goal, once = tx_split(work.goals, t_tx, tx_mode)
     scalable_all = work.t_work + per_goal * work.goals
@@ -295,23 +301,31 @@ def _level(
         meet[members] = full[np.minimum(near, e)]
         t_reach[members] = reach[:, e]
         t_cycle[members] = need[:, e]
-        periods.append(float(t_c[j]))
-        packages.append(float(delivered[members].sum()))
         c = seg.centroids[members]
         ready = d_oc[c[:, 0], c[:, 1]] / speed + fixed + reach[:, e]
         s_meet = arc[np.minimum(near, e)]
         w_lead[members] = first_handover(ready, s_meet, float(t_c[j]), speed)
         w_period[members] = t_c[j]
         w_collector[members] = t_c[j]
-    t_refresh = refresh_time(np.array(periods), np.array(packages), weighting)
-    deliveries = estimate_deliveries(
-        model,
+    # A collector's worker whose delivery cell lies in the OC's link area talks to the OC
+    # there (the env's receiver rule prefers the OC): the plan pairs it with the OC.
+    for i in np.flatnonzero(delivery >= 0):
+        if fmm.linked(free, (int(meet[i, 0]), int(meet[i, 1])), oc, d_com):
+            delivery[i], meet[i] = OC, oc
+            t_reach[i], t_cycle[i], delivered[i] = reach_direct[i], t_direct[i], work.goals[i]
+            w_period[i], w_collector[i], w_lead[i] = t_direct[i], np.nan, lead_direct[i]
+    uploaders = [
+        (float(t_c[j]), float(delivered[delivery == j].sum()))
+        for j in range(n_c)
+        if (delivery == j).any()
+    ]
+    t_refresh, deliveries = estimate_uploads(
         work,
-        t_reach,
-        w_collector,
-        w_period,
-        delivered,
-        w_lead,
+        Streams(t_reach, w_collector, w_period, delivered, w_lead),
+        uploaders,
+        deliveries=model,
+        refresh=refresh,
+        weighting=weighting,
         t_tx=t_tx,
         tx_mode=tx_mode,
         t_mission=t_mission,
@@ -376,6 +390,7 @@ def plan_collectors(
     tx_mode: TxMode = "package",
     weighting: Weighting = "uploaders",
     model: DeliveryModel = "steady",
+    refresh: RefreshModel = "steady",
     step: StepRule = "geometric",
     gamma: float = 0.4,
     max_iter: int = 50,
@@ -391,6 +406,10 @@ def plan_collectors(
         )
     if model not in DELIVERY_MODELS:
         raise ValueError(f"plan_collectors: model must be one of {DELIVERY_MODELS}, got {model!r}")
+    if refresh not in REFRESH_MODELS:
+        raise ValueError(
+            f"plan_collectors: refresh must be one of {REFRESH_MODELS}, got {refresh!r}"
+        )
     if tx_mode not in TX_MODES:
         raise ValueError(f"plan_collectors: tx_mode must be one of {TX_MODES}, got {tx_mode!r}")
     if isinstance(start_level, bool) or not isinstance(start_level, int) or start_level < 0:
@@ -406,16 +425,14 @@ def plan_collectors(
     )
     goals = work.goals.astype(np.float64)
     if n_c == 0:
-        t_refresh = refresh_time(t_direct, goals, weighting)
         first = direct_leads(seg, work, d_oc, reach, speed=speed, t_tx=t_tx, tx_mode=tx_mode)
-        deliveries = estimate_deliveries(
-            model,
+        t_refresh, deliveries = estimate_uploads(
             work,
-            reach,
-            np.full(n_w, np.nan),
-            t_direct,
-            goals,
-            first,
+            Streams(reach, np.full(n_w, np.nan), t_direct, goals, first),
+            [],
+            deliveries=model,
+            refresh=refresh,
+            weighting=weighting,
             t_tx=t_tx,
             tx_mode=tx_mode,
             t_mission=t_mission,
@@ -463,6 +480,7 @@ def plan_collectors(
             t_mission=t_mission,
             weighting=weighting,
             model=model,
+            refresh=refresh,
             step=step,
             gamma=gamma,
             max_iter=max_iter,

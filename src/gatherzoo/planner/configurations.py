@@ -44,9 +44,11 @@ from gatherzoo.maps import GridMap
 from gatherzoo.parallel import Backend, parallel_map
 from gatherzoo.planner.collectors import (
     DELIVERY_MODELS,
+    REFRESH_MODELS,
     WEIGHTINGS,
     CollectorPlan,
     DeliveryModel,
+    RefreshModel,
     Weighting,
     infeasible_plan,
     plan_collectors,
@@ -92,6 +94,9 @@ class PlannerOptions:
     deliveries: DeliveryModel = "steady"
     """How ``M_d`` is estimated: ``"steady"`` (:mod:`gatherzoo.planner.steady_state`) or
     ``"paper"`` (every cycle gathers the segment's whole share ``k_i``, Sect. 5.1)."""
+    refresh: RefreshModel = "steady"
+    """How the direct workers' periods enter ``T_refresh``: ``"steady"`` (the steady state's
+    upload periods) or ``"paper"`` (``T_i`` with the whole share ``k_i``, Sect. 5.1)."""
     start_level: int = 1
     """First graph level of direct-to-OC workers."""
 
@@ -115,6 +120,8 @@ class PlannerOptions:
             raise bad("weighting", f"one of {WEIGHTINGS}")
         if self.deliveries not in DELIVERY_MODELS:
             raise bad("deliveries", f"one of {DELIVERY_MODELS}")
+        if self.refresh not in REFRESH_MODELS:
+            raise bad("refresh", f"one of {REFRESH_MODELS}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -265,6 +272,7 @@ def evaluate(
         tx_mode=scenario.tx_mode,
         weighting=opt.weighting,
         model=opt.deliveries,
+        refresh=opt.refresh,
         step=opt.step,
         gamma=opt.collector_gamma,
         max_iter=opt.max_iter,

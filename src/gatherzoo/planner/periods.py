@@ -25,9 +25,15 @@ worker ``i``, ``T_work,i`` of Sect. 5.1, ``s(l)`` = arc length of the path up to
   ``m_i = k_i * clip((T_c - 2 reach_i - once) / (T_work,i + per k_i), 0, 1)`` (``per, once``
   = ``t_tx, 0`` under ``"package"``, ``0, t_tx`` under ``"batch"``).
 * ``T_refresh`` = mean of the upload periods of the *uploaders*: every collector with at
-  least one worker (``T_c``) and every direct worker (``T_i``). ``weighting="uploaders"``
-  (default, the paper's "mean time of the collectors T_c and of the workers that transmit
-  directly") weighs each uploader once; ``"packages"`` weighs each by its packages per cycle.
+  least one worker (``T_c``) and the direct workers. ``weighting="uploaders"`` (default, the
+  paper's "mean time of the collectors T_c and of the workers that transmit directly")
+  weighs each uploader once; ``"packages"`` weighs each by its packages per cycle. A direct
+  worker's period is, by default (``refresh="steady"``), the steady state's ``P_i``
+  (:mod:`gatherzoo.planner.steady_state`: the cycle of the goals that arrive, plus the wait
+  for one when none came), and a direct worker counts only when ``P_i <= T_mission / 2``
+  (its uploads come at about ``P_i, 2 P_i, ...``, and the executed measure needs two);
+  ``refresh="paper"`` is the paper's ``T_i`` with the whole share ``k_i`` every cycle, for
+  every direct worker.
 * ``M_d``: the packages the OC receives within ``T_mission``, counting whole cycles and the
   initial deployment from the OC (every robot starts there). By default (``model="steady"``)
   the first cycle below is followed by the steady state of
@@ -45,6 +51,7 @@ worker ``i``, ``T_work,i`` of Sect. 5.1, ``s(l)`` = arc length of the path up to
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal, get_args
 
 import numpy as np
@@ -54,14 +61,18 @@ from gatherzoo.planner.estimate import WorkEstimate
 from gatherzoo.planner.segmentation import Segmentation
 from gatherzoo.planner.steady_state import steady_deliveries
 from gatherzoo.scenario import TxMode
+from gatherzoo.utility import Weighting, refresh_time
 
 __all__ = [
     "DELIVERY_MODELS",
+    "REFRESH_MODELS",
     "DeliveryModel",
+    "RefreshModel",
+    "Streams",
     "collector_upload",
     "direct_leads",
     "direct_times",
-    "estimate_deliveries",
+    "estimate_uploads",
     "first_handover",
     "mission_deliveries",
     "tx_split",
@@ -70,6 +81,10 @@ __all__ = [
 DeliveryModel = Literal["steady", "paper"]
 """How ``M_d`` is estimated: the steady state (default) or the paper's ``k_i`` every cycle."""
 DELIVERY_MODELS: tuple[DeliveryModel, ...] = get_args(DeliveryModel)
+RefreshModel = Literal["steady", "paper"]
+"""How the direct workers' periods in ``T_refresh`` are estimated: steady state (default) or
+the paper's ``T_i`` with the whole share ``k_i`` every cycle."""
+REFRESH_MODELS: tuple[RefreshModel, ...] = get_args(RefreshModel)
 
 
 def tx_split(goals: np.ndarray, t_tx: float, tx_mode: TxMode) -> tuple[np.ndarray, np.ndarray]:
@@ -175,34 +190,69 @@ def mission_deliveries(
     return float((packages * cycles).sum())
 
 
-def estimate_deliveries(
-    model: DeliveryModel,
+@dataclass(frozen=True)
+class Streams:
+    """Per worker, what :func:`estimate_uploads` needs (arrays indexed by worker)."""
+
+    reach: np.ndarray
+    """Seconds from the centroid to the delivery point (``reach_i``)."""
+    collector_period: np.ndarray
+    """``T_c`` of a collector's worker, NaN for a direct worker."""
+    period: np.ndarray
+    """The paper's period of the worker's uploads (``T_i`` direct, ``T_c`` via a collector)."""
+    first: np.ndarray
+    """Packages of the first cycle (``k_i``, or ``m_i`` for a collector's worker)."""
+    lead: np.ndarray
+    """Time of the first delivery at the OC (s)."""
+
+
+def estimate_uploads(
     work: WorkEstimate,
-    reach: np.ndarray,
-    collector_period: np.ndarray,
-    period: np.ndarray,
-    first: np.ndarray,
-    lead: np.ndarray,
+    streams: Streams,
+    collectors: list[tuple[float, float]],
     *,
+    deliveries: DeliveryModel,
+    refresh: RefreshModel,
+    weighting: Weighting,
     t_tx: float,
     tx_mode: TxMode,
     t_mission: float,
-) -> float:
-    """``M_d`` from per-worker streams: ``"steady"`` (:mod:`gatherzoo.planner.steady_state`)
-    or ``"paper"`` (``first`` packages every ``period`` from ``lead`` on)."""
-    if model == "paper":
-        return mission_deliveries(period, first, lead, t_mission)
-    return steady_deliveries(
-        work,
-        reach,
-        collector_period,
-        first,
-        lead,
-        n_goals=int(work.goals.sum()),
-        t_tx=t_tx,
-        tx_mode=tx_mode,
-        t_mission=t_mission,
-    ).deliveries
+) -> tuple[float, float]:
+    """``(T_refresh, M_d)`` of a configuration (see the module docstring).
+
+    ``collectors``: ``(T_c, packages per period)`` of every collector with workers. The direct
+    workers are those with a NaN ``collector_period``.
+    """
+    direct = ~np.isfinite(streams.collector_period)
+    state = None
+    if deliveries == "steady" or refresh == "steady":
+        state = steady_deliveries(
+            work,
+            streams.reach,
+            streams.collector_period,
+            streams.first,
+            streams.lead,
+            n_goals=int(work.goals.sum()),
+            t_tx=t_tx,
+            tx_mode=tx_mode,
+            t_mission=t_mission,
+        )
+    if refresh == "steady":
+        assert state is not None
+        period = state.upload_period[direct]
+        keep = period <= t_mission / 2  # sessions at about P, 2 P, ...: two in the mission
+        periods, packages = period[keep], state.per_cycle[direct][keep]
+    else:
+        periods, packages = streams.period[direct], work.goals[direct].astype(np.float64)
+    t_c = np.array([c[0] for c in collectors], dtype=np.float64)
+    carried = np.array([c[1] for c in collectors], dtype=np.float64)
+    t_refresh = refresh_time(
+        np.concatenate([periods, t_c]), np.concatenate([packages, carried]), weighting
+    )
+    if deliveries == "paper":
+        return t_refresh, mission_deliveries(streams.period, streams.first, streams.lead, t_mission)
+    assert state is not None
+    return t_refresh, state.deliveries
 
 
 def first_handover(ready: np.ndarray, s_meet: np.ndarray, t_c: float, speed: float) -> np.ndarray:

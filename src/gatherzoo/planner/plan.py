@@ -143,6 +143,11 @@ class Plan(Uploads):
         return [Role.WORKER] * self.n_workers + [Role.COLLECTOR] * self.n_collectors
 
     @property
+    def direct_workers(self) -> list[bool]:
+        """Per agent: True for a worker that ``P_cw`` pairs with the OC (``delivery == -1``)."""
+        return [bool(d < 0) for d in self.delivery] + [False] * self.n_collectors
+
+    @property
     def agent_names(self) -> list[str]:
         return [f"agent_{i}" for i in range(self.n_agents)]
 

@@ -14,26 +14,33 @@ estimates ``M_d`` a priori (from plan data only) under that steady state:
   goals and gathering time per goal (Sect. 5.1) and ``tx(n)`` the scenario's transmission
   time (``n t_tx`` per package, ``t_tx`` for a batch). The square root is the Beardwood-
   Halton-Hammersley law: a tour over ``n`` uniform points of a region grows as ``sqrt(n A)``.
-  A collector's worker has the collector's period ``T_c`` and at most the goals that eq. (6)
-  lets it bring to the path in a period, ``cap_i`` (the largest ``n`` with ``2 reach_i +
-  travel_i sqrt(n / k_i) + n t_g + tx(n) <= T_c``): ``n_i = min(lambda a_i T_c, cap_i)``.
+  A collector's worker has the collector's period ``T_c`` and delivers the requests its
+  segment receives in a period, ``n_i = lambda a_i T_c``. (An eq. (6) cap, the largest
+  ``n`` with ``2 reach_i + travel_i sqrt(n / k_i) + n t_g + tx(n) <= T_c``, was tried and
+  measured too pessimistic: on ``paper-a``'s BAP 1 plan it let the far workers bring
+  0.03-0.9 goals a period, where they delivered 2-3.5 in execution, starting each cycle
+  from their delivery cell and taking the nearest goals first; ``docs/planner.md``.)
 * **The rate, by Little's law.** M requests are always outstanding, so ``M = lambda E[time
   in system]``. A request that arrives at a uniform phase of its segment's cycle waits for
   the next cycle to start (half a period on average: the expert routes once per cycle) and
   is delivered at that cycle's end (one period): ``E[tau_i] = 1.5 T_i``. Hence
   ``M = c lambda sum_i a_i T_i`` with ``c`` = :data:`CYCLES_IN_SYSTEM` = 1.5, solved for
-  ``lambda`` by bisection (the left side grows with ``lambda``). For a segment capped by
-  eq. (6) the requests beyond ``cap_i`` stay outstanding; they are counted in Little's sum
-  through ``a_i T_c``.
+  ``lambda`` by bisection (the left side grows with ``lambda``).
 * **Deliveries.** Each worker's first cycle delivers the paper's first-cycle packages at the
   paper's first delivery ``L_i`` (:mod:`gatherzoo.planner.collectors`: ``k_i``, or the
   share ``m_i`` that fits for a collector's worker), then ``n_i`` every ``T_i``:
   ``M_d = sum_i [L_i <= T_mission] (first_i + n_i floor((T_mission - L_i) / T_i))``.
 
+* **Upload periods** (for ``T_refresh``, :func:`gatherzoo.planner.periods.estimate_uploads`).
+  A direct worker uploads every ``T_i(n_i)``, and when its cycle found no new request (for
+  Poisson arrivals at ``r_i = lambda a_i``, probability ``exp(-r_i T_i)``) it waits for the
+  next one, ``1 / r_i`` on average (memoryless): ``P_i = T_i(n_i) + exp(-r_i T_i) / r_i``
+  (``inf`` when ``r_i = 0``). A collector's worker: ``T_c``.
+
 Assumptions: requests arrive uniformly in space and time at the steady rate from the first
 cycle on (the deployment transient is in ``L_i`` only); a request waits at most one cycle
-(nothing is left behind by a route, beyond eq. (6)'s cap); ``T_refresh`` keeps the paper's
-period formula (a steady-state period measured worse in execution).
+(nothing is left behind by a route); the idle wait of the upload periods does not enter
+Little's sum.
 """
 
 from __future__ import annotations
@@ -66,6 +73,9 @@ class SteadyState:
     """``n_i``: goals per steady cycle of each worker."""
     period: np.ndarray
     """``T_i(n_i)`` (direct) or ``T_c`` (a collector's worker), seconds."""
+    upload_period: np.ndarray
+    """``P_i``: ``period`` plus a direct worker's expected idle wait (s; ``inf`` without
+    arrivals)."""
 
 
 def _cycle_time(
@@ -75,22 +85,6 @@ def _cycle_time(
     root = np.sqrt(np.divide(n, k, out=np.zeros_like(n), where=k > 0))
     cycle: np.ndarray = base + travel * root + n * per_goal
     return cycle
-
-
-def _largest_fitting(
-    limit: np.ndarray, base: np.ndarray, travel: np.ndarray, k: np.ndarray, per_goal: np.ndarray
-) -> np.ndarray:
-    """Per worker, the largest ``n`` in ``[0, hi]`` with ``_cycle_time(n) <= limit``."""
-    hi = np.maximum(k.astype(np.float64), 1.0) * 64.0
-    lo = np.zeros_like(hi)
-    ok0 = _cycle_time(lo, base, travel, k, per_goal) <= limit
-    full = _cycle_time(hi, base, travel, k, per_goal) <= limit
-    for _ in range(_BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        fits = _cycle_time(mid, base, travel, k, per_goal) <= limit
-        lo = np.where(fits, mid, lo)
-        hi = np.where(fits, hi, mid)
-    return np.where(full, hi, np.where(ok0, lo, 0.0))
 
 
 @numba.njit(cache=True)
@@ -183,9 +177,6 @@ def steady_deliveries(
     base = 2.0 * np.asarray(reach, dtype=np.float64) + (float(t_tx) if batch else 0.0)
     t_col = np.asarray(collector_period, dtype=np.float64)
     via = np.isfinite(t_col)
-    cap = np.zeros_like(k)
-    if via.any():
-        cap[via] = _largest_fitting(t_col[via], base[via], travel[via], k[via], per_goal[via])
     top = float(n_goals)
 
     def state(rate: float) -> tuple[np.ndarray, np.ndarray]:
@@ -195,7 +186,7 @@ def steady_deliveries(
         if d.any():
             n[d] = _direct_goals(rate * share[d], base[d], travel[d], k[d], per_goal[d], top)
             period[d] = _cycle_time(n[d], base[d], travel[d], k[d], per_goal[d])
-        n[via] = np.minimum(rate * share[via] * t_col[via], cap[via])
+        n[via] = rate * share[via] * t_col[via]
         return n, period
 
     def outstanding(rate: float) -> float:
@@ -216,4 +207,9 @@ def steady_deliveries(
     later = np.zeros_like(k)
     later[ok] = np.floor((t_mission - lead[ok]) / period[ok] + fmm.EPS)
     total = float((np.asarray(first, dtype=np.float64) * ok + n * later).sum())
-    return SteadyState(total, rate, n, period)
+    arrivals = rate * share
+    idle = np.divide(
+        np.exp(-arrivals * period), arrivals, out=np.full_like(k, np.inf), where=arrivals > 0
+    )
+    upload = np.where(via, period, period + idle)
+    return SteadyState(total, rate, n, period, upload)

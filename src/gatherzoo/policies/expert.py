@@ -3,7 +3,10 @@
 :class:`ExpertPolicy` executes a :class:`~gatherzoo.planner.plan.Plan` (the output of Alg. 3)
 through the env's action space only. At reset it sets the plan's roles with the env's reset
 option ``roles`` (agents ``0 .. N_w-1`` workers, agent ``i`` on segment ``i``; the last
-``N_c`` collectors). Then every step:
+``N_c`` collectors) and the plan's pairing ``P_cw`` with option ``direct`` (the workers the
+plan pairs with the OC send to the OC only: without it a direct worker that passes a
+collector on its way to the OC hands its packages over, which the plan does not count: 30-58 %
+of the direct workers' packages on several ``paper-d`` plans). Then every step:
 
 * **Collectors** ride their planned path OC -> ``x_col`` -> OC without stopping (Sect. 5.1,
   5.3); under ``tx_mode = "package"`` they finish uploading on the OC cell (see ``dwell``
@@ -261,7 +264,7 @@ class ExpertPolicy(PlanPolicy):
                 f"plan for {plan.n_agents} agents, scenario {scenario.name!r} has "
                 f"n_agents = {scenario.n_agents}"
             )
-        return {"roles": plan.roles}
+        return {"roles": plan.roles, "direct": plan.direct_workers}
 
     def reset(self, env: DataGatheringEnv, seed: int | None) -> None:
         scenario = env.scenario
