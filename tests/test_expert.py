@@ -32,17 +32,17 @@ def test_golden_values_on_tiny():
     pol = ExpertPolicy(tiny_plan)
     s = run_episode(env, pol, seed=0)
     assert (tiny_plan.partition, tiny_plan.n_collectors) == ("PAP", 1)
-    assert s["deliveries"] == 23
-    assert s["mean_tau"] == pytest.approx(32.8913, abs=1e-3)
-    assert s["relayed"] == 10
+    assert s["deliveries"] == 21
+    assert s["mean_tau"] == pytest.approx(37.0476, abs=1e-3)
+    assert s["relayed"] == 11
     # the uploaders: the direct worker of the OC's segment (agent 0, which P_cw keeps off
     # the passing collector) and the collector (agent 3)
     assert tiny_plan.delivery.tolist() == [-1, 0, 0]
-    assert s["uploaders"] == (0, 3) and s["t_refresh"] == pytest.approx(24.625)
-    # Without the pairing (reset option direct off) agent 0 hands its packages to the
-    # collector as it passes: 26 deliveries, 24 relayed, the collector the one uploader.
+    assert s["uploaders"] == (0, 3) and s["t_refresh"] == pytest.approx(22.925)
+    # Without the pairing (reset option direct off) agent 0 hands most of its packages to
+    # the collector as it passes: 23 deliveries, 19 relayed.
     loose = run_episode(env, ExpertPolicy(tiny_plan), seed=0, options={"direct": [False] * 4})
-    assert (loose["deliveries"], loose["relayed"], loose["uploaders"]) == (26, 24, (3,))
+    assert (loose["deliveries"], loose["relayed"]) == (23, 19)
     again = run_episode(env, ExpertPolicy(tiny_plan), seed=0)
     assert again["deliveries"] == s["deliveries"] and again["return"] == s["return"]
 
@@ -61,9 +61,9 @@ def test_golden_values_on_tiny_under_batch_transmission_with_never_stopping_coll
 
     s = run_episode(env, pol, seed=0, on_step=watch)
     assert (plan.partition, plan.n_collectors) == ("PAP", 1)
-    assert s["deliveries"] == 24 and s["relayed"] == 15
-    assert s["mean_tau"] == pytest.approx(33.9375, abs=1e-3)
-    assert s["uploaders"] == (0, 3) and s["t_refresh"] == pytest.approx(22.45)
+    assert s["deliveries"] == 23 and s["relayed"] == 14
+    assert s["mean_tau"] == pytest.approx(33.2174, abs=1e-3)
+    assert s["uploaders"] == (0, 3) and s["t_refresh"] == pytest.approx(20.5)
     assert not any(stays[1:]), "a collector stopped under batch transmission"
 
 
@@ -215,6 +215,23 @@ def test_a_failed_collector_is_searched_along_its_path_and_nothing_is_lost(tiny_
     in_workers = int(sum(world.held[i] for i in mine))
     assert gathered <= delivered + in_workers + carried_by_collector
     assert in_workers <= 2 * len(mine) + 4
+
+
+@pytest.mark.slow
+def test_every_worker_of_a_large_segment_gets_its_packages_to_the_oc():
+    # paper-d with one collector (PAP): agent 6 works a 15-goal segment far from the
+    # collector's path. A worker waiting for its window re-plans when new requests come;
+    # re-planning for a later window (which always fits more goals) kept it gathering for
+    # the whole mission: it ended holding 44 packages and delivered none. A re-plan may now
+    # postpone the delivery by one collector period at most.
+    sc = load_scenario("paper-d", n_collectors=1)
+    plan = plan_for(sc)
+    assert (plan.partition, plan.n_collectors, int(plan.goals[6])) == ("PAP", 1, 15)
+    env = DataGatheringEnv(sc)
+    run_episode(env, ExpertPolicy(plan), seed=0)
+    gatherers = set(env.world.ledger["gatherer"])
+    assert all(i in gatherers for i in range(plan.n_workers) if plan.goals[i] > 0)
+    assert int(env.world.held[: plan.n_workers].max()) <= 2 * int(plan.goals.max())
 
 
 # -------------------------------------------------------------------- synchronisation

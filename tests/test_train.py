@@ -184,6 +184,16 @@ def test_generalist_smoke_publish_on_several_scenarios_and_table(tmp_path):
                               "--out", str(dest / "scripted.eval.json")])  # fmt: skip
     fresh = json.loads((dest / "scripted.eval.json").read_text())["scenarios"]["tiny"]
     assert set(fresh) == {"expert", "direct", "greedy", "random", "macro-nearest"}
+    # --policy measures those again and keeps the others' figures
+    script("baselines").main(["--scenario", "tiny", "--policy", "random", "--episodes", "1",
+                              "--set", "t_mission=15",
+                              "--out", str(dest / "scripted.eval.json")])  # fmt: skip
+    again = json.loads((dest / "scripted.eval.json").read_text())["scenarios"]["tiny"]
+    assert {k: v for k, v in again.items() if k != "random"} == {
+        k: v for k, v in fresh.items() if k != "random"
+    }
+    with pytest.raises(SystemExit, match="--policy"):
+        script("baselines").main(["--policy", "nobody", "--out", str(dest / "x.json")])
     table = script("table")
     rows = {ln.split(" | ")[0][2:]: ln for ln in table.main(["--dest", str(dest)]).splitlines()}
     column = header.split(" | ").index("tiny")

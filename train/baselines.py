@@ -8,7 +8,8 @@ evaluation seeds (200000 ... by default, those of ``train/publish.py``), written
 each policy's own ``NAME.eval.json`` keeps the baselines measured when it was published, which
 go stale when the planner changes (``direct`` and the expert follow Alg. 3's estimate).
 
-    python train/baselines.py [--scenario tiny --scenario paper-a ...] [--processes 2]
+    python train/baselines.py [--scenario tiny --scenario paper-a ...] [--policy expert ...]
+                              [--processes 2]
 """
 
 from __future__ import annotations
@@ -41,6 +42,10 @@ class Args:
     scenario: list[str] = field(
         default_factory=list, metadata={"help": "scenario (repeatable; default: every column)"}
     )
+    policy: list[str] = field(
+        default_factory=list,
+        metadata={"help": "scripted policy (repeatable; default: all); the others' figures stay"},
+    )
     set: list[str] = field(
         default_factory=list, metadata={"help": "FIELD=VALUE overrides of every scenario"}
     )
@@ -55,10 +60,13 @@ def main(argv: list[str] | None = None) -> Path:
     out = Path(args.out)
     saved: dict[str, Any] = json.loads(out.read_text()) if out.exists() else {}
     results: dict[str, dict[str, Any]] = saved.get("scenarios", {})
+    unknown = sorted(set(args.policy) - set(SCRIPTED))
+    if unknown:
+        raise SystemExit(f"--policy {unknown}: expected some of {list(SCRIPTED)}")
     for name in args.scenario or SCENARIOS:
         source = load_source(name, **dict(parse_override(t) for t in args.set))
-        figures: dict[str, Any] = {}
-        for policy in SCRIPTED:
+        figures: dict[str, Any] = dict(results.get(source.name, {})) if args.policy else {}
+        for policy in args.policy or SCRIPTED:
             ev = evaluate(
                 source,
                 policy,
@@ -70,6 +78,7 @@ def main(argv: list[str] | None = None) -> Path:
             figures[policy] = card_figures(ev.rows)
             print(source.name, policy, figures[policy], flush=True)
         results[source.name] = figures  # a scenario measured again replaces its old figures
+        # (with --policy, only those policies' figures)
     seeds = f"{args.seed}..{args.seed + args.episodes - 1}"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps({"evaluation_seeds": seeds, "scenarios": results}, indent=2) + "\n")

@@ -185,7 +185,8 @@ class ExpertPolicy(PlanPolicy):
     seconds of expected but silent contact after which a collector counts as failed;
     ``strikes``: searches in a row ending at the OC without the collector, idem; ``dwell``:
     collectors stop on the OC cell until they have uploaded every package (see below);
-    ``refill``: a worker waiting for its collector re-plans when new requests come;
+    ``refill``: a worker waiting for its collector re-plans when new requests come
+    (postponing its delivery by one collector period at most);
     ``processes``: for Alg. 3 when the plan is computed here.
     """
 

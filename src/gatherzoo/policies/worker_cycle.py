@@ -17,7 +17,9 @@ the expert's module docstring ("Choices the paper leaves open"); in short:
 
 * a cycle is re-planned when the previous one ends; requests issued in the segment during a
   cycle wait for the next one, except that a worker still waiting for its collector re-plans
-  when new requests come (``refill``);
+  when new requests come (``refill``), and may postpone its delivery by one collector
+  period at most (a later window always fits more goals: re-planning without that bound
+  kept a worker of a busy segment from ever delivering);
 * routing costs are FMM distances over the speed plus one step ``dt`` per leg; gathering and
   transmission times are rounded up to whole steps; eq. (6)'s ``t_tx`` is per package under
   ``tx_mode = "package"`` and once per delivery under ``"batch"``;
@@ -244,6 +246,8 @@ class WorkerCycle:
     """The collector track's version when the current window was read."""
     strikes: int = 0
     """Searches in a row that ended at the OC without finding the collector."""
+    deadline: float = math.inf
+    """The latest window end a re-plan of this cycle may choose (``refill``)."""
 
     def __post_init__(self) -> None:
         if self.track is not None:
@@ -363,8 +367,11 @@ class WorkerCycle:
         np.fill_diagonal(seconds, 0.0)
         return seconds
 
-    def _plan_cycle(self, view: StepView, pos: Cell) -> bool:
-        """Route the next cycle; False when there is nothing to do (no goal, nothing held)."""
+    def _plan_cycle(self, view: StepView, pos: Cell, by: float = math.inf) -> bool:
+        """Route the next cycle; False when there is nothing to do (no goal, nothing held).
+
+        ``by``: only windows that close by then (a re-plan while waiting keeps its window).
+        """
         goals = self._open_goals(view)
         self.seen_requests = frozenset(r for r, _ in goals)
         held = int(view.snapshot.held[self.index])
@@ -380,13 +387,16 @@ class WorkerCycle:
             order = route(cost, 0, end, switch=self.settings.switch)[0] if cells else [0, end]
             self.goals = [goals[k - 1] for k in order[1:-1]]
         else:
-            chosen = self._choose_window(view, cost, held)
+            chosen = self._choose_window(view, cost, held, by)
             if chosen is None:
                 self.next_plan = view.t + 1.0
                 return False
             order, self.window, self.mode = chosen
             self.goals = [goals[k - 1] for k in order[1:-1]]
-            self.track_version = self._collector_track().version
+            track = self._collector_track()
+            if not by < math.inf:  # a new cycle: a re-plan may postpone it one period at most
+                self.deadline = self.window[1] + (track.period if track.moving else 0.0)
+            self.track_version = track.version
             self.event = SyncEvent(
                 self.index, collector, self.mode, self.window, held + len(self.goals), view.t
             )
@@ -396,9 +406,10 @@ class WorkerCycle:
         return True
 
     def _choose_window(
-        self, view: StepView, cost: np.ndarray, held: int
+        self, view: StepView, cost: np.ndarray, held: int, by: float = math.inf
     ) -> tuple[list[int], Window, SyncMode] | None:
-        """The route and window with the most goals by eq. (6), ties to the earliest window."""
+        """The route and window with the most goals by eq. (6), ties to the earliest window,
+        among the windows that close by ``by``."""
         track = self._collector_track()
         s = self.settings
         t = view.t
@@ -406,7 +417,9 @@ class WorkerCycle:
         earliest = t + cost[0, end]
         horizon = (track.period if track.moving else 0.0) + cost[0, end] + s.dt
         candidates = [
-            win for win in track.upcoming(self.windows, t, horizon) if win[1] - s.dt > earliest
+            win
+            for win in track.upcoming(self.windows, t, horizon)
+            if win[1] - s.dt > earliest and win[1] <= by
         ]
         best: tuple[tuple[int, float], list[int], Window, SyncMode] | None = None
         for enter, exit_ in candidates:
@@ -473,10 +486,15 @@ class WorkerCycle:
             and ev.t_linked is None
             and view.t < self.window[0]
             and self._has_new_requests(view)
-        ):  # waiting for the collector and new requests came: re-plan the cycle (eq. 6)
+        ):  # waiting for the collector and new requests came: re-plan the cycle (eq. 6),
+            # postponing it by one collector period at most (a later window always fits more
+            # goals: without the bound a worker of a busy segment never delivered)
             self.events.remove(ev)
             self.event = None
-            if self._plan_cycle(view, pos) and self.phase is Phase.GATHER:
+            if not self._plan_cycle(view, pos, by=self.deadline):
+                self.events.append(ev)  # nothing fits: keep waiting as planned
+                self.event = ev
+            elif self.phase is Phase.GATHER:
                 a = self._gather_action(view, pos)
                 if a is not None:
                     return a
