@@ -5,8 +5,8 @@ through the env's action space only. At reset it sets the plan's roles with the 
 option ``roles`` (agents ``0 .. N_w-1`` workers, agent ``i`` on segment ``i``; the last
 ``N_c`` collectors) and the plan's pairing ``P_cw`` with option ``direct`` (the workers the
 plan pairs with the OC send to the OC only: without it a direct worker that passes a
-collector on its way to the OC hands its packages over, which the plan does not count: 30-58 %
-of the direct workers' packages on several ``paper-d`` plans). Then every step:
+collector on its way to the OC hands its packages over, which the plan does not count: 30-59 %
+of the direct workers' packages on 9 of 12 ``paper-d`` plans). Then every step:
 
 * **Collectors** ride their planned path OC -> ``x_col`` -> OC without stopping (Sect. 5.1,
   5.3); under ``tx_mode = "package"`` they finish uploading on the OC cell (see ``dwell``
