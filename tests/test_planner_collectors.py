@@ -324,6 +324,13 @@ def test_a_worker_meeting_its_collector_in_the_ocs_link_area_is_paired_with_the_
     assert (near.delivery >= 0).sum() == 1  # with d_com = 5 the far worker keeps its collector
 
 
+def test_a_mission_too_short_for_two_uploads_counts_every_direct_worker() -> None:
+    # No direct worker's steady-state period fits twice in 15 s: rather than no uploader
+    # (T_refresh = inf, an infeasible row), every direct worker counts.
+    *_, col = _setup("tiny", "BAP", 0, t_mission=15.0)
+    assert np.isfinite(col.t_refresh) and col.t_refresh > 15.0 / 2
+
+
 def test_too_many_collectors_is_infeasible() -> None:
     *_, col = _setup("small-rooms", "BAP", 3)  # N_w = 3: at most 2 beyond the OC
     assert not col.feasible and np.isnan(col.t_refresh) and "N_c" in col.reason

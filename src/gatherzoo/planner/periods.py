@@ -31,9 +31,9 @@ worker ``i``, ``T_work,i`` of Sect. 5.1, ``s(l)`` = arc length of the path up to
   worker's period is, by default (``refresh="steady"``), the steady state's ``P_i``
   (:mod:`gatherzoo.planner.steady_state`: the cycle of the goals that arrive, plus the wait
   for one when none came), and a direct worker counts only when ``P_i <= T_mission / 2``
-  (its uploads come at about ``P_i, 2 P_i, ...``, and the executed measure needs two);
-  ``refresh="paper"`` is the paper's ``T_i`` with the whole share ``k_i`` every cycle, for
-  every direct worker.
+  (its uploads come at about ``P_i, 2 P_i, ...``, and the executed measure needs two; when
+  that leaves no uploader at all, every direct worker counts); ``refresh="paper"`` is the
+  paper's ``T_i`` with the whole share ``k_i`` every cycle, for every direct worker.
 * ``M_d``: the packages the OC receives within ``T_mission``, counting whole cycles and the
   initial deployment from the OC (every robot starts there). By default (``model="steady"``)
   the first cycle below is followed by the steady state of
@@ -241,6 +241,8 @@ def estimate_uploads(
         assert state is not None
         period = state.upload_period[direct]
         keep = period <= t_mission / 2  # sessions at about P, 2 P, ...: two in the mission
+        if not keep.any() and not collectors:  # a mission too short for two: all count
+            keep[:] = True
         periods, packages = period[keep], state.per_cycle[direct][keep]
     else:
         periods, packages = streams.period[direct], work.goals[direct].astype(np.float64)
