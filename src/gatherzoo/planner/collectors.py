@@ -29,6 +29,10 @@ OC field ``D_OC`` and ``N_c``. Steps, as in the paper (Fig. 4):
 The times, periods and deliveries of the estimate (T_c, T_i, m_i, T_refresh, M_d) are
 :mod:`gatherzoo.planner.periods`.
 
+A collector's worker whose delivery cell lies in the OC's link area (within ``d_com``, in line
+of sight) is paired with the OC instead: the env's receiver rule sends its packages to the OC
+there, so it uploads as a direct worker.
+
 Other choices: degree ties go to the centroid farther from the OC, then the lower index;
 non-direct segments that no collector segment reaches (another component of the non-direct
 region) upload directly; a configuration with fewer non-direct segments than ``N_c`` at
