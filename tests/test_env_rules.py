@@ -14,7 +14,7 @@ from env_helpers import OPEN, TWO_ROOMS, actions, ascii_scenario, masked_random
 from gatherzoo.fmm import MOVE_LENGTHS, line_of_sight
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.reward import delivery_reward
-from gatherzoo.mission.world import OC, Action, RequestState
+from gatherzoo.mission.world import NOBODY, OC, Action, RequestState
 
 
 def make(tmp_path, text=OPEN, oc=(3, 1), **fields) -> DataGatheringEnv:
@@ -156,7 +156,7 @@ def test_direct_workers_send_to_the_oc_only(tmp_path):
     env.step(actions(env))  # agent_1 gathers slot 1
     env.step(actions(env))
     w = env.world
-    assert w.held[0] == 1 and w.tx_to[0] < -1  # linked with the collector, sends nothing
+    assert w.held[0] == 1 and w.tx_to[0] == NOBODY  # linked with the collector, sends nothing
     assert w.held[1] == 0 and w.held[2] == 1  # the plain worker handed its package over
     while w.held[0]:  # walking to the OC, agent_0 delivers there itself
         env.step(actions(env, agent_0=Action.W))

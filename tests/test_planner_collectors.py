@@ -14,11 +14,11 @@ from gatherzoo.planner.collectors import (
     collector_upload,
     direct_times,
     first_handover,
-    mission_deliveries,
     plan_collectors,
     tx_split,
 )
 from gatherzoo.planner.estimate import apportion, estimate_work
+from gatherzoo.planner.periods import mission_deliveries
 from gatherzoo.planner.regions import graph_levels
 from gatherzoo.planner.segmentation import segment
 from gatherzoo.planner.steady_state import CYCLES_IN_SYSTEM, steady_deliveries

@@ -22,19 +22,9 @@ from typing import Any
 from gatherzoo.experiments.evaluation import card_figures, evaluate
 from gatherzoo.generated import load_source
 from gatherzoo.scenario import parse_override
-from gatherzoo.training import BASELINES, parse_args
+from gatherzoo.training import COMPARISON_COLUMNS, SCRIPTED, parse_args
 
-SCRIPTED = (*BASELINES, "macro-nearest")
-SCENARIOS = (
-    "tiny",
-    "small-rooms",
-    "small-halls",
-    "paper-a",
-    "paper-d",
-    "generated",
-    "train/scenarios/unseen-1r5.toml",
-    "train/scenarios/unseen-move_base_arena.toml",
-)
+SCENARIOS = tuple(COMPARISON_COLUMNS.values())
 
 
 @dataclass

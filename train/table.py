@@ -21,19 +21,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gatherzoo.learned import read_card, read_evaluations
-from gatherzoo.training import parse_args
+from gatherzoo.training import COMPARISON_COLUMNS, SCRIPTED, parse_args
 
-SCRIPTED = ("random", "greedy", "direct", "expert", "macro-nearest")
-COLUMNS = (
-    "tiny",
-    "small-rooms",
-    "small-halls",
-    "paper-a",
-    "paper-d",
-    "generated",
-    "unseen-1r5",
-    "unseen-move_base_arena",
-)
+COLUMNS = tuple(COMPARISON_COLUMNS)
 #: The scripted policies' figures on every column (``train/baselines.py``).
 SCRIPTED_FILE = "scripted.eval.json"
 #: Column headers that say more than the scenario's name.

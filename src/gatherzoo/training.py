@@ -53,6 +53,8 @@ from gatherzoo.scenario import Scenario
 
 __all__ = [
     "BASELINES",
+    "COMPARISON_COLUMNS",
+    "SCRIPTED",
     "EvalCallback",
     "ProgressCallback",
     "ScaleReward",
@@ -66,6 +68,20 @@ __all__ = [
 ]
 
 BASELINES = ("expert", "direct", "greedy", "random")
+#: The scripted rows of the comparison table (``docs/learning.md``), in its row order.
+SCRIPTED = ("random", "greedy", "direct", "expert", "macro-nearest")
+#: The comparison table's columns: scenario name -> the source it is loaded from
+#: (:func:`gatherzoo.generated.load_source`), in column order.
+COMPARISON_COLUMNS = {
+    "tiny": "tiny",
+    "small-rooms": "small-rooms",
+    "small-halls": "small-halls",
+    "paper-a": "paper-a",
+    "paper-d": "paper-d",
+    "generated": "generated",
+    "unseen-1r5": "train/scenarios/unseen-1r5.toml",
+    "unseen-move_base_arena": "train/scenarios/unseen-move_base_arena.toml",
+}
 
 
 def parse_args(cls: type, argv: Sequence[str] | None = None, description: str = "") -> Any:

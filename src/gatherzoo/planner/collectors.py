@@ -60,14 +60,13 @@ from gatherzoo.planner.periods import (
     direct_times,
     estimate_uploads,
     first_handover,
-    mission_deliveries,
     tx_split,
 )
 from gatherzoo.planner.plan import Uploads
 from gatherzoo.planner.regions import frontier, graph_levels
 from gatherzoo.planner.segmentation import Segmentation
 from gatherzoo.scenario import TX_MODES, TxMode
-from gatherzoo.utility import WEIGHTINGS, Weighting, refresh_time
+from gatherzoo.utility import WEIGHTINGS, Weighting
 
 __all__ = [
     "DELIVERY_MODELS",
@@ -81,9 +80,7 @@ __all__ = [
     "collector_upload",
     "direct_times",
     "infeasible_plan",
-    "mission_deliveries",
     "plan_collectors",
-    "refresh_time",
     "tx_split",
 ]
 

@@ -394,7 +394,7 @@ class WorkerCycle:
             order, self.window, self.mode = chosen
             self.goals = [goals[k - 1] for k in order[1:-1]]
             track = self._collector_track()
-            if not by < math.inf:  # a new cycle: a re-plan may postpone it one period at most
+            if math.isinf(by):  # a new cycle: a re-plan may postpone it one period at most
                 self.deadline = self.window[1] + (track.period if track.moving else 0.0)
             self.track_version = track.version
             self.event = SyncEvent(
