@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.fmm import line_of_sight
+from gatherzoo.links import line_of_sight
 from gatherzoo.maps import from_ascii, save_map
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.observation import (

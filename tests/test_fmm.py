@@ -16,7 +16,7 @@ import skfmm
 from scipy import ndimage, sparse
 from scipy.sparse import csgraph
 
-from gatherzoo import fmm, mapgen
+from gatherzoo import fmm, links, mapgen
 from gatherzoo.maps import GridMap, from_ascii, load_map, mission_space
 from gatherzoo.scenario import load_scenario
 
@@ -461,7 +461,7 @@ def test_descend_reaches_the_source_from_1000_starts_on_a_real_map(shared_maps):
             smooth = fmm.descend(t, (int(r), int(c)), free=mask, smooth=True)
             assert tuple(smooth[0]) == (r, c) and tuple(smooth[-1]) == oc
             assert fmm.path_length(smooth) <= fmm.path_length(path) + 1e-9
-            hops = fmm.line_of_sight_many(mask, smooth[:-1], smooth[1:])
+            hops = links.line_of_sight_many(mask, smooth[:-1], smooth[1:])
             assert hops.all()
     assert 0.95 < np.mean(ratios) < 1.1 and max(ratios) < 1.2
 
@@ -479,17 +479,17 @@ def test_line_of_sight_hand_placed():
         """
     )
     f = g.free
-    assert fmm.line_of_sight(f, (0, 0), (0, 5))
-    assert fmm.line_of_sight(f, (3, 3), (3, 3))
-    assert not fmm.line_of_sight(f, (0, 1), (3, 3))  # through (1, 2)
-    assert not fmm.line_of_sight(f, (1, 1), (2, 2))  # between two diagonal obstacles
-    assert not fmm.line_of_sight(f, (2, 2), (1, 1))
-    assert not fmm.line_of_sight(f, (3, 0), (0, 3))  # ... and on a longer diagonal
-    assert fmm.line_of_sight(f, (0, 1), (1, 0)) and fmm.line_of_sight(f, (2, 2), (3, 1))
-    assert fmm.line_of_sight(f, (0, 2), (1, 3))  # one blocked corner is passable
-    assert not fmm.line_of_sight(f, (1, 2), (0, 0))  # an end on an obstacle
-    assert not fmm.line_of_sight(f, (0, 0), (4, 0))  # an end outside the grid
-    assert fmm.line_of_sight(g, (3, 0), (3, 5))  # a GridMap is accepted
+    assert links.line_of_sight(f, (0, 0), (0, 5))
+    assert links.line_of_sight(f, (3, 3), (3, 3))
+    assert not links.line_of_sight(f, (0, 1), (3, 3))  # through (1, 2)
+    assert not links.line_of_sight(f, (1, 1), (2, 2))  # between two diagonal obstacles
+    assert not links.line_of_sight(f, (2, 2), (1, 1))
+    assert not links.line_of_sight(f, (3, 0), (0, 3))  # ... and on a longer diagonal
+    assert links.line_of_sight(f, (0, 1), (1, 0)) and links.line_of_sight(f, (2, 2), (3, 1))
+    assert links.line_of_sight(f, (0, 2), (1, 3))  # one blocked corner is passable
+    assert not links.line_of_sight(f, (1, 2), (0, 0))  # an end on an obstacle
+    assert not links.line_of_sight(f, (0, 0), (4, 0))  # an end outside the grid
+    assert links.line_of_sight(g, (3, 0), (3, 5))  # a GridMap is accepted
 
 
 def test_line_of_sight_symmetric_and_exact_on_random_maps():
@@ -498,21 +498,21 @@ def test_line_of_sight_symmetric_and_exact_on_random_maps():
         free = rng.random((13, 17)) > 0.3
         a = rng.integers(0, (13, 17), size=(300, 2))
         b = np.clip(a + rng.integers(-6, 7, size=(300, 2)), 0, (12, 16))
-        fwd = fmm.line_of_sight_many(free, a, b)
-        back = fmm.line_of_sight_many(free, b, a)
+        fwd = links.line_of_sight_many(free, a, b)
+        back = links.line_of_sight_many(free, b, a)
         np.testing.assert_array_equal(fwd, back)
         ref = [los_reference(free, tuple(p), tuple(q)) for p, q in zip(a, b)]
         np.testing.assert_array_equal(fwd, ref)
-        single = [fmm.line_of_sight(free, tuple(p), tuple(q)) for p, q in zip(a[:50], b[:50])]
+        single = [links.line_of_sight(free, tuple(p), tuple(q)) for p, q in zip(a[:50], b[:50])]
         np.testing.assert_array_equal(fwd[:50], single)
         assert 0 < fwd.sum() < len(fwd)
 
 
 def test_line_of_sight_many_shapes():
     free = np.ones((3, 3), bool)
-    assert fmm.line_of_sight_many(free, [0, 0], [2, 2]).tolist() == [True]
+    assert links.line_of_sight_many(free, [0, 0], [2, 2]).tolist() == [True]
     with pytest.raises(ValueError, match="differ in shape"):
-        fmm.line_of_sight_many(free, np.zeros((2, 2)), np.zeros((3, 2)))
+        links.line_of_sight_many(free, np.zeros((2, 2)), np.zeros((3, 2)))
 
 
 # --------------------------------------------------------------------------- link rule
@@ -521,12 +521,12 @@ def test_line_of_sight_many_shapes():
 def test_link_rule_is_range_and_line_of_sight():
     free = np.ones((8, 8), bool)
     free[2, 6] = False
-    assert fmm.linked(free, (0, 0), (3, 4), 5.0)  # exactly d_com apart (3-4-5)
-    assert not fmm.linked(free, (0, 0), (3, 4), 4.999)
-    assert fmm.linked(free, (0, 0), (1, 1), np.sqrt(2.0))  # sqrt(2)**2 rounds just above 2
-    assert fmm.link_range2(np.sqrt(2.0)) >= 2
-    assert not fmm.linked(free, (1, 6), (3, 6), 5.0)  # in range, wall (2, 6) in between
-    assert not fmm.linked(free, (2, 6), (2, 6), 5.0)  # a cell on an obstacle links to nothing
+    assert links.linked(free, (0, 0), (3, 4), 5.0)  # exactly d_com apart (3-4-5)
+    assert not links.linked(free, (0, 0), (3, 4), 4.999)
+    assert links.linked(free, (0, 0), (1, 1), np.sqrt(2.0))  # sqrt(2)**2 rounds just above 2
+    assert links.link_range2(np.sqrt(2.0)) >= 2
+    assert not links.linked(free, (1, 6), (3, 6), 5.0)  # in range, wall (2, 6) in between
+    assert not links.linked(free, (2, 6), (2, 6), 5.0)  # a cell on an obstacle links to nothing
 
 
 def test_link_batches_agree_with_the_rule_on_random_maps():
@@ -540,17 +540,17 @@ def test_link_batches_agree_with_the_rule_on_random_maps():
         active = rng.random(n) < 0.8
         d2 = np.zeros((n, n), np.int64)
         link = np.ones((n, n), bool)  # stale values must be cleared
-        fmm.link_matrix(free, pos, d_com, pairs=pairs, active=active, d2=d2, link=link)
+        links.link_matrix(free, pos, d_com, pairs=pairs, active=active, d2=d2, link=link)
         for i in range(n):
             for j in range(n):
                 assert d2[i, j] == ((pos[i] - pos[j]) ** 2).sum()
                 want = (pairs[i, j] or pairs[j, i]) and active[i] and active[j]
-                want = want and fmm.linked(free, tuple(pos[i]), tuple(pos[j]), d_com)
+                want = want and links.linked(free, tuple(pos[i]), tuple(pos[j]), d_com)
                 assert link[i, j] == want, (i, j)
-        many = fmm.linked_many(free, pos[:1], pos, d_com)
-        assert many.tolist() == [fmm.linked(free, tuple(pos[0]), tuple(p), d_com) for p in pos]
+        many = links.linked_many(free, pos[:1], pos, d_com)
+        assert many.tolist() == [links.linked(free, tuple(pos[0]), tuple(p), d_com) for p in pos]
     with pytest.raises(ValueError, match="linked_many: a"):
-        fmm.linked_many(free, pos[:2], pos[:3], 3.0)
+        links.linked_many(free, pos[:2], pos[:3], 3.0)
 
 
 def test_descent_actions_take_descend_steps():

@@ -13,7 +13,7 @@ farthest from any obstacle:
   / ``tt_ms``. Target: at most 2 (twenty passes cost about 20).
 * ``descend_us``: microseconds per :func:`~gatherzoo.fmm.descend` path from seeded random
   starts, and ``path_ratio``, the mean path length over the field value at the start.
-* ``los_long_ms`` / ``los_short_ms``: :func:`~gatherzoo.fmm.line_of_sight_many` per 10,000
+* ``los_long_ms`` / ``los_short_ms``: :func:`~gatherzoo.links.line_of_sight_many` per 10,000
   pairs, random pairs over the whole mission space / pairs at most 10 cells apart (``d_com``).
 
 Figures are medians over repeats (5, or 3 on maps over a million cells), after a warm-up that
@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import skfmm
 
-from gatherzoo import fmm, mapgen
+from gatherzoo import fmm, links, mapgen
 from gatherzoo.maps import MAPS_DIR, GridMap, load_map, mission_space
 
 __all__ = ["SHARED_MAPS", "main", "measure"]
@@ -78,7 +78,7 @@ def _warm_up() -> None:
     t = fmm.travel_time(free, (1, 1))
     fmm.partition(free, [(1, 1), (6, 7)])
     fmm.descend(t, (7, 8), smooth=True)
-    fmm.line_of_sight_many(free, np.array([[0, 0]]), np.array([[7, 8]]))
+    links.line_of_sight_many(free, np.array([[0, 0]]), np.array([[7, 8]]))
 
 
 def measure(
@@ -116,8 +116,8 @@ def measure(
     near = np.clip(a + rng.integers(-10, 11, size=a.shape), 0, np.array(mask.shape) - 1).astype(
         np.int64
     )
-    los_long = _median_ms(lambda: fmm.line_of_sight_many(mask, a, b), repeats)
-    los_short = _median_ms(lambda: fmm.line_of_sight_many(mask, a, near), repeats)
+    los_long = _median_ms(lambda: links.line_of_sight_many(mask, a, b), repeats)
+    los_short = _median_ms(lambda: links.line_of_sight_many(mask, a, near), repeats)
     return {
         "map": name,
         "rows": grid.rows,

@@ -59,7 +59,8 @@ import numpy as np
 from gymnasium import spaces
 
 from gatherzoo.arrays import BoolArray, Cell, Float32Array, FloatArray, Int8Array, IntArray
-from gatherzoo.fmm import descent_actions, line_of_sight_many, travel_time
+from gatherzoo.fmm import descent_actions, travel_time
+from gatherzoo.links import line_of_sight_many
 from gatherzoo.mission.world import RequestState, Role
 
 if TYPE_CHECKING:  # pragma: no cover

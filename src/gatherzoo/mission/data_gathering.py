@@ -52,7 +52,7 @@ gathers on arrival). Starting a move or being disabled resets the progress and f
 claim.
 
 **Links.** Two parties (agent-agent, agent-OC) can communicate when the Euclidean distance
-between their cell centres is at most ``d_com`` and :func:`gatherzoo.fmm.line_of_sight`
+between their cell centres is at most ``d_com`` and :func:`gatherzoo.links.line_of_sight`
 between the centres is clear on the map's obstacles. Disabled agents have no links. Links are
 sampled at step ends (after motion).
 

@@ -13,7 +13,7 @@ in one frozen :class:`Layout`, cached across environments that share it:
   its maximum, and the steepest-descent action ``oc_action`` and unit direction ``oc_dir``
   towards the OC at every cell (:func:`gatherzoo.fmm.descent_actions`).
 * ``oc_link[r, c]`` -- whether an agent at ``(r, c)`` can talk to the OC: the link rule
-  :func:`gatherzoo.fmm.linked` (cell centres within ``d_com`` and a clear line of sight).
+  :func:`gatherzoo.links.linked` (cell centres within ``d_com`` and a clear line of sight).
   Line of sight is tested on the map's physical obstacles (``grid.free``), not on the mission
   mask: free space outside the mission does not block radio.
 * ``planes`` -- the static observation channels (blocked, OC), padded by the window radius so
@@ -27,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gatherzoo.fmm import MOVES, descent_actions, linked_many, travel_time
+from gatherzoo.fmm import MOVES, descent_actions, travel_time
+from gatherzoo.links import linked_many
 from gatherzoo.maps import GridMap, mission_space
 
 __all__ = ["Layout", "get_layout"]

@@ -12,7 +12,7 @@ states 0 open / 1 held / 2 delivered, the last only until the world refills the 
    and the request was free through it), claims that reached the needed steps become held
    packages.
 3. links -- the worker-collector pairs within ``d_com`` and line of sight, by the link rule's
-   own kernel :func:`gatherzoo.fmm.link_matrix` (one owner of the rule for env and policies).
+   own kernel :func:`gatherzoo.links.link_matrix` (one owner of the rule for env and policies).
 4. :func:`transmit` -- transmissions in progress continue or break, complete ones hand the
    package over, idle senders holding packages start their oldest towards the OC or the
    nearest linked collector (the ``direct`` workers towards the OC only). Under
@@ -31,8 +31,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from gatherzoo import fmm
-from gatherzoo.arrays import BoolArray, FloatArray, Int8Array, IntArray
+from gatherzoo.arrays import EPS, BoolArray, FloatArray, Int8Array, IntArray
 
 __all__ = [
     "DELIVERED",
@@ -51,9 +50,6 @@ OC = -1
 NOBODY = -2
 #: Slot state of a package just received by the OC (until the world issues a new request).
 DELIVERED = 2
-#: Tolerance (s) on move completion: the project's one rounding tolerance, :data:`fmm.EPS`
-#: (numba freezes it into the compiled kernels).
-EPS = fmm.EPS
 
 
 @numba.njit(cache=True)

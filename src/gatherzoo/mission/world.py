@@ -33,7 +33,9 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.fmm import EPS, MOVE_LENGTHS, MOVES, link_matrix
+from gatherzoo.arrays import EPS
+from gatherzoo.fmm import MOVE_LENGTHS, MOVES
+from gatherzoo.links import link_matrix
 from gatherzoo.mission import rules
 from gatherzoo.mission.layout import Layout
 from gatherzoo.mission.records import Metrics, WorldSummary
@@ -278,7 +280,7 @@ class World:
             self.target[i] = self.pos[i]
 
     def compute_links(self) -> None:
-        """Worker-collector links at the current instant: the link rule, :func:`fmm.linked`."""
+        """Worker-collector links at this instant: the link rule, :func:`gatherzoo.links.linked`."""
         link_matrix(
             self._free,
             self.pos,

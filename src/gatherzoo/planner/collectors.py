@@ -46,7 +46,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from gatherzoo import fmm
+from gatherzoo import fmm, links
 from gatherzoo.planner.estimate import WorkEstimate
 from gatherzoo.planner.iterative_partition import StepRule, it_part
 from gatherzoo.planner.periods import (
@@ -311,7 +311,7 @@ def _level(
     # A collector's worker whose delivery cell lies in the OC's link area talks to the OC
     # there (the env's receiver rule prefers the OC): the plan pairs it with the OC.
     for i in np.flatnonzero(delivery >= 0):
-        if fmm.linked(free, (int(meet[i, 0]), int(meet[i, 1])), oc, d_com):
+        if links.linked(free, (int(meet[i, 0]), int(meet[i, 1])), oc, d_com):
             delivery[i], meet[i] = OC, oc
             t_reach[i], t_cycle[i], delivered[i] = reach_direct[i], t_direct[i], work.goals[i]
             w_period[i], w_collector[i], w_lead[i] = t_direct[i], np.nan, lead_direct[i]

@@ -56,7 +56,7 @@ from typing import Literal, get_args
 
 import numpy as np
 
-from gatherzoo import fmm
+from gatherzoo.arrays import EPS
 from gatherzoo.planner.estimate import WorkEstimate
 from gatherzoo.planner.segmentation import Segmentation
 from gatherzoo.planner.steady_state import steady_deliveries
@@ -170,7 +170,7 @@ def collector_upload(
     in_range = 2.0 * float(d_com) / float(speed)
     for _ in range(50):
         nxt = float(t_c) + max(0.0, float(m.sum()) * float(t_tx) - in_range)
-        if abs(nxt - period) <= fmm.EPS:
+        if abs(nxt - period) <= EPS:
             break
         period = nxt
         m = fits(period)
@@ -186,7 +186,7 @@ def mission_deliveries(
     leads = np.asarray(leads, dtype=np.float64)
     ok = (leads <= t_mission) & (periods > 0) & np.isfinite(leads)
     cycles = np.zeros_like(periods)
-    cycles[ok] = np.floor((t_mission - leads[ok]) / periods[ok] + fmm.EPS) + 1
+    cycles[ok] = np.floor((t_mission - leads[ok]) / periods[ok] + EPS) + 1
     return float((packages * cycles).sum())
 
 

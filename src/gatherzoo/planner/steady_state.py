@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from gatherzoo import fmm
+from gatherzoo.arrays import EPS
 from gatherzoo.planner.estimate import WorkEstimate
 from gatherzoo.scenario import TxMode
 
@@ -205,7 +205,7 @@ def steady_deliveries(
     lead = np.asarray(lead, dtype=np.float64)
     ok = (lead <= t_mission) & np.isfinite(lead) & (period > 0)
     later = np.zeros_like(k)
-    later[ok] = np.floor((t_mission - lead[ok]) / period[ok] + fmm.EPS)
+    later[ok] = np.floor((t_mission - lead[ok]) / period[ok] + EPS)
     total = float((np.asarray(first, dtype=np.float64) * ok + n * later).sum())
     arrivals = rate * share
     idle = np.divide(
