@@ -14,6 +14,7 @@ from gatherzoo.policies import make_policy, run_episode
 from gatherzoo.policies.expert import DirectPolicy, ExpertPolicy, plan_for
 from gatherzoo.policies.planned import planned_policy, policy_for_plan
 from gatherzoo.policies.sync import CollectorTrack, SyncMode, choose_mode
+from gatherzoo.policies.worker_cycle import Phase
 from gatherzoo.roles import Role
 from gatherzoo.scenario import list_scenarios, load_scenario
 
@@ -32,17 +33,17 @@ def test_golden_values_on_tiny():
     pol = ExpertPolicy(tiny_plan)
     s = run_episode(env, pol, seed=0)
     assert (tiny_plan.partition, tiny_plan.n_collectors) == ("PAP", 1)
-    assert s["deliveries"] == 21
-    assert s["mean_tau"] == pytest.approx(37.0476, abs=1e-3)
-    assert s["relayed"] == 11
+    assert s["deliveries"] == 20
+    assert s["mean_tau"] == pytest.approx(39.675, abs=1e-3)
+    assert s["relayed"] == 12
     # the uploaders: the direct worker of the OC's segment (agent 0, which P_cw keeps off
     # the passing collector) and the collector (agent 3)
     assert tiny_plan.delivery.tolist() == [-1, 0, 0]
-    assert s["uploaders"] == (0, 3) and s["t_refresh"] == pytest.approx(22.925)
+    assert s["uploaders"] == (0, 3) and s["t_refresh"] == pytest.approx(26.1875)
     # Without the pairing (reset option direct off) agent 0 hands most of its packages to
-    # the collector as it passes: 23 deliveries, 19 relayed.
+    # the collector as it passes: 21 deliveries, 19 relayed.
     loose = run_episode(env, ExpertPolicy(tiny_plan), seed=0, options={"direct": [False] * 4})
-    assert (loose["deliveries"], loose["relayed"]) == (23, 19)
+    assert (loose["deliveries"], loose["relayed"]) == (21, 19)
     again = run_episode(env, ExpertPolicy(tiny_plan), seed=0)
     assert again["deliveries"] == s["deliveries"] and again["return"] == s["return"]
 
@@ -61,9 +62,9 @@ def test_golden_values_on_tiny_under_batch_transmission_with_never_stopping_coll
 
     s = run_episode(env, pol, seed=0, on_step=watch)
     assert (plan.partition, plan.n_collectors) == ("PAP", 1)
-    assert s["deliveries"] == 23 and s["relayed"] == 14
-    assert s["mean_tau"] == pytest.approx(33.2174, abs=1e-3)
-    assert s["uploaders"] == (0, 3) and s["t_refresh"] == pytest.approx(20.5)
+    assert s["deliveries"] == 22 and s["relayed"] == 14
+    assert s["mean_tau"] == pytest.approx(35.75, abs=1e-3)
+    assert s["uploaders"] == (0, 3) and s["t_refresh"] == pytest.approx(20.125)
     assert not any(stays[1:]), "a collector stopped under batch transmission"
 
 
@@ -311,6 +312,32 @@ def test_sync_modes_with_a_hand_placed_worker_and_collector(tmp_path, t_tx, mode
     if mode is SyncMode.FOLLOW:  # the transmission outlasts the window at the meeting cell
         _enter, exit_ = first.window
         assert first.t_done > exit_
+
+
+def test_a_collector_re_timed_at_the_oc_moves_the_worker_window_by_as_much(tmp_path):
+    # The OC re-times a collector when it leaves (CollectorTrack.anchor). A worker on its way
+    # to a window keeps the same pass of the collector, shifted, never an earlier pass.
+    sc, plan = _corridor(tmp_path, 0.5)
+    env = DataGatheringEnv(sc)
+    pol = ExpertPolicy(plan)
+    options = {
+        **pol.reset_options(sc),
+        "positions": [(3, 24), (4, 1)],
+        "requests": [(2, 24), (2, 26)],
+    }
+    obs, infos = env.reset(seed=0, options=options)
+    pol.reset(env, 0)
+    worker, track = pol._workers[0], pol._rides[1].track
+    while worker.phase is not Phase.DELIVER:
+        obs, _, _, _, infos = env.step(pol.act(obs, infos))
+    planned = worker.window
+    assert env.world.t < planned[0]  # on its way: the outbound pass, about 10.5-13.5 s
+    track.anchor(track.t0 + 20.0)  # the collector leaves the OC 20 s later than planned
+    for _ in range(4):  # the worker reads the broadcast at its next decision (not mid-move)
+        obs, _, _, _, infos = env.step(pol.act(obs, infos))
+    # the same pass 20 s later (the previous period's return pass, about 6.5-9.5 s, is the
+    # first window that is still open, and the one the worker could not reach)
+    assert worker.window == (pytest.approx(planned[0] + 20), pytest.approx(planned[1] + 20))
 
 
 def test_collector_track_and_mode_rule():

@@ -450,10 +450,12 @@ def test_descend_reaches_the_source_from_1000_starts_on_a_real_map(shared_maps):
     cells = np.argwhere(mask)
     rng = np.random.default_rng(2019)
     starts = cells[rng.choice(len(cells), 1000, replace=False)]
+    walk = fmm.descent_lengths(t)
     ratios = []
     for i, (r, c) in enumerate(starts):
         path = fmm.descend(t, (int(r), int(c)))
         assert tuple(path[0]) == (r, c) and tuple(path[-1]) == oc
+        assert walk[r, c] == pytest.approx(fmm.path_length(path), abs=1e-9)
         assert corner_safe_steps(path, mask)
         assert (np.diff(t[path[:, 0], path[:, 1]]) < 0).all()
         ratios.append(fmm.path_length(path) / t[r, c])
@@ -571,6 +573,27 @@ def test_descent_actions_take_descend_steps():
         assert fmm.MOVES[actions[r, c] - 1].tolist() == step.tolist(), (r, c)
     with pytest.raises(ValueError, match="2-D field"):
         fmm.descent_actions(np.zeros(3))
+
+
+def test_descent_lengths_are_the_lengths_of_the_descent_paths():
+    g = from_ascii(
+        """
+        .......
+        .##.#..
+        ...#...
+        .#.....
+        """
+    )
+    t = fmm.travel_time(g.free, [(0, 0)])
+    walk = fmm.descent_lengths(t)
+    assert walk[0, 0] == 0.0 and np.isinf(walk[~g.free]).all()
+    for r, c in np.argwhere(np.isfinite(t) & (t > 0)):
+        length = fmm.path_length(fmm.descend(t, (int(r), int(c))))
+        assert walk[r, c] == pytest.approx(length, abs=1e-12), (r, c)
+    # from the (3, 6) corner: 2 diagonal and 5 straight moves
+    assert walk[3, 6] == pytest.approx(2 * np.sqrt(2) + 5)
+    with pytest.raises(ValueError, match="actions shape"):
+        fmm.descent_lengths(t, np.zeros((2, 2), dtype=np.int8))
 
 
 # --------------------------------------------------------------------------- odds and ends

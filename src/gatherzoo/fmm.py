@@ -58,6 +58,7 @@ __all__ = [
     "MOVE_LENGTHS",
     "descend",
     "descent_actions",
+    "descent_lengths",
     "obstacle_distance",
     "partition",
     "path_length",
@@ -435,6 +436,46 @@ def descent_actions(times: npt.ArrayLike) -> Int8Array:
     best = np.argmax(drops, axis=0)
     has = np.take_along_axis(drops, best[None], axis=0)[0] > 0
     return np.where(has, best + 1, 0).astype(np.int8)
+
+
+@numba.njit(cache=True)
+def _walk_lengths(actions: Int8Array, lengths: FloatArray) -> FloatArray:
+    rows, cols = actions.shape
+    out = np.full(rows * cols, -1.0)
+    chain = np.empty(rows * cols, dtype=np.int64)
+    for start in range(rows * cols):
+        k = 0
+        j = start
+        while out[j] < 0:
+            a = actions[j // cols, j % cols]
+            if a == 0:
+                out[j] = 0.0
+                break
+            chain[k] = j
+            k += 1
+            j += _MOVE_STEPS[a - 1][0] * cols + _MOVE_STEPS[a - 1][1]
+        for m in range(k - 1, -1, -1):
+            i = chain[m]
+            out[i] = out[j] + lengths[actions[i // cols, i % cols] - 1]
+            j = i
+    return out.reshape(rows, cols)
+
+
+def descent_lengths(times: npt.ArrayLike, actions: npt.ArrayLike | None = None) -> FloatArray:
+    """Length in cells of the path that :func:`descent_actions` walks from every cell.
+
+    What an agent following the descent actually travels to the field's minimum: the sum of
+    its 8-neighbour moves (1 or sqrt 2 each), which exceeds the FMM value by up to about 8%
+    (the steps of a grid path against the straight line), 5% on the paper's maps. ``inf``
+    where ``times`` is; 0 at the minima. ``actions`` defaults to ``descent_actions(times)``.
+    """
+    t = np.asarray(times, dtype=np.float64)
+    acts = descent_actions(t) if actions is None else np.asarray(actions, dtype=np.int8)
+    if acts.shape != t.shape:
+        raise ValueError(f"descent_lengths: actions shape {acts.shape}, expected {t.shape}")
+    out = _walk_lengths(np.ascontiguousarray(acts), np.asarray(_STEP_LENGTHS))
+    out[~np.isfinite(t)] = np.inf
+    return out
 
 
 def path_length(path: npt.ArrayLike) -> float:

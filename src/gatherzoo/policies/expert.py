@@ -57,26 +57,28 @@ Choices the paper leaves open
   and nothing held); an idle worker re-plans when a new request appears in its segment and
   otherwise walks to its segment centroid. Requests issued in the segment during a cycle wait
   for the next cycle (the paper plans per gathering cycle).
-* Routing costs are FMM distances (:mod:`gatherzoo.policies.navigation`) over the speed, plus
-  one step ``dt`` per leg for the env's discrete timing; the gathering time per goal is the
-  env's ``ceil(t_gather / dt) * dt``; eq. (6)'s ``t_tx`` is ``ceil(t_tx / dt) * dt`` per
-  package (``tx_mode = "package"``) or once per delivery (``"batch"``), and the window's end
-  is brought forward by one step.
+* Routing costs are the lengths of the paths the workers walk down the FMM fields
+  (:mod:`gatherzoo.policies.navigation`: about 5% above the FMM values on the paper's maps) over the
+  speed, plus one step ``dt`` per leg for the env's discrete timing; the gathering time per goal is
+  the env's ``ceil(t_gather / dt) * dt``; eq. (6)'s ``t_tx`` is ``ceil(t_tx / dt) * dt`` per package
+  (``tx_mode = "package"``) or once per delivery (``"batch"``), and the window's end is brought
+  forward by one step.
 * Windows: the candidate windows are those of the next collector period whose end comes after
   the earliest arrival; the chosen one has the most goals by eq. (6), ties to the earliest
   window (the most goals is eq. (1), the earliest is the lower refresh time).
-* **Upload at the OC (under ``tx_mode = "package"`` only: a deviation, option ``dwell``,
-  default on).** The env then passes one package per ``ceil(t_tx / dt)`` steps, and a
-  collector that never stops is within the OC's link area for only about ``2 d_com / speed``
-  seconds a cycle (10 s in the paper's setting: 10 packages), far fewer than its workers hand
-  it. A collector therefore stops on the OC cell until it has uploaded every package and
-  then resumes its path; the OC, which broadcasts the requests, broadcasts its departure, and
-  every worker re-times that collector's planned positions from it
-  (:meth:`CollectorTrack.anchor`). ``dwell=False`` gives the strict never-stopping collector
-  (its packages then pile up). The planner's ``T_c`` counts this upload under ``"package"``
-  (:func:`gatherzoo.planner.collectors.collector_upload`). Under ``"batch"`` everything a
-  collector holds crosses in one ``t_tx``, well within its pass of the OC's area, so it
-  never stops, as the paper's collectors (Sect. 5.1), whatever ``dwell`` says.
+* **Upload at the OC (under ``tx_mode = "package"`` only: a deviation, option ``dwell``, default
+  on).** The env then passes one package per ``ceil(t_tx / dt)`` steps, and a collector that never
+  stops is within the OC's link area for only about ``2 d_com / speed`` seconds a cycle (10 s in the
+  paper's setting: 10 packages), far fewer than its workers hand it. A collector therefore stops on
+  the OC cell until it has uploaded every package and then resumes its path; the OC, which
+  broadcasts the requests, broadcasts its departure, and every worker re-times that collector's
+  planned positions from it (:meth:`CollectorTrack.anchor`); a worker on its way to a window moves
+  it by as much (the same pass of the collector, never an earlier one it could not reach).
+  ``dwell=False`` gives the strict never-stopping collector (its packages then pile up). The
+  planner's ``T_c`` counts this upload under ``"package"``
+  (:func:`gatherzoo.planner.collectors.collector_upload`). Under ``"batch"`` everything a collector
+  holds crosses in one ``t_tx``, well within its pass of the OC's area, so it never stops, as the
+  paper's collectors (Sect. 5.1), whatever ``dwell`` says.
 * ``direct`` (:class:`DirectPolicy`): the same expert restricted to ``N_c = 0``: the plan of
   the best Alg. 3 row with no collector (eq. (5) over the whole table), every worker uploads
   to the OC.

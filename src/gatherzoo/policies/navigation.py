@@ -21,8 +21,12 @@ rule (:func:`gatherzoo.fmm.descent_actions`, the rule of :func:`gatherzoo.fmm.de
 Choices the paper leaves open: a cell outside the box (or cut off from the target inside it)
 falls back to the anchor field of the segment centroid, so the worker first walks back into
 its segment; the routing cost of such a start is ``D_centroid(start) + D_goal(centroid)`` (an
-upper bound by the triangle inequality). Distances are in cells; the expert converts them to
-seconds with the scenario's speed.
+upper bound by the triangle inequality). The distances a field reports (:meth:`FullField.time`,
+:meth:`WorkArea.time`) are the lengths of the paths its descent actions walk
+(:func:`gatherzoo.fmm.descent_lengths`), not the FMM values: an 8-neighbour path is about 5%
+longer than the geodesic on the paper's maps (8-13 cells on the far segments of paper-a), and a
+worker that timed its trip by the FMM value reached a 5-13 s link window of its collector
+late. Distances are in cells; the expert converts them to seconds with the scenario's speed.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from gatherzoo.fmm import MOVES, descent_actions, travel_time
+from gatherzoo.fmm import MOVES, descent_actions, descent_lengths, travel_time
 
 __all__ = ["FullField", "WorkArea", "greedy_step"]
 
@@ -39,17 +43,20 @@ Cell = tuple[int, int]
 
 
 class FullField:
-    """A full-map FMM field from ``cell`` over ``free`` and its descent actions (0 at the cell)."""
+    """A full-map FMM field from ``cell`` over ``free``, its descent actions (0 at the cell)
+    and the length of the path they walk from every cell (``walk``, cells)."""
 
-    __slots__ = ("actions", "cell", "times")
+    __slots__ = ("actions", "cell", "times", "walk")
 
     def __init__(self, free: np.ndarray, cell: Cell) -> None:
         self.cell = (int(cell[0]), int(cell[1]))
         self.times = travel_time(free, self.cell)
         self.actions = descent_actions(self.times)
+        self.walk = descent_lengths(self.times, self.actions)
 
     def time(self, pos: Cell) -> float:
-        return float(self.times[pos])
+        """Cells the descent walks from ``pos`` to the cell."""
+        return float(self.walk[pos])
 
     def action(self, pos: Cell) -> int:
         return int(self.actions[pos])
@@ -76,7 +83,7 @@ class WorkArea:
         self.c1 = min(free.shape[1], int(cc.max()) + pad + 1)
         self.free = np.ascontiguousarray(free[self.r0 : self.r1, self.c0 : self.c1])
         self._cache_size = int(cache)
-        self._fields: OrderedDict[Cell, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+        self._fields: OrderedDict[Cell, tuple[np.ndarray, np.ndarray, np.ndarray]] = OrderedDict()
         self.computed = 0
         """Fields computed so far (cache misses), for the benchmark."""
 
@@ -88,7 +95,8 @@ class WorkArea:
         inside: bool = self.r0 <= pos[0] < self.r1 and self.c0 <= pos[1] < self.c1
         return inside
 
-    def _field(self, target: Cell) -> tuple[np.ndarray, np.ndarray]:
+    def _field(self, target: Cell) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(times, actions, walk)`` towards ``target`` on the box."""
         f = self._fields.get(target)
         if f is not None:
             self._fields.move_to_end(target)
@@ -100,7 +108,8 @@ class WorkArea:
             )
         local = (target[0] - self.r0, target[1] - self.c0)
         times = travel_time(self.free, local)
-        f = (times, descent_actions(times))
+        actions = descent_actions(times)
+        f = (times, actions, descent_lengths(times, actions))
         self.computed += 1
         self._fields[target] = f
         if len(self._fields) > self._cache_size:
@@ -108,14 +117,14 @@ class WorkArea:
         return f
 
     def time(self, pos: Cell, target: Cell) -> float:
-        """Cells from ``pos`` to ``target`` inside the box (inf when outside or cut off)."""
+        """Cells the descent walks from ``pos`` to ``target`` in the box (inf: outside, cut off)."""
         if not self.contains(pos):
             return float("inf")
-        return float(self._field(target)[0][pos[0] - self.r0, pos[1] - self.c0])
+        return float(self._field(target)[2][pos[0] - self.r0, pos[1] - self.c0])
 
     def times_to(self, target: Cell, cells: np.ndarray) -> np.ndarray:
-        """Cells from each of ``cells`` ``(k, 2)`` (all inside the box) to ``target``."""
-        t = self._field(target)[0]
+        """:meth:`time` from each of ``cells`` ``(k, 2)`` (all inside the box) to ``target``."""
+        t = self._field(target)[2]
         times: np.ndarray = t[cells[:, 0] - self.r0, cells[:, 1] - self.c0]
         return times
 
@@ -123,7 +132,7 @@ class WorkArea:
         """The descent action toward ``target``; None when ``pos`` is outside or cut off."""
         if not self.contains(pos):
             return None
-        times, actions = self._field(target)
+        times, actions, _ = self._field(target)
         lr, lc = pos[0] - self.r0, pos[1] - self.c0
         if not np.isfinite(times[lr, lc]):
             return None

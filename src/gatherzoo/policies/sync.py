@@ -106,18 +106,15 @@ class CollectorTrack:
         if not 0 <= start < k:
             raise ValueError(f"CollectorTrack: start {start!r}, expected a vertex in [0, {k})")
         self.t0 = float(t0) - float(self.arrive[start])
-        self.version = 0
-        """Bumped by :meth:`anchor` (a worker re-reads its window when it changes)."""
+        """The time the planned collector stands on vertex 0 (moved by :meth:`anchor`)."""
 
     def anchor(self, t: float, vertex: int = 0) -> None:
         """Re-time the plan so that the collector stands on ``vertex`` at time ``t``.
 
         Used while a collector dwells at the OC to upload (the OC broadcasts its departure).
+        Every window of the track moves by the change of :attr:`t0`.
         """
-        t0 = float(t) - float(self.arrive[vertex])
-        if t0 != self.t0:
-            self.t0 = t0
-            self.version += 1
+        self.t0 = float(t) - float(self.arrive[vertex])
 
     @property
     def moving(self) -> bool:

@@ -20,8 +20,8 @@ the expert's module docstring ("Choices the paper leaves open"); in short:
   when new requests come (``refill``), and may postpone its delivery by one collector
   period at most (a later window always fits more goals: re-planning without that bound
   kept a worker of a busy segment from ever delivering);
-* routing costs are FMM distances over the speed plus one step ``dt`` per leg; gathering and
-  transmission times are rounded up to whole steps; eq. (6)'s ``t_tx`` is per package under
+* routing costs are walked descent lengths over the speed plus one step ``dt`` per leg; gathering
+  and transmission times are rounded up to whole steps; eq. (6)'s ``t_tx`` is per package under
   ``tx_mode = "package"`` and once per delivery under ``"batch"``;
 * the window chosen is the one with the most goals by eq. (6), ties to the earliest; its
   synchronisation mode (intercept, wait, follow) follows :func:`~gatherzoo.policies.sync.
@@ -242,8 +242,8 @@ class WorkerCycle:
     next_plan: float = -math.inf
     """An idle worker routes again from this time on (or earlier, on a new request)."""
     seen_requests: frozenset[int] = frozenset()
-    track_version: int = 0
-    """The collector track's version when the current window was read."""
+    track_t0: float = 0.0
+    """The collector track's ``t0`` when the current window was read."""
     strikes: int = 0
     """Searches in a row that ended at the OC without finding the collector."""
     deadline: float = math.inf
@@ -345,7 +345,7 @@ class WorkerCycle:
 
     # ------------------------------------------------------------------------ routing
     def _route_costs(self, pos: Cell, goals: list[Cell]) -> np.ndarray:
-        """Seconds between the nodes [pos, *goals, delivery] (FMM distances / speed + dt)."""
+        """Seconds between the nodes [pos, *goals, delivery] (walked lengths / speed + dt)."""
         setup = self.setup
         n = len(goals) + 2
         cost = np.zeros((n, n))
@@ -360,7 +360,7 @@ class WorkerCycle:
         if self._to_oc or setup.meet is None:
             to_end = self.layout.oc_time[nodes[:, 0], nodes[:, 1]]
         else:
-            to_end = setup.meet.times[nodes[:, 0], nodes[:, 1]]
+            to_end = setup.meet.walk[nodes[:, 0], nodes[:, 1]]
         cost[:-1, -1] = to_end
         cost[-1, :-1] = to_end
         seconds: np.ndarray = cost / self.settings.speed + self.settings.dt
@@ -396,7 +396,7 @@ class WorkerCycle:
             track = self._collector_track()
             if math.isinf(by):  # a new cycle: a re-plan may postpone it one period at most
                 self.deadline = self.window[1] + (track.period if track.moving else 0.0)
-            self.track_version = track.version
+            self.track_t0 = track.t0
             self.event = SyncEvent(
                 self.index, collector, self.mode, self.window, held + len(self.goals), view.t
             )
@@ -501,11 +501,10 @@ class WorkerCycle:
                 self.phase = Phase.DELIVER
             return self._move_to_meet(pos)
         track = self._collector_track()
-        if track.version != self.track_version:  # the collector was re-timed at the OC
-            self.track_version = track.version
-            windows = track.upcoming(self.windows, view.t, track.period + self.settings.dt)
-            if windows:
-                self.window = windows[0]
+        if track.t0 != self.track_t0:  # the collector was re-timed at the OC: the same pass,
+            shift = track.t0 - self.track_t0  # moved by as much (not the next window, which
+            self.track_t0 = track.t0  # may be an earlier pass the worker cannot reach)
+            self.window = (self.window[0] + shift, self.window[1] + shift)
         if receiver >= 0:
             self.strikes = 0
             if ev is not None and ev.t_linked is None:
