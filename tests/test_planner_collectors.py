@@ -263,10 +263,15 @@ def test_steady_state_estimate_keeps_littles_law(tx_mode: str) -> None:
     assert np.allclose(est.per_cycle[via], est.rate * a[via] * t_col[via])
     later = np.floor(sc.t_mission / est.period + 1e-9)
     assert est.deliveries == pytest.approx((paper.delivered + est.per_cycle * later).sum())
-    # T_refresh: the collectors and the direct workers' upload periods (two in the mission)
-    up = est.upload_period[d]
-    periods = np.concatenate([up[up <= sc.t_mission / 2], steady.t_c])
-    assert steady.t_refresh == pytest.approx(periods.mean())
+    # T_refresh: the direct workers' and the collectors' upload periods (two in the mission);
+    # a collector uploads in the periods in which one of its workers had a request to hand
+    # over, 1 - exp(-R T_c) of them for arrivals at R = lambda * (its workers' area share)
+    served = [j for j in range(len(steady.t_c)) if (steady.delivery == j).any()]
+    r_c = np.array([est.rate * a[steady.delivery == j].sum() for j in served])
+    t_c = steady.t_c[served]
+    periods = np.concatenate([est.upload_period[d], t_c / (1 - np.exp(-r_c * t_c))])
+    assert (periods[-len(served) :] > t_c).all()
+    assert steady.t_refresh == pytest.approx(periods[periods <= sc.t_mission / 2].mean())
 
 
 def test_contraction_on_a_corridor_matches_eq3_by_hand() -> None:

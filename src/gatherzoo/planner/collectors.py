@@ -315,8 +315,9 @@ def _level(
             delivery[i], meet[i] = OC, oc
             t_reach[i], t_cycle[i], delivered[i] = reach_direct[i], t_direct[i], work.goals[i]
             w_period[i], w_collector[i], w_lead[i] = t_direct[i], np.nan, lead_direct[i]
+    share = work.share / max(float(work.share.sum()), 1e-300)
     uploaders = [
-        (float(t_c[j]), float(delivered[delivery == j].sum()))
+        (float(t_c[j]), float(delivered[delivery == j].sum()), float(share[delivery == j].sum()))
         for j in range(n_c)
         if (delivery == j).any()
     ]

@@ -30,10 +30,15 @@ worker ``i``, ``T_work,i`` of Sect. 5.1, ``s(l)`` = arc length of the path up to
   weighs each uploader once; ``"packages"`` weighs each by its packages per cycle. A direct
   worker's period is, by default (``refresh="steady"``), the steady state's ``P_i``
   (:mod:`gatherzoo.planner.steady_state`: the cycle of the goals that arrive, plus the wait
-  for one when none came), and a direct worker counts only when ``P_i <= T_mission / 2``
-  (its uploads come at about ``P_i, 2 P_i, ...``, and the executed measure needs two; when
-  that leaves no uploader at all, every direct worker counts); ``refresh="paper"`` is the
-  paper's ``T_i`` with the whole share ``k_i`` every cycle, for every direct worker.
+  for one when none came), and a collector's is ``T_c / (1 - exp(-R_j T_c))``: it uploads
+  in the periods in which one of its workers had a request to hand over, for Poisson
+  arrivals at ``R_j = lambda`` x its workers' area share (a collector of two small
+  segments came back empty from most passes of paper-d's RAP 7 plan: 401-494 s between its
+  uploads against ``T_c`` = 94-134 s). An uploader counts only when its period is at most
+  ``T_mission / 2`` (its uploads come at about ``P, 2 P, ...``, and the executed measure
+  needs two; when that leaves no uploader at all, every one counts); ``refresh="paper"`` is
+  the paper's ``T_i`` with the whole share ``k_i`` every cycle, for every direct worker, and
+  ``T_c`` for every collector with workers.
 * ``M_d``: the packages the OC receives within ``T_mission``, counting whole cycles and the
   initial deployment from the OC (every robot starts there). By default (``model="steady"``)
   the first cycle below is followed by the steady state of
@@ -209,7 +214,7 @@ class Streams:
 def estimate_uploads(
     work: WorkEstimate,
     streams: Streams,
-    collectors: list[tuple[float, float]],
+    collectors: list[tuple[float, float, float]],
     *,
     deliveries: DeliveryModel,
     refresh: RefreshModel,
@@ -220,8 +225,9 @@ def estimate_uploads(
 ) -> tuple[float, float]:
     """``(T_refresh, M_d)`` of a configuration (see the module docstring).
 
-    ``collectors``: ``(T_c, packages per period)`` of every collector with workers. The direct
-    workers are those with a NaN ``collector_period``.
+    ``collectors``: ``(T_c, packages per period, area share of its workers' segments)`` of
+    every collector with workers. The direct workers are those with a NaN
+    ``collector_period``.
     """
     direct = ~np.isfinite(streams.collector_period)
     state = None
@@ -237,20 +243,25 @@ def estimate_uploads(
             tx_mode=tx_mode,
             t_mission=t_mission,
         )
-    if refresh == "steady":
-        assert state is not None
-        period = state.upload_period[direct]
-        keep = period <= t_mission / 2  # sessions at about P, 2 P, ...: two in the mission
-        if not keep.any() and not collectors:  # a mission too short for two: all count
-            keep[:] = True
-        periods, packages = period[keep], state.per_cycle[direct][keep]
-    else:
-        periods, packages = streams.period[direct], work.goals[direct].astype(np.float64)
     t_c = np.array([c[0] for c in collectors], dtype=np.float64)
     carried = np.array([c[1] for c in collectors], dtype=np.float64)
-    t_refresh = refresh_time(
-        np.concatenate([periods, t_c]), np.concatenate([packages, carried]), weighting
-    )
+    if refresh == "steady":
+        assert state is not None
+        # A collector uploads in a period when one of its workers had a request to hand
+        # over: for Poisson arrivals at R = lambda * share, with probability 1 - exp(-R T_c).
+        arrivals = state.rate * np.array([c[2] for c in collectors], dtype=np.float64)
+        busy = -np.expm1(-arrivals * t_c)
+        t_up = np.divide(t_c, busy, out=np.full_like(t_c, np.inf), where=busy > 0)
+        periods = np.concatenate([state.upload_period[direct], t_up])
+        packages = np.concatenate([state.per_cycle[direct], arrivals * t_c])
+        keep = periods <= t_mission / 2  # sessions at about P, 2 P, ...: two in the mission
+        if not keep.any():  # a mission too short for two: every uploader counts
+            keep[:] = True
+        periods, packages = periods[keep], packages[keep]
+    else:
+        periods = np.concatenate([streams.period[direct], t_c])
+        packages = np.concatenate([work.goals[direct].astype(np.float64), carried])
+    t_refresh = refresh_time(periods, packages, weighting)
     if deliveries == "paper":
         return t_refresh, mission_deliveries(streams.period, streams.first, streams.lead, t_mission)
     assert state is not None

@@ -35,7 +35,9 @@ estimates ``M_d`` a priori (from plan data only) under that steady state:
   A direct worker uploads every ``T_i(n_i)``, and when its cycle found no new request (for
   Poisson arrivals at ``r_i = lambda a_i``, probability ``exp(-r_i T_i)``) it waits for the
   next one, ``1 / r_i`` on average (memoryless): ``P_i = T_i(n_i) + exp(-r_i T_i) / r_i``
-  (``inf`` when ``r_i = 0``). A collector's worker: ``T_c``.
+  (``inf`` when ``r_i = 0``). A collector's worker: ``T_c``; the collector itself uploads
+  every ``T_c / (1 - exp(-R_j T_c))``, ``R_j`` the arrival rate over its workers' segments
+  (:func:`gatherzoo.planner.periods.estimate_uploads`).
 
 Assumptions: requests arrive uniformly in space and time at the steady rate from the first
 cycle on (the deployment transient is in ``L_i`` only); a request waits at most one cycle
