@@ -555,15 +555,19 @@ def test_link_batches_agree_with_the_rule_on_random_maps():
         links.linked_many(free, pos[:2], pos[:3], 3.0)
 
 
+#: A small map with blocked corners, for the descent tables.
+NOOKS = from_ascii(
+    """
+    .......
+    .##.#..
+    ...#...
+    .#.....
+    """
+)
+
+
 def test_descent_actions_take_descend_steps():
-    g = from_ascii(
-        """
-        .......
-        .##.#..
-        ...#...
-        .#.....
-        """
-    )
+    g = NOOKS
     t = fmm.travel_time(g.free, [(0, 0)])
     actions = fmm.descent_actions(t)
     assert actions[0, 0] == 0 and (actions[~g.free] == 0).all()
@@ -576,14 +580,7 @@ def test_descent_actions_take_descend_steps():
 
 
 def test_descent_lengths_are_the_lengths_of_the_descent_paths():
-    g = from_ascii(
-        """
-        .......
-        .##.#..
-        ...#...
-        .#.....
-        """
-    )
+    g = NOOKS
     t = fmm.travel_time(g.free, [(0, 0)])
     walk = fmm.descent_lengths(t)
     assert walk[0, 0] == 0.0 and np.isinf(walk[~g.free]).all()

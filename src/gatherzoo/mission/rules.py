@@ -35,7 +35,6 @@ from gatherzoo.arrays import EPS, BoolArray, FloatArray, Int8Array, IntArray
 
 __all__ = [
     "DELIVERED",
-    "EPS",
     "NOBODY",
     "OC",
     "gather",
