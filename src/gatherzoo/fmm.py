@@ -465,9 +465,11 @@ def descent_lengths(times: npt.ArrayLike, actions: npt.ArrayLike | None = None) 
     """Length in cells of the path that :func:`descent_actions` walks from every cell.
 
     What an agent following the descent actually travels to the field's minimum: the sum of
-    its 8-neighbour moves (1 or sqrt 2 each), which exceeds the FMM value by up to about 8%
-    (the steps of a grid path against the straight line), 5% on the paper's maps. ``inf``
-    where ``times`` is; 0 at the minima. ``actions`` defaults to ``descent_actions(times)``.
+    its 8-neighbour moves (1 or sqrt 2 each). On open ground it exceeds the FMM value by up
+    to about 8% (a grid path against the straight line; 2-6% on average over the far
+    segments of paper-a); beside obstacle corners, where the 4-neighbour stencil overestimates,
+    it can fall below it. ``inf`` where ``times`` is; 0 at the minima. ``actions`` defaults
+    to ``descent_actions(times)``.
     """
     t = np.asarray(times, dtype=np.float64)
     acts = descent_actions(t) if actions is None else np.asarray(actions, dtype=np.int8)

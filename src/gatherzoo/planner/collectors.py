@@ -315,7 +315,8 @@ def _level(
             delivery[i], meet[i] = OC, oc
             t_reach[i], t_cycle[i], delivered[i] = reach_direct[i], t_direct[i], work.goals[i]
             w_period[i], w_collector[i], w_lead[i] = t_direct[i], np.nan, lead_direct[i]
-    share = work.share / max(float(work.share.sum()), 1e-300)
+    total = float(work.share.sum())
+    share = work.share / total if total > 0 else np.zeros_like(work.share)
     uploaders = [
         (float(t_c[j]), float(delivered[delivery == j].sum()), float(share[delivery == j].sum()))
         for j in range(n_c)

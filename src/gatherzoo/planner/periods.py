@@ -32,9 +32,9 @@ worker ``i``, ``T_work,i`` of Sect. 5.1, ``s(l)`` = arc length of the path up to
   (:mod:`gatherzoo.planner.steady_state`: the cycle of the goals that arrive, plus the wait
   for one when none came), and a collector's is ``T_c / (1 - exp(-R_j T_c))``: it uploads
   in the periods in which one of its workers had a request to hand over, for Poisson
-  arrivals at ``R_j = lambda`` x its workers' area share (a collector of two small
-  segments came back empty from most passes of paper-d's RAP 7 plan: 401-494 s between its
-  uploads against ``T_c`` = 94-134 s). An uploader counts only when its period is at most
+  arrivals at ``R_j = lambda`` x its workers' area share (collectors of small segments came
+  back empty from many passes of paper-d's RAP 7 plan: 243-494 s between their uploads
+  against ``T_c`` = 94-160 s). An uploader counts only when its period is at most
   ``T_mission / 2`` (its uploads come at about ``P, 2 P, ...``, and the executed measure
   needs two; when that leaves no uploader at all, every one counts); ``refresh="paper"`` is
   the paper's ``T_i`` with the whole share ``k_i`` every cycle, for every direct worker, and
