@@ -95,8 +95,9 @@ class PlannerOptions:
     """How ``M_d`` is estimated: ``"steady"`` (:mod:`gatherzoo.planner.steady_state`) or
     ``"paper"`` (every cycle gathers the segment's whole share ``k_i``, Sect. 5.1)."""
     refresh: RefreshModel = "steady"
-    """How the direct workers' periods enter ``T_refresh``: ``"steady"`` (the steady state's
-    upload periods) or ``"paper"`` (``T_i`` with the whole share ``k_i``, Sect. 5.1)."""
+    """How the uploaders' periods enter ``T_refresh``: ``"steady"`` (the steady state's upload
+    periods of direct workers and collectors) or ``"paper"`` (``T_i`` with the whole share
+    ``k_i``, Sect. 5.1, and ``T_c``)."""
     start_level: int = 1
     """First graph level of direct-to-OC workers."""
 

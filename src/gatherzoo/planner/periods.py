@@ -64,7 +64,7 @@ import numpy as np
 from gatherzoo.arrays import EPS
 from gatherzoo.planner.estimate import WorkEstimate
 from gatherzoo.planner.segmentation import Segmentation
-from gatherzoo.planner.steady_state import steady_deliveries
+from gatherzoo.planner.steady_state import collector_upload_periods, steady_deliveries
 from gatherzoo.scenario import TxMode
 from gatherzoo.utility import Weighting, refresh_time
 
@@ -87,8 +87,9 @@ DeliveryModel = Literal["steady", "paper"]
 """How ``M_d`` is estimated: the steady state (default) or the paper's ``k_i`` every cycle."""
 DELIVERY_MODELS: tuple[DeliveryModel, ...] = get_args(DeliveryModel)
 RefreshModel = Literal["steady", "paper"]
-"""How the direct workers' periods in ``T_refresh`` are estimated: steady state (default) or
-the paper's ``T_i`` with the whole share ``k_i`` every cycle."""
+"""How the uploaders' periods in ``T_refresh`` are estimated: steady state (default: the
+direct workers' ``P_i`` and the collectors' ``T_c / (1 - exp(-R T_c))``) or the paper's
+``T_i`` with the whole share ``k_i`` every cycle and ``T_c``."""
 REFRESH_MODELS: tuple[RefreshModel, ...] = get_args(RefreshModel)
 
 
@@ -244,21 +245,18 @@ def estimate_uploads(
             t_mission=t_mission,
         )
     t_c = np.array([c[0] for c in collectors], dtype=np.float64)
-    carried = np.array([c[1] for c in collectors], dtype=np.float64)
     if refresh == "steady":
         assert state is not None
-        # A collector uploads in a period when one of its workers had a request to hand
-        # over: for Poisson arrivals at R = lambda * share, with probability 1 - exp(-R T_c).
-        arrivals = state.rate * np.array([c[2] for c in collectors], dtype=np.float64)
-        busy = -np.expm1(-arrivals * t_c)
-        t_up = np.divide(t_c, busy, out=np.full_like(t_c, np.inf), where=busy > 0)
+        share = np.array([c[2] for c in collectors], dtype=np.float64)
+        t_up, carried = collector_upload_periods(state.rate, share, t_c)
         periods = np.concatenate([state.upload_period[direct], t_up])
-        packages = np.concatenate([state.per_cycle[direct], arrivals * t_c])
+        packages = np.concatenate([state.per_cycle[direct], carried])
         keep = periods <= t_mission / 2  # sessions at about P, 2 P, ...: two in the mission
         if not keep.any():  # a mission too short for two: every uploader counts
             keep[:] = True
         periods, packages = periods[keep], packages[keep]
     else:
+        carried = np.array([c[1] for c in collectors], dtype=np.float64)
         periods = np.concatenate([streams.period[direct], t_c])
         packages = np.concatenate([work.goals[direct].astype(np.float64), carried])
     t_refresh = refresh_time(periods, packages, weighting)

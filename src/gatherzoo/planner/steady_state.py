@@ -37,7 +37,7 @@ estimates ``M_d`` a priori (from plan data only) under that steady state:
   next one, ``1 / r_i`` on average (memoryless): ``P_i = T_i(n_i) + exp(-r_i T_i) / r_i``
   (``inf`` when ``r_i = 0``). A collector's worker: ``T_c``; the collector itself uploads
   every ``T_c / (1 - exp(-R_j T_c))``, ``R_j`` the arrival rate over its workers' segments
-  (:func:`gatherzoo.planner.periods.estimate_uploads`).
+  (:func:`collector_upload_periods`).
 
 Assumptions: requests arrive uniformly in space and time at the steady rate from the first
 cycle on (the deployment transient is in ``L_i`` only); a request waits at most one cycle
@@ -56,7 +56,7 @@ from gatherzoo.arrays import EPS
 from gatherzoo.planner.estimate import WorkEstimate
 from gatherzoo.scenario import TxMode
 
-__all__ = ["CYCLES_IN_SYSTEM", "SteadyState", "steady_deliveries"]
+__all__ = ["CYCLES_IN_SYSTEM", "SteadyState", "collector_upload_periods", "steady_deliveries"]
 
 #: Mean time a request spends in the system, in periods of its segment's uploader: half a
 #: period waiting for the next cycle (uniform arrival phase) plus the cycle that serves it.
@@ -215,3 +215,21 @@ def steady_deliveries(
     )
     upload = np.where(via, period, period + idle)
     return SteadyState(total, rate, n, period, upload)
+
+
+def collector_upload_periods(
+    rate: float, share: np.ndarray, t_c: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(P_j, packages per period)`` of collectors with periods ``t_c`` whose workers' segments
+    hold ``share`` of the mission space, at the steady rate ``rate`` (see the module docstring).
+
+    A collector uploads in a period when one of its workers had a request to hand over: for
+    Poisson arrivals at ``R_j = rate share_j``, in ``1 - exp(-R_j T_c,j)`` of the periods, so
+    ``P_j = T_c,j / (1 - exp(-R_j T_c,j))`` (``inf`` without arrivals); it carries
+    ``R_j T_c,j`` packages a period.
+    """
+    arrivals = rate * np.asarray(share, dtype=np.float64)
+    busy = -np.expm1(-arrivals * t_c)
+    period = np.divide(t_c, busy, out=np.full_like(t_c, np.inf), where=busy > 0)
+    carried: np.ndarray = arrivals * t_c
+    return period, carried
