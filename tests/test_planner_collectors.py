@@ -21,7 +21,13 @@ from gatherzoo.planner.estimate import apportion, estimate_work
 from gatherzoo.planner.periods import mission_deliveries
 from gatherzoo.planner.regions import graph_levels
 from gatherzoo.planner.segmentation import segment
-from gatherzoo.planner.steady_state import CYCLES_IN_SYSTEM, steady_deliveries
+from gatherzoo.planner.steady_state import (
+    CYCLES_IN_SYSTEM,
+    REACH_QUANTILES,
+    nearest_reach,
+    reach_quantiles,
+    steady_deliveries,
+)
 from gatherzoo.scenario import load_scenario, transmission_time
 
 
@@ -99,7 +105,8 @@ def test_without_collectors_every_worker_goes_to_the_oc() -> None:
     # periods are the steady state's upload periods of the workers that upload twice.
     steady = _setup("small-halls", "PAP", 0)[-1]
     assert steady.deliveries < col.deliveries
-    est = steady_deliveries(work, reach, np.full(seg.n, np.nan), work.goals, first,
+    quant = reach_quantiles(seg.labels, seg.n, d_oc, speed=sc.speed, d_com=sc.d_com)
+    est = steady_deliveries(work, quant, np.full(seg.n, np.nan), work.goals, first,
                             n_goals=sc.n_goals, t_tx=sc.t_tx, tx_mode=sc.tx_mode,
                             t_mission=sc.t_mission)  # fmt: skip
     r = est.rate * work.share / sc.n_goals
@@ -229,15 +236,16 @@ def test_collector_paths_association_and_eq3(name: str, method: str, n_c: int) -
 
 @pytest.mark.parametrize("tx_mode", ["package", "batch"])
 def test_steady_state_estimate_keeps_littles_law(tx_mode: str) -> None:
-    sc, _, _, seg, work, paper = _setup("small-rooms", "PAP", 2, model="paper", tx_mode=tx_mode)
+    sc, _, d_oc, seg, work, paper = _setup("small-rooms", "PAP", 2, model="paper", tx_mode=tx_mode)
     steady = _setup("small-rooms", "PAP", 2, tx_mode=tx_mode)[-1]
     assert np.array_equal(steady.delivery, paper.delivery)  # the same P_cw here
     via = paper.delivery >= 0
     t_col = np.where(via, paper.t_c[np.maximum(paper.delivery, 0)], np.nan)
     lead = np.zeros(seg.n)  # every stream starts at 0 here: only the steady part is tested
+    quant = reach_quantiles(seg.labels, seg.n, d_oc, speed=sc.speed, d_com=sc.d_com)
     est = steady_deliveries(
         work,
-        paper.t_reach,
+        quant,
         t_col,
         paper.delivered,
         lead,
@@ -255,7 +263,8 @@ def test_steady_state_estimate_keeps_littles_law(tx_mode: str) -> None:
     k = work.goals.astype(float)
     gather = (work.t_work - work.travel) / np.maximum(k, 1)
     tx = np.array([transmission_time(n, sc.t_tx, sc.tx_mode) for n in est.per_cycle])
-    t_i = 2 * paper.t_reach + work.travel * np.sqrt(est.per_cycle / np.maximum(k, 1))
+    way = np.array([nearest_reach(quant[i], est.per_cycle[i]) for i in range(seg.n)])
+    t_i = 2 * way + work.travel * np.sqrt(est.per_cycle / np.maximum(k, 1))
     t_i += est.per_cycle * gather + tx
     assert np.allclose(est.period[d], t_i[d])
     # collector workers: the collector's period, the goals that arrive in it
@@ -343,28 +352,58 @@ def test_too_many_collectors_is_infeasible() -> None:
         _setup("small-rooms", "BAP", -1)
 
 
-def test_steady_state_goal_bisection_is_numpys_elementwise_bisection() -> None:
-    # The per-worker bisection is compiled; it must give what the same bisection over numpy
-    # arrays gives (``_cycle_time`` elementwise), bit for bit, so M_d does not move.
-    def by_arrays(rate_share, base, travel, k, per_goal, top):
-        cycle = steady_state._cycle_time
-        lo, hi = np.zeros_like(rate_share), np.full_like(rate_share, top)
-        beyond = hi - rate_share * cycle(hi, base, travel, k, per_goal) < 0
-        for _ in range(steady_state._BISECTIONS):
-            mid = 0.5 * (lo + hi)
-            below = mid - rate_share * cycle(mid, base, travel, k, per_goal) < 0
-            lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
-        return np.where(beyond, top, 0.5 * (lo + hi))
+def test_steady_state_goals_solve_n_equals_rate_times_cycle() -> None:
+    # The compiled per-worker bisection: n = rate_share * T(n) with T(n) = 2 r(n) + once +
+    # travel sqrt(n / k) + n per_goal (r from the reach quantiles), or top when even top
+    # goals arrive faster than a cycle of top serves them; the period returned is T(n).
+    def cycle(n, q, once, travel, k, per_goal):
+        m, big_q = max(1.0, n), len(q)
+        way = sum(q[j] * (((big_q - j) / big_q) ** m - ((big_q - j - 1) / big_q) ** m)
+                  for j in range(big_q))  # fmt: skip
+        return 2 * way + once + (travel * np.sqrt(n / k) if k > 0 else 0.0) + n * per_goal
 
     rng = np.random.default_rng(3)
-    for trial in range(300):
-        n = int(rng.integers(1, 25))
-        rate_share = rng.exponential(0.05, n) * [1e-3, 1.0, 30.0][trial % 3]  # some beyond top
-        base = rng.exponential(50.0, n)
-        travel = rng.exponential(100.0, n) * (rng.random(n) > 0.2)
-        k = rng.integers(0, 12, n).astype(np.float64)  # k = 0: no route term
-        per_goal = rng.exponential(5.0, n)
+    for trial in range(100):
+        n_w = int(rng.integers(1, 12))
+        rate_share = rng.exponential(0.05, n_w) * [1e-3, 1.0, 30.0][trial % 3]
+        quant = np.sort(rng.exponential(40.0, (n_w, REACH_QUANTILES)), axis=1)
+        once = float(rng.choice([0.0, 1.0]))
+        travel = rng.exponential(100.0, n_w) * (rng.random(n_w) > 0.2)
+        k = rng.integers(0, 12, n_w).astype(np.float64)  # k = 0: no route term
+        per_goal = rng.exponential(5.0, n_w)
         top = float(rng.integers(1, 200))
-        want = by_arrays(rate_share, base, travel, k, per_goal, top)
-        got = steady_state._direct_goals(rate_share, base, travel, k, per_goal, top)
-        assert got.tobytes() == want.tobytes(), trial
+        n, period = steady_state._direct_goals(rate_share, quant, once, travel, k, per_goal, top)
+        for i in range(n_w):
+            args = (quant[i], once, travel[i], k[i], per_goal[i])
+            assert period[i] == pytest.approx(cycle(n[i], *args), rel=1e-12), trial
+            if top - rate_share[i] * cycle(top, *args) < 0:
+                assert n[i] == top
+            else:
+                assert n[i] == pytest.approx(rate_share[i] * period[i], rel=1e-9, abs=1e-12)
+
+
+def test_reach_quantiles_rank_each_segments_cells_by_hand() -> None:
+    # one row: segment 0 on cells 0-3, segment 1 on cells 4, 5, 7; D_OC = 2 * column
+    labels = np.array([[0, 0, 0, 0, 1, 1, -1, 1]])
+    d_oc = 2.0 * np.arange(8)[None, :]
+    q = reach_quantiles(labels, 3, d_oc, speed=2.0, d_com=3.0)
+    assert q.shape == (3, REACH_QUANTILES)
+    reach0 = np.array([0.0, 0.0, 0.5, 1.5])  # max(0, D_OC - d_com) / speed, sorted
+    ranks = np.floor((np.arange(REACH_QUANTILES) + 0.5) / REACH_QUANTILES * 4).astype(int)
+    assert np.array_equal(q[0], reach0[ranks])
+    assert set(q[1].tolist()) == {2.5, 3.5, 5.5} and (np.diff(q[1]) >= 0).all()
+    assert np.isinf(q[2]).all()  # no cell: no reach
+
+
+def test_nearest_reach_is_the_expected_least_of_n_draws() -> None:
+    q = np.sort(np.random.default_rng(3).uniform(0, 50, REACH_QUANTILES))
+    assert nearest_reach(q, 1) == pytest.approx(q.mean())
+    assert nearest_reach(q, 0.25) == nearest_reach(q, 1)  # a cycle that runs has a goal
+    pairs = np.minimum.outer(q, q).mean()  # every ordered pair of two independent draws
+    assert nearest_reach(q, 2) == pytest.approx(pairs)
+    triples = np.minimum(np.minimum.outer(q, q)[:, :, None], q[None, None, :]).mean()
+    assert nearest_reach(q, 3) == pytest.approx(triples)
+    ns = [1, 1.5, 2, 4, 8, 64]
+    assert np.all(np.diff([nearest_reach(q, n) for n in ns]) < 0)
+    assert nearest_reach(q, 1e6) == pytest.approx(q[0])
+    assert nearest_reach(np.full(REACH_QUANTILES, 7.0), 5) == pytest.approx(7.0)

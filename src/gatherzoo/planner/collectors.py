@@ -65,6 +65,7 @@ from gatherzoo.planner.periods import (
 from gatherzoo.planner.plan import Uploads
 from gatherzoo.planner.regions import frontier, graph_levels
 from gatherzoo.planner.segmentation import Segmentation
+from gatherzoo.planner.steady_state import reach_quantiles
 from gatherzoo.scenario import TX_MODES, TxMode
 from gatherzoo.utility import WEIGHTINGS, Weighting
 
@@ -216,6 +217,7 @@ def _level(
     gamma: float,
     max_iter: int,
     level: int,
+    quantiles: np.ndarray,
     previous: CollectorPlan | None = None,
 ) -> CollectorPlan:
     """Steps 2-5 with the segments ``direct`` uploading to the OC (direct level ``level``)."""
@@ -324,7 +326,7 @@ def _level(
     ]
     t_refresh, deliveries = estimate_uploads(
         work,
-        Streams(t_reach, w_collector, w_period, delivered, w_lead),
+        Streams(quantiles, w_collector, w_period, delivered, w_lead),
         uploaders,
         deliveries=model,
         refresh=refresh,
@@ -427,11 +429,12 @@ def plan_collectors(
         seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx, tx_mode=tx_mode
     )
     goals = work.goals.astype(np.float64)
+    quantiles = reach_quantiles(seg.labels, n_w, d_oc, speed=speed, d_com=d_com)
     if n_c == 0:
         first = direct_leads(seg, work, d_oc, reach, speed=speed, t_tx=t_tx, tx_mode=tx_mode)
         t_refresh, deliveries = estimate_uploads(
             work,
-            Streams(reach, np.full(n_w, np.nan), t_direct, goals, first),
+            Streams(quantiles, np.full(n_w, np.nan), t_direct, goals, first),
             [],
             deliveries=model,
             refresh=refresh,
@@ -488,6 +491,7 @@ def plan_collectors(
             gamma=gamma,
             max_iter=max_iter,
             level=level,
+            quantiles=quantiles,
             previous=best,
         )
         iterations += cur.iterations

@@ -200,8 +200,10 @@ def mission_deliveries(
 class Streams:
     """Per worker, what :func:`estimate_uploads` needs (arrays indexed by worker)."""
 
-    reach: np.ndarray
-    """Seconds from the centroid to the delivery point (``reach_i``)."""
+    reach_quantiles: np.ndarray
+    """``(n_w, Q)``: each segment's reach quantiles from the OC's link range (s; the steady
+    state's way in and out of a direct worker's cycle,
+    :func:`gatherzoo.planner.steady_state.reach_quantiles`)."""
     collector_period: np.ndarray
     """``T_c`` of a collector's worker, NaN for a direct worker."""
     period: np.ndarray
@@ -235,7 +237,7 @@ def estimate_uploads(
     if deliveries == "steady" or refresh == "steady":
         state = steady_deliveries(
             work,
-            streams.reach,
+            streams.reach_quantiles,
             streams.collector_period,
             streams.first,
             streams.lead,

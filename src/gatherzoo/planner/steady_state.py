@@ -9,11 +9,23 @@ estimates ``M_d`` a priori (from plan data only) under that steady state:
 
 * **Goals per cycle.** Segment ``i`` receives ``lambda a_i`` requests per second (``a_i =
   A_i / A``), so a cycle of ``T_i`` seconds finds ``n_i = lambda a_i T_i(n_i)`` of them. A
-  direct worker's period depends on its goals: ``T_i(n) = 2 reach_i + travel_i sqrt(n / k_i)
+  direct worker's period depends on its goals: ``T_i(n) = 2 r_i(n) + travel_i sqrt(n / k_i)
   + n t_g + tx(n)``, with ``travel_i`` and ``t_g`` the planner's route time for ``k_i``
   goals and gathering time per goal (Sect. 5.1) and ``tx(n)`` the scenario's transmission
   time (``n t_tx`` per package, ``t_tx`` for a batch). The square root is the Beardwood-
   Halton-Hammersley law: a tour over ``n`` uniform points of a region grows as ``sqrt(n A)``.
+  ``r_i(n)`` is the way in and out: a worker starts each cycle where it uploaded, at the
+  edge of the OC's link range, and walks to the nearest of its ``n`` goals, not to its
+  centroid (the paper's ``reach_i``, which the first cycle keeps). For goals uniform over
+  the segment's cells, ``r_i(n)`` is the expected least of ``max(1, n)`` independent reaches
+  ``max(0, D_OC(x) - d_com) / v`` (a cycle that runs has a goal), computed from
+  :data:`REACH_QUANTILES` equal-mass quantiles ``q_1 <= ... <= q_Q`` of the segment's
+  reaches (:func:`reach_quantiles`): ``r(m) = sum_j q_j [((Q - j + 1) / Q)^m - ((Q - j) /
+  Q)^m]``, the mean reach at ``m = 1``, the nearest cells' as ``m`` grows. (The centroid's
+  ``reach_i`` instead overestimated the cycles of few goals: on ``paper-d``'s all-direct PAP
+  plan the six workers within 50 s of the OC delivered 2-5 packages more each than
+  estimated, and ``paper-d``'s mean ``|M_d|`` gap was 18.5 packages against 14.7 with
+  ``r_i(n)``; ``docs/reproduction.md``.)
   A collector's worker has the collector's period ``T_c`` and delivers the requests its
   segment receives in a period, ``n_i = lambda a_i T_c``. (An eq. (6) cap, the largest
   ``n`` with ``2 reach_i + travel_i sqrt(n / k_i) + n t_g + tx(n) <= T_c``, was tried and
@@ -56,11 +68,21 @@ from gatherzoo.arrays import EPS
 from gatherzoo.planner.estimate import WorkEstimate
 from gatherzoo.scenario import TxMode
 
-__all__ = ["CYCLES_IN_SYSTEM", "SteadyState", "collector_upload_periods", "steady_deliveries"]
+__all__ = [
+    "CYCLES_IN_SYSTEM",
+    "REACH_QUANTILES",
+    "SteadyState",
+    "collector_upload_periods",
+    "nearest_reach",
+    "reach_quantiles",
+    "steady_deliveries",
+]
 
 #: Mean time a request spends in the system, in periods of its segment's uploader: half a
 #: period waiting for the next cycle (uniform arrival phase) plus the cycle that serves it.
 CYCLES_IN_SYSTEM = 1.5
+#: Equal-mass quantiles of a segment's reaches that stand for its cells in ``r_i(n)``.
+REACH_QUANTILES = 32
 _BISECTIONS = 60
 
 
@@ -80,26 +102,72 @@ class SteadyState:
     arrivals)."""
 
 
-def _cycle_time(
-    n: np.ndarray, base: np.ndarray, travel: np.ndarray, k: np.ndarray, per_goal: np.ndarray
+def reach_quantiles(
+    labels: np.ndarray, n: int, d_oc: np.ndarray, *, speed: float, d_com: float
 ) -> np.ndarray:
-    """``base + travel sqrt(n / k) + n per_goal`` (no route term where ``k = 0``)."""
-    root = np.sqrt(np.divide(n, k, out=np.zeros_like(n), where=k > 0))
-    cycle: np.ndarray = base + travel * root + n * per_goal
-    return cycle
+    """``(n, REACH_QUANTILES)``: per segment, equal-mass quantiles (ascending) of the reach
+    ``max(0, D_OC(x) - d_com) / speed`` (s) of its cells ``x``: the cell at rank ``floor((j +
+    1/2) N / Q)`` of the ``N`` sorted ones for ``j = 0 .. Q-1`` (inf for an empty segment)."""
+    inside = (labels >= 0) & (labels < n)
+    lab = labels[inside]
+    reach = np.maximum(0.0, d_oc[inside] - float(d_com)) / float(speed)
+    order = np.lexsort((reach, lab))
+    count = np.bincount(lab, minlength=n)
+    start = np.concatenate([[0], np.cumsum(count)[:-1]])
+    rank = (np.arange(REACH_QUANTILES) + 0.5) / REACH_QUANTILES
+    pick = start[:, None] + np.floor(rank[None, :] * count[:, None]).astype(np.int64)
+    out = np.full((n, REACH_QUANTILES), np.inf)
+    some = count > 0
+    out[some] = reach[order][pick[some]]
+    return out
 
 
 @numba.njit(cache=True)
-def _cycle_time_one(n: float, base: float, travel: float, k: float, per_goal: float) -> float:
-    """:func:`_cycle_time` of one worker, with the same floating-point operations in order."""
+def _nearest_reach_one(quantiles: np.ndarray, n: float) -> float:
+    """``r(max(1, n))`` of one segment from its reach quantiles (see the module docstring)."""
+    m = max(1.0, n)
+    q = len(quantiles)
+    total = 0.0
+    for j in range(q):
+        total += quantiles[j] * (((q - j) / q) ** m - ((q - j - 1) / q) ** m)
+    return total
+
+
+@numba.njit(cache=True)
+def _cycle_time_one(
+    n: float, quantiles: np.ndarray, once: float, travel: float, k: float, per_goal: float
+) -> float:
+    """``T_i(n)`` of one direct worker: ``2 r(n) + once + travel sqrt(n / k) + n per_goal``."""
     root = np.sqrt(n / k) if k > 0 else 0.0
-    return base + travel * root + n * per_goal
+    return 2.0 * _nearest_reach_one(quantiles, n) + once + travel * root + n * per_goal
+
+
+@numba.njit(cache=True)
+def _cycle_times(
+    n: np.ndarray,
+    quantiles: np.ndarray,
+    once: float,
+    travel: np.ndarray,
+    k: np.ndarray,
+    per_goal: np.ndarray,
+) -> np.ndarray:
+    out = np.empty(len(n))
+    for i in range(len(n)):
+        out[i] = _cycle_time_one(n[i], quantiles[i], once, travel[i], k[i], per_goal[i])
+    return out
+
+
+def nearest_reach(quantiles: np.ndarray, n: float) -> float:
+    """``r(max(1, n))``: the expected least reach (s) of ``n`` uniform goals of a segment
+    with these reach quantiles (:func:`reach_quantiles`)."""
+    return float(_nearest_reach_one(np.ascontiguousarray(quantiles, dtype=np.float64), float(n)))
 
 
 @numba.njit(cache=True)
 def _direct_goals_kernel(
     rate_share: np.ndarray,
-    base: np.ndarray,
+    quantiles: np.ndarray,
+    once: float,
     travel: np.ndarray,
     k: np.ndarray,
     per_goal: np.ndarray,
@@ -108,14 +176,14 @@ def _direct_goals_kernel(
 ) -> np.ndarray:
     out = np.empty(len(rate_share))
     for i in range(len(rate_share)):
-        r, b, t, g, p = rate_share[i], base[i], travel[i], k[i], per_goal[i]
-        if top - r * _cycle_time_one(top, b, t, g, p) < 0:
+        r, q, t, g, p = rate_share[i], quantiles[i], travel[i], k[i], per_goal[i]
+        if top - r * _cycle_time_one(top, q, once, t, g, p) < 0:
             out[i] = top
             continue
         lo, hi = 0.0, top
         for _ in range(bisections):
             mid = 0.5 * (lo + hi)
-            if mid - r * _cycle_time_one(mid, b, t, g, p) < 0:
+            if mid - r * _cycle_time_one(mid, q, once, t, g, p) < 0:
                 lo = mid
             else:
                 hi = mid
@@ -125,33 +193,35 @@ def _direct_goals_kernel(
 
 def _direct_goals(
     rate_share: np.ndarray,
-    base: np.ndarray,
+    quantiles: np.ndarray,
+    once: float,
     travel: np.ndarray,
     k: np.ndarray,
     per_goal: np.ndarray,
     top: float,
-) -> np.ndarray:
-    """Per direct worker, the ``n`` in ``[0, top]`` with ``n = rate_share T(n)`` (else ``top``).
-
-    A bisection per worker, compiled: it runs once per step of the rate's bisection, and its
-    scalar operations are those of :func:`_cycle_time` in the same order, so the result is
-    the one numpy's elementwise arrays give, bit for bit.
-    """
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per direct worker, the ``n`` in ``[0, top]`` with ``n = rate_share T(n)`` (else
+    ``top``) and its ``T(n)``: a compiled bisection per worker (it runs once per step of the
+    rate's bisection)."""
     f = np.float64
-    return _direct_goals_kernel(
+    travel, k, per_goal = (np.ascontiguousarray(a, dtype=f) for a in (travel, k, per_goal))
+    quantiles = np.ascontiguousarray(quantiles, dtype=f)
+    n = _direct_goals_kernel(
         np.ascontiguousarray(rate_share, dtype=f),
-        np.ascontiguousarray(base, dtype=f),
-        np.ascontiguousarray(travel, dtype=f),
-        np.ascontiguousarray(k, dtype=f),
-        np.ascontiguousarray(per_goal, dtype=f),
+        quantiles,
+        float(once),
+        travel,
+        k,
+        per_goal,
         float(top),
         _BISECTIONS,
     )
+    return n, _cycle_times(n, quantiles, float(once), travel, k, per_goal)
 
 
 def steady_deliveries(
     work: WorkEstimate,
-    reach: np.ndarray,
+    quantiles: np.ndarray,
     collector_period: np.ndarray,
     first: np.ndarray,
     lead: np.ndarray,
@@ -164,9 +234,10 @@ def steady_deliveries(
 ) -> SteadyState:
     """The steady-state ``M_d`` (see the module docstring); arrays are indexed by worker.
 
-    ``reach``: seconds from the centroid to the delivery point; ``collector_period``: the
-    collector's ``T_c`` for a collector's worker, NaN for a direct worker; ``first`` and
-    ``lead``: the paper's first-cycle packages and first delivery time.
+    ``quantiles``: each segment's reach quantiles (:func:`reach_quantiles`; only the direct
+    workers' are read); ``collector_period``: the collector's ``T_c`` for a collector's
+    worker, NaN for a direct worker; ``first`` and ``lead``: the paper's first-cycle packages
+    and first delivery time.
     """
     if not cycles_in_system > 0:
         raise ValueError(f"steady_deliveries: cycles_in_system {cycles_in_system!r}: expected > 0")
@@ -176,7 +247,8 @@ def steady_deliveries(
     share = work.share.astype(np.float64) / float(n_goals)
     batch = tx_mode == "batch"
     per_goal = gather + (0.0 if batch else float(t_tx))
-    base = 2.0 * np.asarray(reach, dtype=np.float64) + (float(t_tx) if batch else 0.0)
+    once = float(t_tx) if batch else 0.0
+    quantiles = np.asarray(quantiles, dtype=np.float64)
     t_col = np.asarray(collector_period, dtype=np.float64)
     via = np.isfinite(t_col)
     top = float(n_goals)
@@ -186,8 +258,9 @@ def steady_deliveries(
         period = np.where(via, t_col, 0.0)
         d = ~via
         if d.any():
-            n[d] = _direct_goals(rate * share[d], base[d], travel[d], k[d], per_goal[d], top)
-            period[d] = _cycle_time(n[d], base[d], travel[d], k[d], per_goal[d])
+            n[d], period[d] = _direct_goals(
+                rate * share[d], quantiles[d], once, travel[d], k[d], per_goal[d], top
+            )
         n[via] = rate * share[via] * t_col[via]
         return n, period
 
