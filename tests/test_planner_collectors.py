@@ -379,7 +379,8 @@ def test_steady_state_goals_solve_n_equals_rate_times_cycle() -> None:
             if top - rate_share[i] * cycle(top, *args) < 0:
                 assert n[i] == top
             else:
-                assert n[i] == pytest.approx(rate_share[i] * period[i], rel=1e-9, abs=1e-12)
+                gap = 2 * steady_state._GOAL_TOL  # the bracket the bisection stops at
+                assert n[i] == pytest.approx(rate_share[i] * period[i], rel=1e-9, abs=gap)
 
 
 def test_reach_quantiles_rank_each_segments_cells_by_hand() -> None:

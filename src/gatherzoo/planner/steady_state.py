@@ -83,7 +83,13 @@ __all__ = [
 CYCLES_IN_SYSTEM = 1.5
 #: Equal-mass quantiles of a segment's reaches that stand for its cells in ``r_i(n)``.
 REACH_QUANTILES = 32
+#: ``log((Q - j) / Q)`` for ``j = 0 .. Q - 1``: the survival terms of ``r(m)`` are their exp.
+_LOG_SURVIVAL = np.log((REACH_QUANTILES - np.arange(REACH_QUANTILES)) / REACH_QUANTILES)
 _BISECTIONS = 60
+#: Bisections stop when the bracket is this narrow: goals per cycle (absolute) and the rate
+#: (relative); far below anything the estimate resolves.
+_GOAL_TOL = 1e-9
+_RATE_TOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -109,27 +115,33 @@ def reach_quantiles(
     ``max(0, D_OC(x) - d_com) / speed`` (s) of its cells ``x``: the cell at rank ``floor((j +
     1/2) N / Q)`` of the ``N`` sorted ones for ``j = 0 .. Q-1`` (inf for an empty segment)."""
     inside = (labels >= 0) & (labels < n)
-    lab = labels[inside]
+    # A stable sort of small integers is a radix sort: group the cells by segment, then
+    # sort each segment's reaches (4x faster than one lexsort on paper-a).
+    lab = labels[inside].astype(np.int16 if n < 2**15 else np.int64)
     reach = np.maximum(0.0, d_oc[inside] - float(d_com)) / float(speed)
-    order = np.lexsort((reach, lab))
+    reach = reach[np.argsort(lab, kind="stable")]
     count = np.bincount(lab, minlength=n)
     start = np.concatenate([[0], np.cumsum(count)[:-1]])
     rank = (np.arange(REACH_QUANTILES) + 0.5) / REACH_QUANTILES
-    pick = start[:, None] + np.floor(rank[None, :] * count[:, None]).astype(np.int64)
     out = np.full((n, REACH_QUANTILES), np.inf)
-    some = count > 0
-    out[some] = reach[order][pick[some]]
+    for i in np.flatnonzero(count):
+        cells = np.sort(reach[start[i] : start[i] + count[i]])
+        out[i] = cells[np.floor(rank * count[i]).astype(np.int64)]
     return out
 
 
 @numba.njit(cache=True)
 def _nearest_reach_one(quantiles: np.ndarray, n: float) -> float:
-    """``r(max(1, n))`` of one segment from its reach quantiles (see the module docstring)."""
+    """``r(max(1, n))`` of one segment from its reach quantiles (see the module docstring),
+    summed by parts: ``q_1 + sum_{j >= 2} (q_j - q_{j-1}) ((Q - j + 1) / Q)^m``."""
     m = max(1.0, n)
-    q = len(quantiles)
-    total = 0.0
-    for j in range(q):
-        total += quantiles[j] * (((q - j) / q) ** m - ((q - j - 1) / q) ** m)
+    total = quantiles[0]
+    if not np.isfinite(total):  # an empty segment
+        return total
+    for j in range(1, len(quantiles)):
+        step = quantiles[j] - quantiles[j - 1]
+        if step > 0:
+            total += step * np.exp(m * _LOG_SURVIVAL[j])
     return total
 
 
@@ -173,6 +185,7 @@ def _direct_goals_kernel(
     per_goal: np.ndarray,
     top: float,
     bisections: int,
+    tol: float,
 ) -> np.ndarray:
     out = np.empty(len(rate_share))
     for i in range(len(rate_share)):
@@ -182,6 +195,8 @@ def _direct_goals_kernel(
             continue
         lo, hi = 0.0, top
         for _ in range(bisections):
+            if hi - lo <= tol:
+                break
             mid = 0.5 * (lo + hi)
             if mid - r * _cycle_time_one(mid, q, once, t, g, p) < 0:
                 lo = mid
@@ -215,6 +230,7 @@ def _direct_goals(
         per_goal,
         float(top),
         _BISECTIONS,
+        _GOAL_TOL,
     )
     return n, _cycle_times(n, quantiles, float(once), travel, k, per_goal)
 
@@ -273,6 +289,8 @@ def steady_deliveries(
             break
         lo, hi = hi, 2.0 * hi
     for _ in range(_BISECTIONS):
+        if hi - lo <= _RATE_TOL * hi:
+            break
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if outstanding(mid) < n_goals else (lo, mid)
     rate = 0.5 * (lo + hi)
