@@ -353,8 +353,8 @@ def test_too_many_collectors_is_infeasible() -> None:
 
 
 def test_steady_state_goals_solve_n_equals_rate_times_cycle() -> None:
-    # The compiled per-worker bisection: n = rate_share * T(n) with T(n) = 2 r(n) + once +
-    # travel sqrt(n / k) + n per_goal (r from the reach quantiles), or top when even top
+    # The compiled per-worker bisection: n = rate_share * T(n) with T(n) = 2 w(n) + once +
+    # travel sqrt(n / k) + n per_goal (w from the reach quantiles), or top when even top
     # goals arrive faster than a cycle of top serves them; the period returned is T(n).
     def cycle(n, q, once, travel, k, per_goal):
         m, big_q = max(1.0, n), len(q)

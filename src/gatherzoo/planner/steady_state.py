@@ -9,23 +9,23 @@ estimates ``M_d`` a priori (from plan data only) under that steady state:
 
 * **Goals per cycle.** Segment ``i`` receives ``lambda a_i`` requests per second (``a_i =
   A_i / A``), so a cycle of ``T_i`` seconds finds ``n_i = lambda a_i T_i(n_i)`` of them. A
-  direct worker's period depends on its goals: ``T_i(n) = 2 r_i(n) + travel_i sqrt(n / k_i)
+  direct worker's period depends on its goals: ``T_i(n) = 2 w_i(n) + travel_i sqrt(n / k_i)
   + n t_g + tx(n)``, with ``travel_i`` and ``t_g`` the planner's route time for ``k_i``
   goals and gathering time per goal (Sect. 5.1) and ``tx(n)`` the scenario's transmission
   time (``n t_tx`` per package, ``t_tx`` for a batch). The square root is the Beardwood-
   Halton-Hammersley law: a tour over ``n`` uniform points of a region grows as ``sqrt(n A)``.
-  ``r_i(n)`` is the way in and out: a worker starts each cycle where it uploaded, at the
+  ``w_i(n)`` is the way in and out: a worker starts each cycle where it uploaded, at the
   edge of the OC's link range, and walks to the nearest of its ``n`` goals, not to its
   centroid (the paper's ``reach_i``, which the first cycle keeps). For goals uniform over
-  the segment's cells, ``r_i(n)`` is the expected least of ``max(1, n)`` independent reaches
+  the segment's cells, ``w_i(n)`` is the expected least of ``max(1, n)`` independent reaches
   ``max(0, D_OC(x) - d_com) / v`` (a cycle that runs has a goal), computed from
   :data:`REACH_QUANTILES` equal-mass quantiles ``q_1 <= ... <= q_Q`` of the segment's
-  reaches (:func:`reach_quantiles`): ``r(m) = sum_j q_j [((Q - j + 1) / Q)^m - ((Q - j) /
+  reaches (:func:`reach_quantiles`): ``w(m) = sum_j q_j [((Q - j + 1) / Q)^m - ((Q - j) /
   Q)^m]``, the mean reach at ``m = 1``, the nearest cells' as ``m`` grows. (The centroid's
   ``reach_i`` instead overestimated the cycles of few goals: on ``paper-d``'s all-direct PAP
   plan the six workers within 50 s of the OC delivered 2-5 packages more each than
-  estimated, and ``paper-d``'s mean ``|M_d|`` gap was 18.5 packages against 14.7 with
-  ``r_i(n)``; ``docs/reproduction.md``.)
+  estimated, and ``paper-d``'s mean ``|M_d|`` gap was 18.5 packages against 14.6 with
+  ``w_i(n)``; ``docs/reproduction.md``.)
   A collector's worker has the collector's period ``T_c`` and delivers the requests its
   segment receives in a period, ``n_i = lambda a_i T_c``. (An eq. (6) cap, the largest
   ``n`` with ``2 reach_i + travel_i sqrt(n / k_i) + n t_g + tx(n) <= T_c``, was tried and
@@ -52,7 +52,8 @@ estimates ``M_d`` a priori (from plan data only) under that steady state:
   (:func:`collector_upload_periods`).
 
 Assumptions: requests arrive uniformly in space and time at the steady rate from the first
-cycle on (the deployment transient is in ``L_i`` only); a request waits at most one cycle
+cycle on (the deployment transient is in ``L_i`` only), so a cycle's goals are uniform over
+its segment's cells; a request waits at most one cycle
 (nothing is left behind by a route); the idle wait of the upload periods does not enter
 Little's sum.
 """
@@ -81,9 +82,9 @@ __all__ = [
 #: Mean time a request spends in the system, in periods of its segment's uploader: half a
 #: period waiting for the next cycle (uniform arrival phase) plus the cycle that serves it.
 CYCLES_IN_SYSTEM = 1.5
-#: Equal-mass quantiles of a segment's reaches that stand for its cells in ``r_i(n)``.
+#: Equal-mass quantiles of a segment's reaches that stand for its cells in ``w_i(n)``.
 REACH_QUANTILES = 32
-#: ``log((Q - j) / Q)`` for ``j = 0 .. Q - 1``: the survival terms of ``r(m)`` are their exp.
+#: ``log((Q - j) / Q)`` for ``j = 0 .. Q - 1``: the survival terms of ``w(m)`` are their exp.
 _LOG_SURVIVAL = np.log((REACH_QUANTILES - np.arange(REACH_QUANTILES)) / REACH_QUANTILES)
 _BISECTIONS = 60
 #: Bisections stop when the bracket is this narrow: goals per cycle (absolute) and the rate
@@ -132,7 +133,7 @@ def reach_quantiles(
 
 @numba.njit(cache=True)
 def _nearest_reach_one(quantiles: np.ndarray, n: float) -> float:
-    """``r(max(1, n))`` of one segment from its reach quantiles (see the module docstring),
+    """``w(max(1, n))`` of one segment from its reach quantiles (see the module docstring),
     summed by parts: ``q_1 + sum_{j >= 2} (q_j - q_{j-1}) ((Q - j + 1) / Q)^m``."""
     m = max(1.0, n)
     total = quantiles[0]
@@ -149,7 +150,7 @@ def _nearest_reach_one(quantiles: np.ndarray, n: float) -> float:
 def _cycle_time_one(
     n: float, quantiles: np.ndarray, once: float, travel: float, k: float, per_goal: float
 ) -> float:
-    """``T_i(n)`` of one direct worker: ``2 r(n) + once + travel sqrt(n / k) + n per_goal``."""
+    """``T_i(n)`` of one direct worker: ``2 w(n) + once + travel sqrt(n / k) + n per_goal``."""
     root = np.sqrt(n / k) if k > 0 else 0.0
     return 2.0 * _nearest_reach_one(quantiles, n) + once + travel * root + n * per_goal
 
@@ -170,7 +171,7 @@ def _cycle_times(
 
 
 def nearest_reach(quantiles: np.ndarray, n: float) -> float:
-    """``r(max(1, n))``: the expected least reach (s) of ``n`` uniform goals of a segment
+    """``w(max(1, n))``: the expected least reach (s) of ``n`` uniform goals of a segment
     with these reach quantiles (:func:`reach_quantiles`)."""
     return float(_nearest_reach_one(np.ascontiguousarray(quantiles, dtype=np.float64), float(n)))
 
