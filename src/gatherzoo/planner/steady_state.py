@@ -136,13 +136,13 @@ def _nearest_reach_one(quantiles: np.ndarray, n: float) -> float:
     """``w(max(1, n))`` of one segment from its reach quantiles (see the module docstring),
     summed by parts: ``q_1 + sum_{j >= 2} (q_j - q_{j-1}) ((Q - j + 1) / Q)^m``."""
     m = max(1.0, n)
-    total = quantiles[0]
+    total = float(quantiles[0])
     if not np.isfinite(total):  # an empty segment
         return total
     for j in range(1, len(quantiles)):
-        step = quantiles[j] - quantiles[j - 1]
+        step = float(quantiles[j] - quantiles[j - 1])
         if step > 0:
-            total += step * np.exp(m * _LOG_SURVIVAL[j])
+            total += step * float(np.exp(m * _LOG_SURVIVAL[j]))
     return total
 
 
