@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import multiprocessing
 import os
 import time
 from pathlib import Path
@@ -52,6 +53,21 @@ def test_in_parent_shares_the_items_with_the_workers(tmp_path: Path) -> None:
     bad = [(x, -1, str(tmp_path)) for x in (1, 2, -3, 4, 5, 6)]
     with pytest.raises(ValueError, match="negative item -3"):
         parallel_map(_run_once, bad, processes=2, progress=False, in_parent=True)
+
+
+def _pid(x: int) -> int:
+    return os.getpid()
+
+
+def test_the_workers_of_a_local_map_end_on_their_own_after_it_returns() -> None:
+    workers = set(parallel_map(_pid, range(6), processes=2, progress=False)) - {os.getpid()}
+    assert workers  # the pool ran items (the caller does not, without in_parent)
+    deadline = time.monotonic() + 60.0  # a bound for a loaded machine, not a speed test
+    while time.monotonic() < deadline:
+        if not workers & {p.pid for p in multiprocessing.active_children()}:
+            break
+        time.sleep(0.05)
+    assert not workers & {p.pid for p in multiprocessing.active_children()}
 
 
 def test_one_process_runs_in_process_with_any_callable() -> None:

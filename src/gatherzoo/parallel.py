@@ -26,7 +26,9 @@ completed items:
   (``pip install gatherzoo[ray]``), imported only here.
 
 The first exception raised by ``fn`` propagates (remaining local work is cancelled and the
-local workers are stopped).
+local workers are stopped). On success the call returns as soon as the last result is in:
+the local workers are told to stop and wind down on their own (their interpreter teardown
+takes about 0.2 s with the planner's modules loaded, which the caller need not wait for).
 
 Local workers end with the parent:
 
@@ -130,7 +132,7 @@ def _local_map(
     pool = ProcessPoolExecutor(
         max_workers=n, mp_context=ctx, initializer=_init_worker, initargs=(parent, claims)
     )
-    with pool, _stop_on_sigterm(pool):
+    with _stop_on_sigterm(pool):
         futures: dict[Future[Any], int]
         if claims is None:
             futures = {pool.submit(fn, x): i for i, x in enumerate(work)}
@@ -166,6 +168,7 @@ def _local_map(
             _stop_workers(pool)
             pool.shutdown(wait=True, cancel_futures=True)
             raise
+    pool.shutdown(wait=False)  # the workers wind down on their own (module docstring)
     return results
 
 
