@@ -48,7 +48,7 @@ import numpy as np
 
 from gatherzoo import fmm, links
 from gatherzoo.planner.estimate import WorkEstimate
-from gatherzoo.planner.iterative_partition import StepRule, it_part
+from gatherzoo.planner.iterative_partition import COLLECTOR_GAMMA, StepRule, it_part
 from gatherzoo.planner.periods import (
     DELIVERY_MODELS,
     REFRESH_MODELS,
@@ -357,9 +357,9 @@ def _level(
     )
 
 
-def infeasible_plan(seg: Segmentation, oc: tuple[int, int], n_c: int) -> CollectorPlan:
-    """The plan of a configuration with fewer non-direct segments than ``N_c`` (NaN values)."""
-    n_w = seg.n
+def infeasible_plan(n_w: int, oc: tuple[int, int], n_c: int, oc_segment: int = -1) -> CollectorPlan:
+    """The plan of a configuration with fewer non-direct segments than ``N_c`` (NaN values):
+    ``n_w`` workers, all direct; ``oc_segment`` -1 when the space was not segmented."""
     nan = np.full(n_w, np.nan)
     return CollectorPlan(
         n_collectors=n_c,
@@ -376,7 +376,7 @@ def infeasible_plan(seg: Segmentation, oc: tuple[int, int], n_c: int) -> Collect
         deliveries=float("nan"),
         feasible=False,
         reason=f"fewer than N_c = {n_c} segments remain beyond the OC's segment",
-        oc_segment=seg.segment_of(oc),
+        oc_segment=oc_segment,
     )
 
 
@@ -397,7 +397,7 @@ def plan_collectors(
     model: DeliveryModel = "steady",
     refresh: RefreshModel = "steady",
     step: StepRule = "geometric",
-    gamma: float = 0.4,
+    gamma: float = COLLECTOR_GAMMA,
     max_iter: int = 50,
     start_level: int = 1,
 ) -> CollectorPlan:
@@ -465,7 +465,7 @@ def plan_collectors(
     while level >= 0 and int((levels > level).sum()) < n_c:
         level -= 1
     if level < 0:
-        return infeasible_plan(seg, oc, n_c)
+        return infeasible_plan(seg.n, oc, n_c, oc_seg)
     best: CollectorPlan | None = None
     tried: list[tuple[int, float]] = []
     iterations = 0

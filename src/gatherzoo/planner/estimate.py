@@ -22,7 +22,8 @@ Choices the paper leaves open:
   symmetric with the smaller of the two directions (second-order FMM is not exactly
   symmetric). Times are cells / ``speed``.
 * Pseudo-goals are placed by ``it_part`` from ``initialize_centroids`` on the segment alone
-  (plain grid, as PAP); ``gamma`` is the step decay (default 0.4).
+  (plain grid, as PAP); ``gamma`` is the step decay (default
+  :data:`~gatherzoo.planner.iterative_partition.GOAL_GAMMA`).
 """
 
 from __future__ import annotations
@@ -32,7 +33,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from gatherzoo import fmm
-from gatherzoo.planner.iterative_partition import StepRule, initialize_centroids, it_part
+from gatherzoo.planner.iterative_partition import (
+    GOAL_GAMMA,
+    StepRule,
+    initialize_centroids,
+    it_part,
+)
 from gatherzoo.planner.regions import crop_box
 from gatherzoo.planner.routing import best_route
 from gatherzoo.planner.segmentation import Segmentation
@@ -111,7 +117,7 @@ def estimate_work(
     speed: float,
     t_gather: float,
     step: StepRule = "geometric",
-    gamma: float = 0.4,
+    gamma: float = GOAL_GAMMA,
     max_iter: int = 50,
 ) -> WorkEstimate:
     """``estim_work_time(S_w)`` of Alg. 3 l.7 for every segment of ``seg`` (Sect. 5.1)."""

@@ -20,14 +20,16 @@ largest travel time ``x_pf`` (l.3), descends the field from ``x_pf`` back to the
 
 * How far a centroid moves per iteration (``step``). ``"geometric"`` (default): at
   iteration ``k`` (0-based) it moves ``round(eta * gamma**k * L)`` path cells, ``L`` the
-  length of its descent path in cells (defaults ``eta = 0.5``, ``gamma = 0.6``; the planner
-  uses 0.6 for the segmentation and 0.4 for the pseudo-goals and collector segments, see
-  :class:`gatherzoo.planner.configurations.PlannerOptions`). Early iterations make large
-  moves, later ones ever smaller, so the positions repeat after about ten FMM passes on the
-  220 x 300 paper-a map (20 segments: 10 passes, largest segment radius 81 cells;
-  ``gamma = 0.7``: 13 passes, 76 cells). ``"unit"``: one path cell per iteration (the most
-  literal reading); on
-  paper-a it takes 150-200 passes to cycle (period 2) for a largest radius of 76-80 cells.
+  length of its descent path in cells (``eta = 0.5``; ``gamma`` :data:`SEGMENT_GAMMA` = 0.6
+  for the segmentation, :data:`GOAL_GAMMA` = :data:`COLLECTOR_GAMMA` = 0.4 for the pseudo-goals
+  and the collector segments, see :class:`gatherzoo.planner.configurations.PlannerOptions`).
+  Early iterations make large moves, later ones ever smaller, so the positions repeat after
+  about ten FMM passes on the 220 x 300 paper-a map (20 segments: 10 passes, largest segment
+  radius 81 cells; ``gamma = 0.7``: 13 passes, 76 cells). A faster decay (0.5 / 0.3 / 0.3)
+  makes Alg. 3 about 0.88 as long but its plans execute worse: on paper-a the collector's
+  turning point of BAP N_c = 1 moves and the expert delivers 253 packages instead of 290
+  (``docs/planner.md``). ``"unit"``: one path cell per iteration (the most literal reading);
+  on paper-a it takes 150-200 passes to cycle (period 2) for a largest radius of 76-80 cells.
 * Termination (``repeated_positions`` of l.1): the joint centroid positions are hashed after
   every move; stop as soon as a position vector repeats (a fixed point is a cycle of length
   1), or after ``max_iter`` iterations. The result reports ``converged``, ``iterations`` and
@@ -48,10 +50,28 @@ from scipy import ndimage
 from gatherzoo import fmm
 from gatherzoo.planner.regions import crop_box, farthest_per_label
 
-__all__ = ["STEP_RULES", "ItPartResult", "StepRule", "initialize_centroids", "it_part"]
+__all__ = [
+    "COLLECTOR_GAMMA",
+    "GOAL_GAMMA",
+    "SEGMENT_GAMMA",
+    "STEP_RULES",
+    "ItPartResult",
+    "StepRule",
+    "initialize_centroids",
+    "it_part",
+]
 
 StepRule = Literal["geometric", "unit"]
 STEP_RULES: tuple[StepRule, ...] = ("geometric", "unit")
+
+#: The geometric rule's decay ``gamma`` for each use of ``it_part``: the planner's defaults
+#: (:class:`gatherzoo.planner.configurations.PlannerOptions`; the module docstring says why).
+SEGMENT_GAMMA = 0.6
+"""PAP and RAP (Sect. 4.2-4.3)."""
+GOAL_GAMMA = 0.4
+"""The pseudo-goals of the working-time estimate (Sect. 5.1)."""
+COLLECTOR_GAMMA = 0.4
+"""The collector segments (Sect. 5.3)."""
 
 
 @dataclass(frozen=True)
@@ -116,7 +136,7 @@ def it_part(
     *,
     step: StepRule = "geometric",
     eta: float = 0.5,
-    gamma: float = 0.6,
+    gamma: float = SEGMENT_GAMMA,
     max_iter: int = 50,
 ) -> ItPartResult:
     """Alg. 2 on ``free`` from ``centroids`` with costmap ``speed`` (None: the plain grid).

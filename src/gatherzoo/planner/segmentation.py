@@ -46,7 +46,12 @@ import numpy as np
 from scipy import ndimage
 
 from gatherzoo import fmm
-from gatherzoo.planner.iterative_partition import StepRule, initialize_centroids, it_part
+from gatherzoo.planner.iterative_partition import (
+    SEGMENT_GAMMA,
+    StepRule,
+    initialize_centroids,
+    it_part,
+)
 from gatherzoo.planner.regions import (
     FOUR,
     adjacency,
@@ -260,7 +265,7 @@ def pap(
     *,
     step: StepRule = "geometric",
     eta: float = 0.5,
-    gamma: float = 0.6,
+    gamma: float = SEGMENT_GAMMA,
     max_iter: int = 50,
 ) -> Segmentation:
     """Polygonal Area Partition (Sect. 4.2, Alg. 1 with ``costmap`` = the plain grid)."""
@@ -273,7 +278,7 @@ def rap(
     *,
     step: StepRule = "geometric",
     eta: float = 0.5,
-    gamma: float = 0.6,
+    gamma: float = SEGMENT_GAMMA,
     max_iter: int = 50,
 ) -> Segmentation:
     """Room-like Area Partition (Sect. 4.3, Alg. 1 with ``costmap`` = ``D_o``)."""
@@ -289,7 +294,7 @@ def segment(
     d_oc: np.ndarray | None = None,
     step: StepRule = "geometric",
     eta: float = 0.5,
-    gamma: float = 0.6,
+    gamma: float = SEGMENT_GAMMA,
     max_iter: int = 50,
     bap_threshold: float = 0.5,
 ) -> Segmentation:
