@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
     same_nc = {
         c.partition: (c.segmentation.labels, c.segmentation.centroids)
         for c in result.configurations
-        if c.n_collectors == chosen.n_collectors
+        if c.n_collectors == chosen.n_collectors and c.segmentation is not None
     }
     segmentations_figure(
         same_nc,

@@ -23,6 +23,8 @@ configurations of the table, as in the paper. Choices:
   guard; ``processes=1`` runs in-process.
 * Infeasible configurations (see :mod:`gatherzoo.planner.collectors`) stay in the table with
   ``utility`` None and are never chosen. Ties in ``U`` go to the first row of the table.
+  ``N_c > N_w - 1`` is infeasible from the counts alone (the OC's segment is always direct),
+  so such a configuration is not segmented: its row has no segmentation figures (``None``).
 * When the scenario pins ``n_collectors`` (not None), the table still holds every ``N_c``
   (plus the pinned one if it exceeds ``N/2``) and is normalised as a whole, but the choice is
   the best row with that ``N_c``. ``--set n_collectors=none`` lets eq. (5) choose ``N_c``.
@@ -54,7 +56,13 @@ from gatherzoo.planner.collectors import (
     plan_collectors,
 )
 from gatherzoo.planner.estimate import WorkEstimate, estimate_work
-from gatherzoo.planner.iterative_partition import STEP_RULES, StepRule
+from gatherzoo.planner.iterative_partition import (
+    COLLECTOR_GAMMA,
+    GOAL_GAMMA,
+    SEGMENT_GAMMA,
+    STEP_RULES,
+    StepRule,
+)
 from gatherzoo.planner.plan import Plan
 from gatherzoo.planner.segmentation import PARTITIONS, Partition, Segmentation, segment
 from gatherzoo.scenario import Scenario
@@ -79,11 +87,11 @@ class PlannerOptions:
     step: StepRule = "geometric"
     """``it_part`` step rule (:mod:`gatherzoo.planner.iterative_partition`)."""
     eta: float = 0.5
-    gamma: float = 0.6
+    gamma: float = SEGMENT_GAMMA
     """Step decay of ``it_part`` in the segmentation (PAP, RAP)."""
-    goal_gamma: float = 0.4
+    goal_gamma: float = GOAL_GAMMA
     """Step decay of ``it_part`` placing the pseudo-goals (Sect. 5.1)."""
-    collector_gamma: float = 0.4
+    collector_gamma: float = COLLECTOR_GAMMA
     """Step decay of ``it_part`` forming the collector segments (Sect. 5.3)."""
     max_iter: int = 50
     """Bound on ``it_part`` iterations."""
@@ -131,7 +139,9 @@ class Configuration:
 
     partition: Partition
     n_collectors: int
-    segmentation: Segmentation
+    segmentation: Segmentation | None
+    """None when ``N_c > N_w - 1``: infeasible before any segmentation (the OC's segment is
+    always direct, so fewer than ``N_c`` segments would remain for the collectors)."""
     work: WorkEstimate | None
     """None when the configuration is infeasible before any estimate (N_c >= N_w)."""
     collectors: CollectorPlan
@@ -142,7 +152,7 @@ class Configuration:
 
     @property
     def n_workers(self) -> int:
-        return self.segmentation.n
+        return int(self.collectors.delivery.shape[0])  # one delivery entry per worker
 
     @property
     def feasible(self) -> bool:
@@ -227,6 +237,17 @@ def evaluate(
     n_w = scenario.n_agents - n_collectors
     if n_w < 1:
         raise ValueError(f"n_collectors = {n_collectors} leaves no worker of {scenario.n_agents}")
+    if n_collectors > n_w - 1:  # the OC's segment is always direct: too few segments left
+        uploads = infeasible_plan(n_w, scenario.oc, n_collectors)
+        return Configuration(
+            partition,
+            n_collectors,
+            None,
+            None,
+            uploads,
+            time.perf_counter() - t0,
+            time.process_time() - c0,
+        )
     seg = segment(
         partition,
         free,
@@ -239,17 +260,6 @@ def evaluate(
         max_iter=opt.max_iter,
         bap_threshold=opt.bap_threshold,
     )
-    if n_collectors > n_w - 1:  # the OC's segment is always direct: too few segments left
-        uploads = infeasible_plan(seg, scenario.oc, n_collectors)
-        return Configuration(
-            partition,
-            n_collectors,
-            seg,
-            None,
-            uploads,
-            time.perf_counter() - t0,
-            time.process_time() - c0,
-        )
     work = estimate_work(
         seg,
         n_goals=scenario.n_goals,
@@ -310,6 +320,7 @@ def _row(c: Configuration, u: float) -> dict[str, Any]:
     def num(x: float) -> float | None:
         return float(x) if np.isfinite(x) else None
 
+    seg = c.segmentation
     return {
         "partition": c.partition,
         "n_collectors": c.n_collectors,
@@ -319,9 +330,9 @@ def _row(c: Configuration, u: float) -> dict[str, Any]:
         "deliveries": num(c.deliveries) if c.feasible else None,
         "utility": num(u) if c.feasible else None,
         "direct_level": c.collectors.direct_level,
-        "converged": c.segmentation.converged,
-        "iterations": c.segmentation.iterations,
-        "area_spread": float(c.segmentation.area_spread),
+        "converged": None if seg is None else seg.converged,
+        "iterations": None if seg is None else seg.iterations,
+        "area_spread": None if seg is None else float(seg.area_spread),
         "t_c": [float(t) for t in c.collectors.t_c],
         "reason": c.collectors.reason,
     }
@@ -333,7 +344,7 @@ def build_plan(
     """The :class:`Plan` of row ``chosen`` with the whole table."""
     c = configs[chosen]
     seg, work, uploads = c.segmentation, c.work, c.collectors
-    if work is None:
+    if seg is None or work is None:
         raise ValueError(f"build_plan: configuration {chosen} is infeasible: it has no plan")
     return Plan(
         scenario=scenario.to_dict(),
