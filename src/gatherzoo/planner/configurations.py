@@ -237,17 +237,15 @@ def evaluate(
     n_w = scenario.n_agents - n_collectors
     if n_w < 1:
         raise ValueError(f"n_collectors = {n_collectors} leaves no worker of {scenario.n_agents}")
+
+    def done(
+        seg: Segmentation | None, work: WorkEstimate | None, uploads: CollectorPlan
+    ) -> Configuration:
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        return Configuration(partition, n_collectors, seg, work, uploads, wall, cpu)
+
     if n_collectors > n_w - 1:  # the OC's segment is always direct: too few segments left
-        uploads = infeasible_plan(n_w, scenario.oc, n_collectors)
-        return Configuration(
-            partition,
-            n_collectors,
-            None,
-            None,
-            uploads,
-            time.perf_counter() - t0,
-            time.process_time() - c0,
-        )
+        return done(None, None, infeasible_plan(n_w, scenario.oc, n_collectors))
     seg = segment(
         partition,
         free,
@@ -289,15 +287,7 @@ def evaluate(
         max_iter=opt.max_iter,
         start_level=opt.start_level,
     )
-    return Configuration(
-        partition,
-        n_collectors,
-        seg,
-        work,
-        uploads,
-        time.perf_counter() - t0,
-        time.process_time() - c0,
-    )
+    return done(seg, work, uploads)
 
 
 def _evaluate_task(task: tuple[Scenario, Partition, int, PlannerOptions]) -> Configuration:
