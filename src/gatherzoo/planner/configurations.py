@@ -299,7 +299,7 @@ def _cost_rank(
 ) -> tuple[bool, bool, bool, int, int]:
     """Sort key putting the dearest configurations first, so that the pool ends balanced.
 
-    Infeasible ones (``N_c > N_w - 1``: a segmentation only) come last, then those without
+    Infeasible ones (``N_c > N_w - 1``: nothing to compute) come last, then those without
     collectors (no collector step), then BAP (no ``it_part``); more collectors cost more.
     """
     infeasible = n_collectors > scenario.n_agents - n_collectors - 1
