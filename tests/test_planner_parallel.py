@@ -62,12 +62,14 @@ def _pid(x: int) -> int:
 def test_the_workers_of_a_local_map_end_on_their_own_after_it_returns() -> None:
     workers = set(parallel_map(_pid, range(6), processes=2, progress=False)) - {os.getpid()}
     assert workers  # the pool ran items (the caller does not, without in_parent)
+
+    def alive() -> set[int]:
+        return workers & {p.pid for p in multiprocessing.active_children()}
+
     deadline = time.monotonic() + 60.0  # a bound for a loaded machine, not a speed test
-    while time.monotonic() < deadline:
-        if not workers & {p.pid for p in multiprocessing.active_children()}:
-            break
+    while alive() and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not workers & {p.pid for p in multiprocessing.active_children()}
+    assert not alive()
 
 
 def test_one_process_runs_in_process_with_any_callable() -> None:
