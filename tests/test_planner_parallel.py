@@ -117,3 +117,62 @@ def test_ray_backend_on_a_local_two_cpu_ray() -> None:
     finally:
         if started:
             ray.shutdown()
+
+
+def test_a_started_pool_serves_every_map_that_fits_it_until_it_is_closed(tmp_path: Path) -> None:
+    from gatherzoo import parallel
+
+    me = os.getpid()
+    try:
+        assert parallel.start_pool(2, preload=("gatherzoo.planner.configurations",))
+        started = parallel._STARTED
+        assert started is not None and started.workers == 1
+        assert parallel.start_pool(2)  # the same size: kept, not restarted
+        assert parallel._STARTED is started
+        pool_pids = {p.pid for p in started.executor._processes.values()}
+        assert len(pool_pids) == 1
+        for k in range(3):  # the claim flags of one map must not leak into the next
+            folder = tmp_path / str(k)
+            folder.mkdir()
+            items = [(x, me, str(folder)) for x in range(12)]
+            out = parallel_map(_run_once, items, processes=2, progress=False, in_parent=True)
+            assert [x for x, _ in out] == list(range(12))
+            runs = sorted(int(p.name.split("-")[0]) for p in folder.iterdir())
+            assert runs == list(range(12))  # each item once
+            assert {pid for _, pid in out} == {me} | pool_pids  # the started worker took some
+        # A map of another worker count starts a pool of its own; the started one stays.
+        other = set(parallel_map(_pid, range(6), processes=3, progress=False))
+        assert not other & (pool_pids | {me}) and parallel._STARTED is started
+        # An error stops the started pool: the next map starts afresh.
+        bad = [(x, -1, str(tmp_path)) for x in (1, 2, -3, 4)]
+        with pytest.raises(ValueError, match="negative item -3"):
+            parallel_map(_run_once, bad, processes=2, progress=False, in_parent=True)
+        assert parallel._STARTED is None
+        assert parallel.start_pool(2)
+        assert not parallel.start_pool(1)  # no worker would remain: the old one is closed
+        assert parallel._STARTED is None
+    finally:
+        parallel.close_pool()
+
+
+def test_planning_commands_start_their_worker_first() -> None:
+    from gatherzoo import cli, parallel
+
+    try:
+        for argv, expected in [
+            (["plan", "--scenario", "tiny", "--out", "x"], True),
+            (["bench", "plan"], True),
+            (["reproduce", "--processes=3", "--out", "x"], True),
+            (["evaluate", "--backend", "local", "--policy", "expert"], True),
+            (["bench", "env"], False),
+            (["map", "info", "tiny"], False),
+            (["plan", "--backend", "ray", "--out", "x"], False),
+            (["plan", "--processes", "1", "--out", "x"], False),  # no worker would remain
+            (["plan", "--processes", "many"], False),  # the parser reports it
+            (["plan", "--help"], False),
+        ]:
+            assert cli.start_planner_pool(argv) is expected, argv
+            assert (parallel._STARTED is not None) is expected, argv
+            parallel.close_pool()
+    finally:
+        parallel.close_pool()
