@@ -19,9 +19,9 @@ configurations of the table, as in the paper. Choices:
   (``in_parent``: it starts at once while the ``processes - 1`` spawned workers start up;
   the planning commands start that worker as they start, so it is mostly up by then,
   :func:`gatherzoo.cli.start_planner_pool`). Each process computes ``D_OC`` once per map
-  and OC (a cache of :data:`OC_FIELD_CACHE_SIZE` fields). Worker processes are spawned, so a script calling
-  :func:`search_configurations` with more than one process needs the ``if __name__ == "__main__":``
-  guard; ``processes=1`` runs in-process.
+  and OC (a cache of :data:`OC_FIELD_CACHE_SIZE` fields). Worker processes are spawned,
+  so a script calling :func:`search_configurations` with more than one process needs the
+  ``if __name__ == "__main__":`` guard; ``processes=1`` runs in-process.
 * Infeasible configurations (see :mod:`gatherzoo.planner.collectors`) stay in the table with
   ``utility`` None and are never chosen. Ties in ``U`` go to the first row of the table.
   ``N_c > N_w - 1`` is infeasible from the counts alone (the OC's segment is always direct),
