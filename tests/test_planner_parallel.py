@@ -176,3 +176,33 @@ def test_planning_commands_start_their_worker_first() -> None:
             parallel.close_pool()
     finally:
         parallel.close_pool()
+
+
+def test_a_planning_command_plans_on_the_worker_it_started_and_closes_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from gatherzoo import cli, parallel
+
+    taken: list[bool] = []
+    take = parallel._take_started
+
+    def spy(workers: int, start_method: str, items: int) -> parallel._Pool | None:
+        pool = take(workers, start_method, items)
+        taken.append(pool is not None)
+        return pool
+
+    monkeypatch.setattr(parallel, "_take_started", spy)
+    argv = [
+        "plan",
+        "--scenario",
+        "tiny",
+        "--processes",
+        "2",
+        "--out",
+        str(tmp_path),
+        "--no-progress",
+    ]
+    assert cli.main(argv) == 0
+    assert (tmp_path / "plan.json").is_file()
+    assert taken == [True]  # Alg. 3's one map ran on the started worker
+    assert parallel._STARTED is None  # closed with the command
