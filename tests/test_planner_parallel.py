@@ -127,7 +127,7 @@ def test_a_started_pool_serves_every_map_that_fits_it_until_it_is_closed(tmp_pat
         assert parallel.start_pool(2, preload=("gatherzoo.planner.configurations",))
         started = parallel._STARTED
         assert started is not None and started.workers == 1
-        assert parallel.start_pool(2)  # the same size: kept, not restarted
+        assert not parallel.start_pool(2)  # the same size: kept, not restarted
         assert parallel._STARTED is started
         pool_pids = {p.pid for p in started.executor._processes.values()}
         assert len(pool_pids) == 1
@@ -151,6 +151,40 @@ def test_a_started_pool_serves_every_map_that_fits_it_until_it_is_closed(tmp_pat
         assert parallel.start_pool(2)
         assert not parallel.start_pool(1)  # no worker would remain: the old one is closed
         assert parallel._STARTED is None
+    finally:
+        parallel.close_pool()
+
+
+def _child_maps_on_its_own(out: str) -> None:
+    from gatherzoo import parallel
+
+    pids = set(parallel_map(_pid, range(4), processes=2, progress=False, in_parent=True))
+    parallel.close_pool()  # lets the inherited pool go without stopping the parent's worker
+    Path(out).write_text(" ".join(str(p) for p in sorted(pids)))
+
+
+@pytest.mark.skipif(os.name != "posix", reason="fork")
+def test_a_forked_child_neither_uses_nor_stops_its_parents_started_pool(tmp_path: Path) -> None:
+    from gatherzoo import parallel
+
+    try:
+        assert parallel.start_pool(2)
+        started = parallel._STARTED
+        assert started is not None
+        worker = next(iter(started.executor._processes.values()))
+        child = multiprocessing.get_context("fork").Process(
+            target=_child_maps_on_its_own, args=(str(tmp_path / "pids"),)
+        )
+        child.start()
+        child.join(120.0)  # a bound for a loaded machine, not a speed test
+        assert child.exitcode == 0
+        assert str(worker.pid) not in (tmp_path / "pids").read_text().split()
+        assert worker.is_alive() and parallel._STARTED is started
+        me = os.getpid()
+        (tmp_path / "runs").mkdir()
+        items = [(x, me, str(tmp_path / "runs")) for x in range(4)]
+        out = parallel_map(_run_once, items, processes=2, progress=False, in_parent=True)
+        assert {pid for _, pid in out} == {me, worker.pid}  # still serving this process
     finally:
         parallel.close_pool()
 

@@ -116,7 +116,8 @@ def start_planner_pool(argv: list[str]) -> bool:
     scenario and its own planner modules, so Alg. 3 finds it ready
     (:func:`gatherzoo.parallel.start_pool`). Only the default ``--processes`` (or an
     explicit count) and ``--backend local`` qualify, and never ``--help``; a failed guess
-    costs an idle worker, never a result. Returns whether a started pool is there now.
+    costs an idle worker, never a result. Returns whether it started one (which the command
+    then closes when it ends).
     """
     words = [a for a in argv if not a.startswith("-")]
     if not any(tuple(words[: len(c)]) == c for c in PLANNING_COMMANDS):

@@ -22,10 +22,12 @@ completed items:
 * A pool started ahead with :func:`start_pool` is used instead of a new one by every later
   local map that asks for its number of workers and start method (and finds it idle): a
   command that will plan starts its worker first, so that the worker imports its modules
-  (``preload``) while this process still starts up, and the first map finds it ready
-  instead of waiting about 0.6 s for a new interpreter (a worker also keeps its compiled
-  code and caches for the next map). It stays up until :func:`close_pool` or the
-  interpreter's exit. Any other map starts a new pool of its own, as before.
+  (``preload``) while this process still starts up, and the first map waits less for it
+  (in ``gatherzoo bench plan`` the worker takes its first configuration 0.31 s after Alg. 3
+  starts instead of 0.55-0.63 s; a later map finds it warm, its compiled code and caches
+  loaded). It stays up until :func:`close_pool` or the interpreter's exit, and serves only
+  the process that started it (not a forked child). Any other map starts a new pool of its
+  own, as before.
 * ``backend="ray"``: one ``ray.remote`` task per item (``num_cpus=1`` each) on the cluster
   named by ``RAY_ADDRESS`` when set, else on a local Ray started with ``ray.init()``; an
   already initialised Ray (for example ``ray.init(num_cpus=2)`` in a test) is used as is.
@@ -135,6 +137,8 @@ class _Pool:
     start_method: str
     claims: Any
     """``ctx.Array("q", slots)`` or None: per item, the stamp of the last map that took it."""
+    owner: int = field(default_factory=os.getpid)
+    """The process that made the pool: only its maps use it."""
     busy: threading.Lock = field(default_factory=threading.Lock)
     maps: int = 0
     """Maps run on this pool; the k-th stamps the items it takes with k (flags start at 0)."""
@@ -174,15 +178,19 @@ def start_pool(
     ``preload`` as soon as it is up (an import that fails there is left for the task that
     needs the module to report). A pool already started with the same workers is kept; one
     of another size is closed first. Nothing starts when no worker would remain. Returns
-    whether a started pool is there now.
+    whether this call started a pool (then the caller owns it and should close it).
     """
     global _STARTED
     _check_processes(processes)
     workers = (processes or os.cpu_count() or 1) - (1 if in_parent else 0)
     with _STARTED_LOCK:
         current = _STARTED
-    if current is not None and (current.workers, current.start_method) == (workers, start_method):
-        return True
+    if current is not None and (current.owner, current.workers, current.start_method) == (
+        os.getpid(),
+        workers,
+        start_method,
+    ):
+        return False
     close_pool()
     if workers < 1:
         return False
@@ -203,7 +211,7 @@ def close_pool() -> None:
     global _STARTED
     with _STARTED_LOCK:
         pool, _STARTED = _STARTED, None
-    if pool is not None:
+    if pool is not None and pool.owner == os.getpid():  # a forked child only lets it go
         _stop_workers(pool.executor)
         _retire(pool)
 
@@ -233,6 +241,7 @@ def _take_started(workers: int, start_method: str, items: int) -> _Pool | None:
         pool = _STARTED
     if (
         pool is None
+        or pool.owner != os.getpid()  # inherited by a forked child: not its own
         or (pool.workers, pool.start_method) != (workers, start_method)
         or (items and (pool.claims is None or items > len(pool.claims)))
         or getattr(pool.executor, "_broken", False)  # a worker died while it was idle
