@@ -113,7 +113,7 @@ def start_planner_pool(argv: list[str]) -> bool:
     """Start Alg. 3's worker now if ``argv`` is a planning command on local processes.
 
     The worker then imports the planner while this process builds the parser, loads the
-    scenario and its own planner modules, so Alg. 3 finds it ready
+    scenario and its own planner modules, so Alg. 3 waits less for it, or not at all
     (:func:`gatherzoo.parallel.start_pool`). Only the default ``--processes`` (or an
     explicit count) and ``--backend local`` qualify, and never ``--help``; a failed guess
     costs an idle worker, never a result. Returns whether it started one (which the command
