@@ -196,7 +196,8 @@ def test_planning_commands_start_their_worker_first() -> None:
         for argv, expected in [
             (["plan", "--scenario", "tiny", "--out", "x"], True),
             (["bench", "plan"], True),
-            (["reproduce", "--processes=3", "--out", "x"], True),
+            (["reproduce", f"--processes={min(2, os.cpu_count() or 1)}", "--out", "x"], True),
+            (["plan", f"--processes={(os.cpu_count() or 1) + 1}"], False),  # more than the CPUs
             (["evaluate", "--backend", "local", "--policy", "expert"], True),
             (["bench", "env"], False),
             (["map", "info", "tiny"], False),

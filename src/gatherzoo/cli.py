@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 import traceback
 from dataclasses import dataclass
@@ -115,9 +116,9 @@ def start_planner_pool(argv: list[str]) -> bool:
     The worker then imports the planner while this process builds the parser, loads the
     scenario and its own planner modules, so Alg. 3 waits less for it, or not at all
     (:func:`gatherzoo.parallel.start_pool`). Only the default ``--processes`` (or an
-    explicit count) and ``--backend local`` qualify, and never ``--help``; a failed guess
-    costs an idle worker, never a result. Returns whether it started one (which the command
-    then closes when it ends).
+    explicit count up to the CPU count) and ``--backend local`` qualify, and never
+    ``--help``; a failed guess costs an idle worker, never a result. Returns whether it
+    started one (which the command then closes when it ends).
     """
     words = [a for a in argv if not a.startswith("-")]
     if not any(tuple(words[: len(c)]) == c for c in PLANNING_COMMANDS):
@@ -134,6 +135,8 @@ def start_planner_pool(argv: list[str]) -> bool:
     processes = options.get("--processes")
     if processes is not None and not (processes.isdigit() and int(processes) >= 1):
         return False  # the parser reports it
+    if processes is not None and int(processes) > (os.cpu_count() or 1):
+        return False  # more than the CPUs: Alg. 3's map (at most one per task) would not fit
     from gatherzoo.parallel import start_pool
 
     return start_pool(None if processes is None else int(processes), preload=PLANNER_MODULES)
