@@ -189,6 +189,12 @@ def test_a_forked_child_neither_uses_nor_stops_its_parents_started_pool(tmp_path
         parallel.close_pool()
 
 
+TWO_CPUS = pytest.mark.skipif(
+    (os.cpu_count() or 1) < 2, reason="a command starts a worker only beside a second CPU"
+)
+
+
+@TWO_CPUS
 def test_planning_commands_start_their_worker_first() -> None:
     from gatherzoo import cli, parallel
 
@@ -196,7 +202,7 @@ def test_planning_commands_start_their_worker_first() -> None:
         for argv, expected in [
             (["plan", "--scenario", "tiny", "--out", "x"], True),
             (["bench", "plan"], True),
-            (["reproduce", f"--processes={min(2, os.cpu_count() or 1)}", "--out", "x"], True),
+            (["reproduce", "--processes=2", "--out", "x"], True),
             (["plan", f"--processes={(os.cpu_count() or 1) + 1}"], False),  # more than the CPUs
             (["evaluate", "--backend", "local", "--policy", "expert"], True),
             (["bench", "env"], False),
@@ -213,6 +219,7 @@ def test_planning_commands_start_their_worker_first() -> None:
         parallel.close_pool()
 
 
+@TWO_CPUS
 def test_a_planning_command_plans_on_the_worker_it_started_and_closes_it(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
