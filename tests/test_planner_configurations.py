@@ -14,6 +14,7 @@ from gatherzoo.planner.configurations import (
     PlannerOptions,
     choose,
     collector_counts,
+    infeasible_from_counts,
     search_configurations,
 )
 from gatherzoo.planner.plan import PLAN_FILE, SEGMENTS_FILE, Plan
@@ -136,7 +137,7 @@ def test_chosen_is_the_argmax_of_eq5_over_the_table(small_rooms) -> None:
     assert not any(r["feasible"] for r in rows if r["n_collectors"] == 3)  # N_c = N_w
     # Infeasible from the counts alone (N_c > N_w - 1): never segmented, no figures in its row.
     for c, r in zip(small_rooms.configurations, rows):
-        unsegmented = c.n_collectors > sc.n_agents - c.n_collectors - 1
+        unsegmented = infeasible_from_counts(sc.n_agents, c.n_collectors)
         assert (c.segmentation is None) == unsegmented
         assert (r["iterations"] is None) == (r["area_spread"] is None) == unsegmented
         assert c.n_workers == r["n_workers"] == sc.n_agents - c.n_collectors

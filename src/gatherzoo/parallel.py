@@ -243,7 +243,7 @@ def _take_started(workers: int, start_method: str, items: int) -> _Pool | None:
         pool is None
         or pool.owner != os.getpid()  # inherited by a forked child: not its own
         or (pool.workers, pool.start_method) != (workers, start_method)
-        or (items and (pool.claims is None or items > len(pool.claims)))
+        or items > len(pool.claims)
         or getattr(pool.executor, "_broken", False)  # a worker died while it was idle
         or not pool.busy.acquire(blocking=False)
     ):

@@ -76,6 +76,7 @@ __all__ = [
     "choose",
     "collector_counts",
     "evaluate",
+    "infeasible_from_counts",
     "plan",
     "search_configurations",
 ]
@@ -222,6 +223,12 @@ def _d_oc(scenario: Scenario) -> np.ndarray:
     )
 
 
+def infeasible_from_counts(n_agents: int, n_collectors: int) -> bool:
+    """``N_c > N_w - 1``: the OC's segment is always direct, so fewer than ``N_c`` segments
+    would remain for the collectors; such a configuration is not segmented."""
+    return n_collectors > n_agents - n_collectors - 1
+
+
 def evaluate(
     scenario: Scenario,
     partition: Partition,
@@ -245,7 +252,7 @@ def evaluate(
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         return Configuration(partition, n_collectors, seg, work, uploads, wall, cpu)
 
-    if n_collectors > n_w - 1:  # the OC's segment is always direct: too few segments left
+    if infeasible_from_counts(scenario.n_agents, n_collectors):
         return done(None, None, infeasible_plan(n_w, scenario.oc, n_collectors))
     seg = segment(
         partition,
@@ -303,7 +310,7 @@ def _cost_rank(
     Infeasible ones (``N_c > N_w - 1``: nothing to compute) come last, then those without
     collectors (no collector step), then BAP (no ``it_part``); more collectors cost more.
     """
-    infeasible = n_collectors > scenario.n_agents - n_collectors - 1
+    infeasible = infeasible_from_counts(scenario.n_agents, n_collectors)
     return (infeasible, n_collectors == 0, partition == "BAP", -n_collectors, index)
 
 
