@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from gatherzoo.caching import LRUCache
-from gatherzoo.planner import cache, configurations
+from gatherzoo.planner import cache, configurations, estimate
 from gatherzoo.policies import planned
 from gatherzoo.scenario import load_scenario
 
@@ -49,6 +50,7 @@ def test_every_cache_has_its_stated_size():
     assert cache.SEARCHES.maxsize == cache.SEARCH_CACHE_SIZE == 8
     assert configurations._OC_FIELDS.maxsize == configurations.OC_FIELD_CACHE_SIZE == 4
     assert planned._POLICIES.maxsize == planned.POLICY_CACHE_SIZE == 4
+    assert estimate.ROUTES.maxsize == estimate.ROUTE_CACHE_SIZE == 2048
 
 
 def test_d_oc_is_kept_per_map_and_oc():
@@ -59,3 +61,40 @@ def test_d_oc_is_kept_per_map_and_oc():
     other = configurations._d_oc(sc.replace(oc=(sc.oc[0], sc.oc[1] + 1)))
     assert other is not field and other.shape == field.shape
     assert float(field[sc.oc]) == pytest.approx(0.0, abs=1.0)
+
+
+def test_a_repeated_segment_reuses_its_route_bit_for_bit():
+    free = load_scenario("small-rooms").mission[0]
+    piece = free[2:22, 3:28]
+    assert piece.sum() > 50
+    rows, cols = piece.shape
+
+    def placed(r0: int, c0: int) -> np.ndarray:
+        mask = np.zeros((rows + 12, cols + 12), dtype=bool)
+        mask[r0 : r0 + rows, c0 : c0 + cols] = piece
+        return mask
+
+    centroid = tuple(int(x) for x in np.argwhere(piece)[len(np.argwhere(piece)) // 2])
+    opts = {"step": "geometric", "gamma": estimate.GOAL_GAMMA, "max_iter": 50}
+    estimate.ROUTES.clear()
+    goals, length = estimate._segment_route(
+        placed(1, 2), (centroid[0] + 1, centroid[1] + 2), 6, **opts
+    )
+    assert len(estimate.ROUTES) == 1 and len(goals) == 6
+    goals[:] = -1  # the caller's copy: the kept route is not touched
+    # the same cells at another offset: served from the cache, shifted
+    moved, again = estimate._segment_route(
+        placed(7, 9), (centroid[0] + 7, centroid[1] + 9), 6, **opts
+    )
+    assert len(estimate.ROUTES) == 1 and again == length
+    # a cold computation gives the same route
+    estimate.ROUTES.clear()
+    cold, cold_length = estimate._segment_route(
+        placed(7, 9), (centroid[0] + 7, centroid[1] + 9), 6, **opts
+    )
+    assert np.array_equal(cold, moved) and cold_length == length
+    assert (moved >= (7, 9)).all()
+    # another k or another start is another entry
+    estimate._segment_route(placed(7, 9), (centroid[0] + 7, centroid[1] + 9), 5, **opts)
+    estimate._segment_route(placed(7, 9), (centroid[0] + 8, centroid[1] + 9), 6, **opts)
+    assert len(estimate.ROUTES) == 3

@@ -18,6 +18,10 @@ The caches of the package, their owners and sizes (entries; least recently used 
 * ``gatherzoo.planner.configurations`` -- the FMM distance ``D_OC`` from the OC per map and
   OC, :data:`~gatherzoo.planner.configurations.OC_FIELD_CACHE_SIZE` = 4 (one float64 array
   of the map: 0.5 MB for ``paper-a``). Alg. 3's worker processes each fill their own.
+* ``gatherzoo.planner.estimate`` -- the pseudo-goals and route of a segment per segment crop,
+  centroid, ``k_i`` and step options, :data:`~gatherzoo.planner.estimate.ROUTE_CACHE_SIZE` =
+  2048 (a few hundred bytes each): segmentations for different ``N_w`` share segments, and a
+  repeated one is not placed and routed again. Alg. 3's worker processes each fill their own.
 * ``gatherzoo.policies.planned`` -- plan-based policies per plan for the evaluation tasks of
   a process, :data:`~gatherzoo.policies.planned.POLICY_CACHE_SIZE` = 4. A policy keeps the
   distance fields of its workers: 55 MB after one ``paper-a`` episode of the expert (19

@@ -24,15 +24,24 @@ Choices the paper leaves open:
 * Pseudo-goals are placed by ``it_part`` from ``initialize_centroids`` on the segment alone
   (plain grid, as PAP); ``gamma`` is the step decay (default
   :data:`~gatherzoo.planner.iterative_partition.GOAL_GAMMA`).
+* A segment's pseudo-goals and route depend only on its cells (its bounding-box crop), its
+  centroid, ``k_i`` and the step options, and segmentations for different ``N_w`` often
+  share whole segments (on ``paper-d``, halls behind narrow corridors: a third of the
+  segments of Alg. 3's table repeat). So each process keeps the routes it computed in
+  :data:`ROUTES` (:data:`ROUTE_CACHE_SIZE` entries, a few hundred bytes each), keyed by a
+  digest of those inputs; a repeated segment costs a hash instead of ``k_i + 5`` FMMs, and
+  gives the same route bit for bit.
 """
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
 
 from gatherzoo import fmm
+from gatherzoo.caching import LRUCache
 from gatherzoo.planner.iterative_partition import (
     GOAL_GAMMA,
     StepRule,
@@ -43,7 +52,13 @@ from gatherzoo.planner.regions import crop_box
 from gatherzoo.planner.routing import best_route
 from gatherzoo.planner.segmentation import Segmentation
 
-__all__ = ["WorkEstimate", "apportion", "estimate_work"]
+__all__ = ["ROUTES", "ROUTE_CACHE_SIZE", "WorkEstimate", "apportion", "estimate_work"]
+
+#: Segment routes kept per process (more than one Alg. 3 table's segments: 465 on paper-a).
+ROUTE_CACHE_SIZE = 2048
+ROUTES: LRUCache[bytes, tuple[np.ndarray, float]] = LRUCache(ROUTE_CACHE_SIZE, "segment routes")
+"""Per segment crop, centroid, ``k_i`` and step options: its pseudo-goals (crop cells, in
+visiting order) and route length (cells)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,9 +110,26 @@ def _segment_route(
     if area == 1:
         goals = np.argwhere(sub)
         return goals + off, 0.0
+    start = np.asarray(centroid, dtype=np.int64) - off
+    digest = hashlib.blake2b(np.packbits(sub).tobytes(), digest_size=20)
+    digest.update(repr((sub.shape, start.tolist(), k, step, gamma, max_iter)).encode())
+    key = digest.digest()
+    cached = ROUTES.get(key)
+    if cached is None:
+        cached = _place_and_route(sub, start, k, step=step, gamma=gamma, max_iter=max_iter)
+        cached[0].setflags(write=False)
+        ROUTES.put(key, cached)
+    goals, length = cached
+    return goals + off, length
+
+
+def _place_and_route(
+    sub: np.ndarray, start: np.ndarray, k: int, *, step: StepRule, gamma: float, max_iter: int
+) -> tuple[np.ndarray, float]:
+    """:func:`_segment_route` on the crop ``sub`` from crop cell ``start`` (``k >= 1``)."""
     init = initialize_centroids(sub, k)
     goals = it_part(sub, init, None, step=step, gamma=gamma, max_iter=max_iter).centroids
-    nodes = np.vstack([np.asarray(centroid, dtype=np.int64) - off, goals])
+    nodes = np.vstack([start, goals])
     # One FMM per pseudo-goal; the centroid's row follows by symmetry of travel times.
     cost = np.zeros((len(nodes), len(nodes)))
     for a, p in enumerate(goals, start=1):
@@ -107,7 +139,7 @@ def _segment_route(
     cost = np.minimum(cost, cost.T)  # symmetrise the FMM's small asymmetry
     order, total = best_route(cost, "nn2opt", start=0)
     visit = np.asarray(order[1:], dtype=np.int64) - 1
-    return goals[visit] + off, float(total)
+    return goals[visit], float(total)
 
 
 def estimate_work(
