@@ -118,14 +118,27 @@ def parallel_map(
         if backend == "ray":
             return _ray_map(fn, work, processes, bar)
         if processes == 1 or len(work) <= 1:
-            out = []
-            for x in work:
-                out.append(fn(x))
-                bar.update(1)
-            return out
+            return _in_process(fn, work, bar)
         return _local_map(fn, work, processes, bar, start_method, in_parent)
     finally:
         bar.close()
+
+
+def _in_process(fn: Callable[[T], R], work: list[T], bar: tqdm) -> list[R]:
+    out = []
+    for x in work:
+        out.append(fn(x))
+        bar.update(1)
+    return out
+
+
+def _workers(processes: int | None, in_parent: bool, items: int | None = None) -> int:
+    """Worker processes of a local map: ``processes`` (default: the CPUs), at most one per
+    item, less this process when it takes items too (``in_parent``)."""
+    n = processes or os.cpu_count() or 1
+    if items is not None:
+        n = min(n, items)
+    return n - (1 if in_parent else 0)
 
 
 @dataclass(eq=False)
@@ -182,7 +195,7 @@ def start_pool(
     """
     global _STARTED
     _check_processes(processes)
-    workers = (processes or os.cpu_count() or 1) - (1 if in_parent else 0)
+    workers = _workers(processes, in_parent)
     with _STARTED_LOCK:
         current = _STARTED
     if current is not None and (current.owner, current.workers, current.start_method) == (
@@ -259,15 +272,9 @@ def _local_map(
     start_method: str,
     in_parent: bool = False,
 ) -> list[R]:
-    n = min(processes or os.cpu_count() or 1, len(work))
-    if in_parent:
-        n -= 1
-        if n < 1:
-            out = []
-            for x in work:
-                out.append(fn(x))
-                bar.update(1)
-            return out
+    n = _workers(processes, in_parent, len(work))
+    if n < 1:  # in_parent with one process left: this one
+        return _in_process(fn, work, bar)
     slots = len(work) if in_parent else 0
     pool = _take_started(n, start_method, slots)
     own = pool is None
