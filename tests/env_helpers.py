@@ -7,8 +7,8 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.links import line_of_sight
-from gatherzoo.maps import from_ascii, save_map
+from gatherzoo.grid.links import line_of_sight
+from gatherzoo.grid.maps import from_ascii, save_map
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.observation import (
     BASE_FEATURES,
@@ -18,7 +18,7 @@ from gatherzoo.mission.observation import (
 )
 from gatherzoo.mission.world import OC, Role
 from gatherzoo.policies.base import Policy
-from gatherzoo.scenario import Scenario
+from gatherzoo.scenario.config import Scenario
 
 SHARED_MAPS = Path(__file__).resolve().parents[2] / "shared" / "maps"
 
@@ -194,7 +194,7 @@ class ChaosPolicy(Policy):
         self.rng = np.random.default_rng(seed)
 
     def act(self, observations: dict, infos: dict) -> dict[str, int]:
-        from gatherzoo.fmm import MOVES
+        from gatherzoo.grid.fmm import MOVES
 
         assert self.env is not None
         env, rng = self.env, self.rng

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from gatherzoo import fmm
-from gatherzoo.maps import MAPS_DIR, load_map, mission_space
+from gatherzoo.grid import fmm
+from gatherzoo.grid.maps import MAPS_DIR, load_map, mission_space
 from gatherzoo.planner.segmentation import Segmentation
 
 SHARED_MAPS = Path(__file__).resolve().parents[2] / "shared" / "maps"

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gatherzoo.caching import LRUCache
 from gatherzoo.planner import cache, configurations, estimate
 from gatherzoo.policies import planned
-from gatherzoo.scenario import load_scenario
+from gatherzoo.scenario.config import load_scenario
+from gatherzoo.utils.caching import LRUCache
 
 
 def test_lru_evicts_the_least_recently_used_entry():

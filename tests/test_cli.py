@@ -1,4 +1,4 @@
-"""Smoke runs of the commands through ``gatherzoo.cli.main``, and how it reports errors."""
+"""Smoke runs of the commands through ``gatherzoo.commands.cli.main``, and how it reports errors."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from gatherzoo import cli
-from gatherzoo.maps import MAPS_DIR, load_map, mission_space
+from gatherzoo.commands import cli
+from gatherzoo.grid.maps import MAPS_DIR, load_map, mission_space
 
 
 def run_json(capsys, argv: list[str]) -> dict:

@@ -23,7 +23,7 @@ def sb3_run(masked: bool) -> tuple[object, list[int]]:
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from gatherzoo.sb3 import ParallelVecEnv
+    from gatherzoo.learning.sb3 import ParallelVecEnv
 
     class MaskedCount(BaseCallback):
         """The largest ``masked_actions`` count seen in any sub-env's info, per step."""
@@ -132,7 +132,7 @@ def test_tianshou_random_and_dqn_through_the_collector():
 # -------------------------------------------------------------------------------- RLlib
 def test_rllib_parallel_pettingzoo_env_in_rllib_keys():
     pytest.importorskip("ray.rllib")
-    from gatherzoo.rllib import env_creator
+    from gatherzoo.learning.rllib import env_creator
 
     env = env_creator({"scenario": "tiny", "t_mission": 20.0})
     obs, infos = env.reset(seed=0)
@@ -156,7 +156,7 @@ def test_rllib_masked_ppo_one_iteration_on_the_new_api_stack():
     pytest.importorskip("ray.rllib")
     import ray
 
-    from gatherzoo.rllib import SHARED_POLICY, ppo_config
+    from gatherzoo.learning.rllib import SHARED_POLICY, ppo_config
 
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     try:

@@ -30,7 +30,7 @@ from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.errors import EpisodeEndedError
 from gatherzoo.mission.observation import CHANNELS, ObservationSpec
 from gatherzoo.policies import GreedyPolicy
-from gatherzoo.scenario import list_scenarios, load_scenario
+from gatherzoo.scenario.config import list_scenarios, load_scenario
 
 SCENARIOS = list_scenarios()
 

@@ -12,7 +12,7 @@ from env_helpers import OPEN, ascii_scenario, masked_random
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.errors import ActionError, EpisodeEndedError, OptionError
 from gatherzoo.mission.world import Action
-from gatherzoo.scenario import ScenarioError
+from gatherzoo.scenario.config import ScenarioError
 
 
 def fingerprint(env: DataGatheringEnv) -> dict:

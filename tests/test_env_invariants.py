@@ -14,11 +14,11 @@ import numpy as np
 import pytest
 
 from env_helpers import SHARED_MAPS, ChaosPolicy, masked_random
-from gatherzoo.mapgen import halls, rooms
-from gatherzoo.maps import load_map, mission_space, save_map
+from gatherzoo.grid.mapgen import halls, rooms
+from gatherzoo.grid.maps import load_map, mission_space, save_map
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.policies import GreedyPolicy, run_episode
-from gatherzoo.scenario import Scenario
+from gatherzoo.scenario.config import Scenario
 
 #: Real ROS maps (../shared/maps) and the downsampling that keeps each rollout quick.
 REAL = {"example": 4, "grid": 6, "move_base_arena": 3}
@@ -65,7 +65,7 @@ CASES = [
 
 def scenario_for(tmp_path: Path, kind: str, arg: object) -> Scenario:
     if kind == "envs":
-        from gatherzoo.scenario import load_scenario
+        from gatherzoo.scenario.config import load_scenario
 
         return load_scenario(str(arg), t_mission=150.0, n_agents=6)
     if kind == "gen":

@@ -12,7 +12,7 @@ import pytest
 from env_helpers import OPEN, actions, ascii_scenario
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.world import Action
-from gatherzoo.utility import refresh_time
+from gatherzoo.scenario.utility import refresh_time
 
 
 def make(tmp_path, **fields) -> DataGatheringEnv:

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from env_helpers import OPEN, TWO_ROOMS, actions, ascii_scenario, masked_random
-from gatherzoo.fmm import MOVE_LENGTHS
-from gatherzoo.links import line_of_sight
+from gatherzoo.grid.fmm import MOVE_LENGTHS
+from gatherzoo.grid.links import line_of_sight
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.reward import delivery_reward
 from gatherzoo.mission.world import NOBODY, OC, Action, RequestState

@@ -7,9 +7,9 @@ import json
 
 import pytest
 
-from gatherzoo import cli
+from gatherzoo.commands import cli
 from gatherzoo.experiments.evaluation import evaluate
-from gatherzoo.scenario import load_scenario
+from gatherzoo.scenario.config import load_scenario
 
 
 def _run_json(capsys, argv):

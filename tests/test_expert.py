@@ -7,7 +7,7 @@ import pickle
 import numpy as np
 import pytest
 
-from gatherzoo.maps import from_ascii, save_map
+from gatherzoo.grid.maps import from_ascii, save_map
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.planner.plan import Plan
 from gatherzoo.policies import make_policy, run_episode
@@ -15,8 +15,8 @@ from gatherzoo.policies.expert import DirectPolicy, ExpertPolicy, plan_for
 from gatherzoo.policies.planned import planned_policy, policy_for_plan
 from gatherzoo.policies.sync import CollectorTrack, SyncMode, choose_mode
 from gatherzoo.policies.worker_cycle import Phase
-from gatherzoo.roles import Role
-from gatherzoo.scenario import list_scenarios, load_scenario
+from gatherzoo.scenario.config import list_scenarios, load_scenario
+from gatherzoo.scenario.roles import Role
 
 
 @pytest.fixture(scope="module")

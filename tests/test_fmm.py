@@ -16,9 +16,9 @@ import skfmm
 from scipy import ndimage, sparse
 from scipy.sparse import csgraph
 
-from gatherzoo import fmm, links, mapgen
-from gatherzoo.maps import GridMap, from_ascii, load_map, mission_space
-from gatherzoo.scenario import load_scenario
+from gatherzoo.grid import fmm, links, mapgen
+from gatherzoo.grid.maps import GridMap, from_ascii, load_map, mission_space
+from gatherzoo.scenario.config import load_scenario
 
 # --------------------------------------------------------------------------- references
 

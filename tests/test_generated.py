@@ -11,21 +11,22 @@ import numpy as np
 import pytest
 
 from conftest import have_shared_maps
-from gatherzoo import cli, mapgen
+from gatherzoo.commands import cli
 from gatherzoo.experiments.evaluation import evaluate
-from gatherzoo.generated import (
+from gatherzoo.grid import mapgen
+from gatherzoo.grid.maps import MapFormatError
+from gatherzoo.learning.macro.env import MacroEnv
+from gatherzoo.learning.redrawn import RedrawnEnv
+from gatherzoo.mission.data_gathering import DataGatheringEnv
+from gatherzoo.mission.layout import get_layout
+from gatherzoo.policies import make_policy, run_episode
+from gatherzoo.scenario.config import MAP_SPEC_PREFIX, Scenario, ScenarioError, load_scenario
+from gatherzoo.scenario.generated import (
     TRAIN_SEED_LIMIT,
     ScenarioFamily,
     load_source,
     scenario_for,
 )
-from gatherzoo.generated_env import RedrawnEnv
-from gatherzoo.macro.env import MacroEnv
-from gatherzoo.maps import MapFormatError
-from gatherzoo.mission.data_gathering import DataGatheringEnv
-from gatherzoo.mission.layout import get_layout
-from gatherzoo.policies import make_policy, run_episode
-from gatherzoo.scenario import MAP_SPEC_PREFIX, Scenario, ScenarioError, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 UNSEEN = sorted((ROOT / "train" / "scenarios").glob("unseen-*.toml"))
@@ -182,7 +183,8 @@ def test_caches_stay_bounded_over_many_maps():
     env = RedrawnEnv(SHORT, DataGatheringEnv)
     for s in range(80):
         env.reset(seed=s)
-    from gatherzoo import generated, scenario
+    from gatherzoo.scenario import config as scenario
+    from gatherzoo.scenario import generated
 
     caches = (mapgen.from_spec, generated._draw, scenario._spec_grid, scenario._mission, get_layout)
     for cached in caches:
@@ -191,8 +193,8 @@ def test_caches_stay_bounded_over_many_maps():
 
 
 def test_training_copies_play_a_new_map_after_each_episode():
-    from gatherzoo.learned import PolicySettings
-    from gatherzoo.training import make_vec_env
+    from gatherzoo.learning.saved import PolicySettings
+    from gatherzoo.learning.training import make_vec_env
 
     venv = make_vec_env(SHORT, PolicySettings(action_mode="macro", roles="workers"), 2, seed=3)
     venv.reset()
@@ -257,14 +259,14 @@ def test_an_unseen_map_loads_downsampled_with_the_family_team(path):
 
 
 def test_an_unseen_map_without_shared_says_which_file_is_missing(tmp_path, monkeypatch):
-    import gatherzoo.maps
+    import gatherzoo.grid.maps
 
     # A checkout with no ../shared beside it: nothing to find relative to the file, the
     # working folder or maps/.
     copy = tmp_path / "repo" / "train" / "scenarios" / "unseen-1r5.toml"
     copy.parent.mkdir(parents=True)
     shutil.copyfile(UNSEEN[0], copy)
-    monkeypatch.setattr(gatherzoo.maps, "MAPS_DIR", tmp_path / "repo" / "maps")
+    monkeypatch.setattr(gatherzoo.grid.maps, "MAPS_DIR", tmp_path / "repo" / "maps")
     monkeypatch.chdir(copy.parent)
     with pytest.raises(ScenarioError, match=r"'map' = '\.\./\.\./\.\./shared/maps/1r5\.yaml' \(in"):
         load_scenario(copy)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 from pettingzoo.test import parallel_api_test
 
-from gatherzoo.fmm import MOVES
-from gatherzoo.geodesic import GeodesicObservation
+from gatherzoo.grid.fmm import MOVES
+from gatherzoo.learning.geodesic import GeodesicObservation
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 
 

@@ -11,23 +11,20 @@ pytest.importorskip("sb3_contrib")
 
 from sb3_contrib import MaskablePPO
 
-from gatherzoo.cli import main as cli_main
-from gatherzoo.generated import load_source, scenario_for
-from gatherzoo.learned import (
+from gatherzoo.commands.cli import main as cli_main
+from gatherzoo.learning.saved import (
     SETTINGS_MEMBER,
     LearnedPolicy,
     PolicySettings,
-    UntrustedPolicyError,
     load_policy,
-    read_card,
     read_settings,
     save_model,
-    sha256_of,
-    write_card,
 )
+from gatherzoo.learning.training import make_vec_env
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.policies import make_policy, run_episode
-from gatherzoo.training import make_vec_env
+from gatherzoo.policies.cards import UntrustedPolicyError, read_card, sha256_of, write_card
+from gatherzoo.scenario.generated import load_source, scenario_for
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = sorted((ROOT / "policies").glob("*.zip"))

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from pettingzoo.test import parallel_api_test
 
-from gatherzoo.macro import Macro, MacroConfig, MacroEnv, MacroPolicy, NearestMacro
-from gatherzoo.macro.policy import nearest_choice
+from gatherzoo.learning.macro import Macro, MacroConfig, MacroEnv, MacroPolicy, NearestMacro
+from gatherzoo.learning.macro.policy import nearest_choice
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.errors import ActionError
 from gatherzoo.mission.world import RequestState, Role

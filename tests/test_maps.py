@@ -16,8 +16,8 @@ from PIL import Image
 from scipy import ndimage
 
 from conftest import have_shared_maps, read_manifest
-from gatherzoo import mapgen
-from gatherzoo.maps import (
+from gatherzoo.grid import mapgen
+from gatherzoo.grid.maps import (
     MAPS_DIR,
     GridMap,
     MapFormatError,
@@ -27,7 +27,7 @@ from gatherzoo.maps import (
     resolve_map_path,
     save_map,
 )
-from gatherzoo.scenario import list_scenarios, load_scenario
+from gatherzoo.scenario.config import list_scenarios, load_scenario
 
 # 3 rows x 5 cols; free cells (0,0) (0,1) (0,4) (1,1) (1,2) (1,3) (1,4) (2,0) (2,4).
 ASCII = """
@@ -481,7 +481,7 @@ def test_project_maps_are_the_generator_output(name: str) -> None:
 
 
 def test_mapgen_writes_into_the_checkouts_maps_by_default(tmp_path, monkeypatch, capsys):
-    from gatherzoo import project_files
+    from gatherzoo.utils import project_files
 
     monkeypatch.setattr(mapgen, "PROJECT_MAPS", {"tiny": mapgen.PROJECT_MAPS["tiny"]})
     (tmp_path / "maps").mkdir()
@@ -497,4 +497,4 @@ def test_mapgen_writes_into_the_checkouts_maps_by_default(tmp_path, monkeypatch,
     assert mapgen.main([]) == 2
     assert "not run from a source checkout: give an output folder" in capsys.readouterr().err
     assert mapgen.main(["--out", "x"]) == 2
-    assert "usage: python -m gatherzoo.mapgen [OUT_DIR]" in capsys.readouterr().err
+    assert "usage: python -m gatherzoo.grid.mapgen [OUT_DIR]" in capsys.readouterr().err

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from gatherzoo import project_files
-from gatherzoo.maps import MAPS_DIR
-from gatherzoo.scenario import ENVS_DIR
+from gatherzoo.grid.maps import MAPS_DIR
+from gatherzoo.scenario.config import ENVS_DIR
+from gatherzoo.utils import project_files
 
 ROOT = Path(__file__).resolve().parents[1]
 #: What the build reads: pyproject.toml names README.md and LICENSE; setup.py lists packages.
@@ -81,7 +81,7 @@ def test_wheel_and_sdist_carry_every_scenario_map_and_module(dist: Path):
     assert not missing, f"modules missing from the wheel: {sorted(missing)}"
     entry = next(n for n in names if n.endswith(".dist-info/entry_points.txt"))
     with zipfile.ZipFile(wheel) as z:
-        assert "gatherzoo = gatherzoo.cli:main" in z.read(entry).decode()
+        assert "gatherzoo = gatherzoo.commands.cli:main" in z.read(entry).decode()
     (sdist,) = dist.glob("gatherzoo-*.tar.gz")
     with tarfile.open(sdist) as t:
         members = {m.name.split("/", 1)[1] for m in t.getmembers() if "/" in m.name}
@@ -94,9 +94,9 @@ INSTALLED = textwrap.dedent(
     import json, sys
     from pathlib import Path
     import gatherzoo
-    from gatherzoo import project_files
-    from gatherzoo.maps import MAPS_DIR
-    from gatherzoo.scenario import ENVS_DIR
+    from gatherzoo.utils import project_files
+    from gatherzoo.grid.maps import MAPS_DIR
+    from gatherzoo.scenario.config import ENVS_DIR
     env = gatherzoo.parallel_env("paper-a")
     obs, infos = env.reset(seed=3)
     sc = gatherzoo.load_scenario("small-rooms")
@@ -145,6 +145,6 @@ def test_installed_wheel_works_from_another_folder(dist: Path, tmp_path: Path):
     assert plan["chosen"]["partition"] in ("BAP", "PAP", "RAP")
     assert (cwd / "D" / "plan.json").is_file() and (cwd / "D" / "segments.npy").is_file()
 
-    res = run([sys.executable, "-m", "gatherzoo.mapgen"])
+    res = run([sys.executable, "-m", "gatherzoo.grid.mapgen"])
     assert res.returncode == 2 and "not run from a source checkout" in res.stderr
     assert not list((package / "project_maps").glob("*.tmp"))

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 import gatherzoo
-from gatherzoo.parallel import parallel_map
+from gatherzoo.utils.parallel import parallel_map
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="POSIX signals and re-parenting")
 
@@ -26,7 +26,7 @@ import sys
 import time
 from pathlib import Path
 
-from gatherzoo.parallel import parallel_map
+from gatherzoo.utils.parallel import parallel_map
 
 
 def nap(x):
@@ -115,7 +115,7 @@ import multiprocessing
 import os
 import time
 
-from gatherzoo.parallel import parallel_map
+from gatherzoo.utils.parallel import parallel_map
 
 
 def item(x):

@@ -7,7 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
-from gatherzoo import fmm
+from gatherzoo.grid import fmm
 from gatherzoo.planner import steady_state
 from gatherzoo.planner.collectors import (
     OC,
@@ -28,7 +28,7 @@ from gatherzoo.planner.steady_state import (
     reach_quantiles,
     steady_deliveries,
 )
-from gatherzoo.scenario import load_scenario, transmission_time
+from gatherzoo.scenario.config import load_scenario, transmission_time
 
 
 def _setup(name: str, method: str, n_c: int, model: str = "steady", **over):

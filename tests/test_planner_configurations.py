@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gatherzoo.cli import main as cli_main
+from gatherzoo.commands.cli import main as cli_main
 from gatherzoo.planner.configurations import (
     PlannerOptions,
     choose,
@@ -18,9 +18,9 @@ from gatherzoo.planner.configurations import (
     search_configurations,
 )
 from gatherzoo.planner.plan import PLAN_FILE, SEGMENTS_FILE, Plan
-from gatherzoo.roles import Role
-from gatherzoo.scenario import load_scenario
-from gatherzoo.utility import eq5_utilities
+from gatherzoo.scenario.config import load_scenario
+from gatherzoo.scenario.roles import Role
+from gatherzoo.scenario.utility import eq5_utilities
 
 # small-rooms with N_c free, computed once and pinned (docs/planner.md, "Golden values", has
 # the command that prints them); rows: partition, N_c, T_refresh (s), M_d, U.

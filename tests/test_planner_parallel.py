@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from gatherzoo.parallel import parallel_map
+from gatherzoo.utils.parallel import parallel_map
 
 
 def test_local_pool_keeps_input_order() -> None:
@@ -108,7 +108,7 @@ def test_ray_backend_on_a_local_two_cpu_ray() -> None:
             parallel_map(math.factorial, [1, -2], backend="ray", progress=False)
         # The planner runs its configurations as Ray tasks with the same result.
         from gatherzoo.planner.configurations import search_configurations
-        from gatherzoo.scenario import load_scenario
+        from gatherzoo.scenario.config import load_scenario
 
         sc = load_scenario("tiny")
         by_ray = search_configurations(sc, backend="ray", progress=False).plan
@@ -120,7 +120,7 @@ def test_ray_backend_on_a_local_two_cpu_ray() -> None:
 
 
 def test_a_started_pool_serves_every_map_that_fits_it_until_it_is_closed(tmp_path: Path) -> None:
-    from gatherzoo import parallel
+    from gatherzoo.utils import parallel
 
     me = os.getpid()
     try:
@@ -156,7 +156,7 @@ def test_a_started_pool_serves_every_map_that_fits_it_until_it_is_closed(tmp_pat
 
 
 def _child_maps_on_its_own(out: str) -> None:
-    from gatherzoo import parallel
+    from gatherzoo.utils import parallel
 
     pids = set(parallel_map(_pid, range(4), processes=2, progress=False, in_parent=True))
     parallel.close_pool()  # lets the inherited pool go without stopping the parent's worker
@@ -165,7 +165,7 @@ def _child_maps_on_its_own(out: str) -> None:
 
 @pytest.mark.skipif(os.name != "posix", reason="fork")
 def test_a_forked_child_neither_uses_nor_stops_its_parents_started_pool(tmp_path: Path) -> None:
-    from gatherzoo import parallel
+    from gatherzoo.utils import parallel
 
     try:
         assert parallel.start_pool(2)
@@ -196,7 +196,8 @@ TWO_CPUS = pytest.mark.skipif(
 
 @TWO_CPUS
 def test_planning_commands_start_their_worker_first() -> None:
-    from gatherzoo import cli, parallel
+    from gatherzoo.commands import cli
+    from gatherzoo.utils import parallel
 
     try:
         for argv, expected in [
@@ -223,7 +224,8 @@ def test_planning_commands_start_their_worker_first() -> None:
 def test_a_planning_command_plans_on_the_worker_it_started_and_closes_it(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from gatherzoo import cli, parallel
+    from gatherzoo.commands import cli
+    from gatherzoo.utils import parallel
 
     taken: list[bool] = []
     take = parallel._take_started

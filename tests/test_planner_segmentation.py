@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from gatherzoo import fmm
-from gatherzoo.maps import from_ascii
+from gatherzoo.grid import fmm
+from gatherzoo.grid.maps import from_ascii
 from gatherzoo.planner.iterative_partition import initialize_centroids, it_part
 from gatherzoo.planner.regions import (
     FOUR,

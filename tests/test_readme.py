@@ -40,7 +40,7 @@ def params() -> list:
 def test_the_readme_has_a_snippet_for_every_client():
     code = "\n".join(c for _, c in blocks())
     assert len(blocks()) >= 6
-    for module in ("gatherzoo.sb3", "ray", "torchrl", "tianshou"):
+    for module in ("gatherzoo.learning.sb3", "ray", "torchrl", "tianshou"):
         assert re.search(rf"^(from|import) {re.escape(module)}\b", code, re.MULTILINE), module
 
 

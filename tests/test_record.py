@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from gatherzoo.cli import main
+from gatherzoo.commands.cli import main
 from gatherzoo.experiments.demo import default_learned_policy, run_demo
 from gatherzoo.experiments.recording import record_episode
-from gatherzoo.learned import read_card, read_evaluations
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.render import COLORS
 from gatherzoo.policies import make_policy
-from gatherzoo.scenario import load_scenario
+from gatherzoo.policies.cards import read_card, read_evaluations
+from gatherzoo.scenario.config import load_scenario
 
 
 def frame_shape(scenario: str = "tiny", **kw) -> tuple[int, ...]:

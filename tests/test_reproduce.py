@@ -8,7 +8,7 @@ import json
 import pytest
 from PIL import Image
 
-from gatherzoo import cli
+from gatherzoo.commands import cli
 
 
 def test_reproduce_smoke_on_tiny(tmp_path, capsys):

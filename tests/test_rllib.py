@@ -21,10 +21,8 @@ import pytest
 pytest.importorskip("ray.rllib")
 
 import gatherzoo
-from gatherzoo import cli
-from gatherzoo.learned import UntrustedPolicyError, write_card
-from gatherzoo.policies import is_saved_policy, make_policy, run_episode
-from gatherzoo.rllib import (
+from gatherzoo.commands import cli
+from gatherzoo.learning.rllib import (
     COLLECTOR_POLICY,
     SHARED_POLICY,
     WORKER_POLICY,
@@ -32,9 +30,11 @@ from gatherzoo.rllib import (
     policy_map,
     ppo_config,
 )
-from gatherzoo.rllib_policy import MANIFEST, check_manifest, load_policy, write_manifest
-from gatherzoo.roles import Role
-from gatherzoo.scenario import load_scenario
+from gatherzoo.learning.rllib_policy import MANIFEST, check_manifest, load_policy, write_manifest
+from gatherzoo.policies import is_saved_policy, make_policy, run_episode
+from gatherzoo.policies.cards import UntrustedPolicyError, write_card
+from gatherzoo.scenario.config import load_scenario
+from gatherzoo.scenario.roles import Role
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = ["--scenario", "tiny", "--set", "t_mission=40"]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gatherzoo.mission import world
-from gatherzoo.roles import Role
+from gatherzoo.scenario.roles import Role
 
 
 def test_the_env_uses_the_one_role() -> None:

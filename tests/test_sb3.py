@@ -8,9 +8,9 @@ import pytest
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("sb3_contrib")
 
+from gatherzoo.learning.sb3 import ModelPolicy, ParallelVecEnv
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.policies import run_episode
-from gatherzoo.sb3 import ModelPolicy, ParallelVecEnv
 
 
 def make(n_copies=2, **kw) -> ParallelVecEnv:

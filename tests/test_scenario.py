@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from gatherzoo.maps import MAPS_DIR
-from gatherzoo.scenario import (
+from gatherzoo.grid.maps import MAPS_DIR
+from gatherzoo.scenario.config import (
     ENVS_DIR,
     Scenario,
     ScenarioError,
@@ -256,7 +256,7 @@ def test_overrides_from_the_command_line_form():
 
 
 def test_tx_mode_defaults_to_package_and_the_paper_scenarios_use_batch():
-    from gatherzoo.scenario import transmission_time
+    from gatherzoo.scenario.config import transmission_time
 
     assert load_scenario("tiny").tx_mode == "package"
     assert load_scenario("paper-a").tx_mode == load_scenario("paper-d").tx_mode == "batch"

@@ -1,4 +1,5 @@
-"""SMDP discounting (gatherzoo.smdp): GAE by elapsed seconds, the buffer and the callback."""
+"""SMDP discounting (gatherzoo.learning.smdp): GAE by elapsed seconds, the buffer and the
+callback."""
 
 from __future__ import annotations
 
@@ -12,10 +13,10 @@ from gymnasium import spaces
 from sb3_contrib import MaskablePPO
 from sb3_contrib.common.maskable.buffers import MaskableRolloutBuffer
 
-from gatherzoo.learned import PolicySettings
-from gatherzoo.scenario import load_scenario
-from gatherzoo.smdp import ElapsedTime, SMDPRolloutBuffer, smdp_gae
-from gatherzoo.training import macro_settings, make_vec_env
+from gatherzoo.learning.saved import PolicySettings
+from gatherzoo.learning.smdp import ElapsedTime, SMDPRolloutBuffer, smdp_gae
+from gatherzoo.learning.training import macro_settings, make_vec_env
+from gatherzoo.scenario.config import load_scenario
 
 
 def _filled(cls, rewards, values, starts, gamma=0.9, lam=0.8):

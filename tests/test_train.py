@@ -17,8 +17,8 @@ import pytest
 
 pytest.importorskip("sb3_contrib")
 
-from gatherzoo.learned import load_policy, read_settings
-from gatherzoo.scenario import load_scenario
+from gatherzoo.learning.saved import load_policy, read_settings
+from gatherzoo.scenario.config import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -122,8 +122,8 @@ def test_bench_train_quick_prints_every_rate(capsys):
 @pytest.mark.parametrize("shaping", [0.0, 0.05])
 def test_macro_vec_env_reports_the_env_episode(shaping):
     """SB3's episode statistics in macro mode come from the env's own summary (never shaped)."""
-    from gatherzoo.learned import PolicySettings
-    from gatherzoo.training import make_vec_env
+    from gatherzoo.learning.saved import PolicySettings
+    from gatherzoo.learning.training import make_vec_env
 
     scenario = load_scenario("tiny").replace(t_mission=30.0)
     settings = PolicySettings(action_mode="macro")

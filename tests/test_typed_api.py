@@ -23,7 +23,7 @@ from gatherzoo.mission.records import (
 )
 from gatherzoo.policies import GreedyPolicy, run_episode
 from gatherzoo.policies.base import RunSummary
-from gatherzoo.scenario import Scenario, ScenarioFields
+from gatherzoo.scenario.config import Scenario, ScenarioFields
 
 
 def conforms(value: object, hint: object) -> bool:

@@ -9,7 +9,7 @@ import pytest
 
 from gatherzoo.mission import reward
 from gatherzoo.planner import configurations
-from gatherzoo.utility import eq5_utilities
+from gatherzoo.scenario.utility import eq5_utilities
 
 
 def test_every_layer_uses_the_same_function() -> None:

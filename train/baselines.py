@@ -20,9 +20,9 @@ from pathlib import Path
 from typing import Any
 
 from gatherzoo.experiments.evaluation import card_figures, evaluate
-from gatherzoo.generated import load_source
-from gatherzoo.scenario import parse_override
-from gatherzoo.training import COMPARISON_COLUMNS, SCRIPTED, parse_args
+from gatherzoo.learning.training import COMPARISON_COLUMNS, SCRIPTED, parse_args
+from gatherzoo.scenario.config import parse_override
+from gatherzoo.scenario.generated import load_source
 
 SCENARIOS = tuple(COMPARISON_COLUMNS.values())
 

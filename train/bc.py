@@ -34,17 +34,17 @@ from sb3_contrib import MaskablePPO
 from stable_baselines3.common.logger import configure
 from tqdm import tqdm
 
-from gatherzoo.learned import PolicySettings, load_model
-from gatherzoo.mission.data_gathering import DataGatheringEnv
-from gatherzoo.policies import make_policy
-from gatherzoo.scenario import Scenario, load_scenario, parse_override
-from gatherzoo.training import (
+from gatherzoo.learning.saved import PolicySettings, load_model
+from gatherzoo.learning.training import (
     EvalCallback,
     baselines,
     make_vec_env,
     parse_args,
     write_run_record,
 )
+from gatherzoo.mission.data_gathering import DataGatheringEnv
+from gatherzoo.policies import make_policy
+from gatherzoo.scenario.config import Scenario, load_scenario, parse_override
 
 
 @dataclass

@@ -9,14 +9,14 @@ evaluation under the env's own reward, and the final policy file.
     python train/ppo.py --scenario tiny --action-mode macro --total-steps 300000 --out runs/x
 
 ``--scenario generated`` trains the generalist: every episode of every copy is played on a new
-map of ``gatherzoo.generated`` drawn by its seed (training seeds below 100000), and each
+map of ``gatherzoo.scenario.generated`` drawn by its seed (training seeds below 100000), and each
 evaluation episode on the held-out map of its seed (100000 ...).
 
-Writes into ``--out``: ``best.zip`` / ``last.zip`` (policy files of ``gatherzoo.learned``),
+Writes into ``--out``: ``best.zip`` / ``last.zip`` (policy files of ``gatherzoo.learning.saved``),
 ``curve.csv``, ``curve.png``, ``baselines.json``, TensorBoard logs in ``tb/``, ``run.json``.
 The macro mode discounts per decision (SB3's fixed ``gamma``) by default; ``--smdp`` discounts
-each decision by ``gamma ** elapsed seconds`` instead (:mod:`gatherzoo.smdp`; ``--gamma`` is
-then per second of mission time).
+each decision by ``gamma ** elapsed seconds`` instead (:mod:`gatherzoo.learning.smdp`; ``--gamma``
+is then per second of mission time).
 """
 
 from __future__ import annotations
@@ -32,11 +32,9 @@ import torch
 from sb3_contrib import MaskablePPO
 from stable_baselines3.common.callbacks import CallbackList
 
-from gatherzoo.generated import load_source, scenario_for
-from gatherzoo.learned import PolicySettings, load_model
-from gatherzoo.scenario import parse_override
-from gatherzoo.smdp import ElapsedTime, SMDPRolloutBuffer
-from gatherzoo.training import (
+from gatherzoo.learning.saved import PolicySettings, load_model
+from gatherzoo.learning.smdp import ElapsedTime, SMDPRolloutBuffer
+from gatherzoo.learning.training import (
     EvalCallback,
     ProgressCallback,
     baselines,
@@ -45,6 +43,8 @@ from gatherzoo.training import (
     parse_args,
     write_run_record,
 )
+from gatherzoo.scenario.config import parse_override
+from gatherzoo.scenario.generated import load_source, scenario_for
 
 
 @dataclass

@@ -28,10 +28,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gatherzoo.experiments.evaluation import card_figures, evaluate
-from gatherzoo.generated import load_source
-from gatherzoo.learned import read_evaluations, read_settings, sha256_of, write_card
-from gatherzoo.scenario import parse_override
-from gatherzoo.training import BASELINES, parse_args
+from gatherzoo.learning.saved import read_settings
+from gatherzoo.learning.training import BASELINES, parse_args
+from gatherzoo.policies.cards import read_evaluations, sha256_of, write_card
+from gatherzoo.scenario.config import parse_override
+from gatherzoo.scenario.generated import load_source
 
 
 @dataclass
@@ -134,9 +135,9 @@ def main(argv: list[str] | None = None) -> Path:
     }
     mode = settings.action_mode
     reads = (
-        "the macro observation of `gatherzoo.macro`: its own telemetry, the OC's broadcast of "
-        "open unclaimed requests (its K candidates, FMM travel time and age), and teammates as "
-        "last heard through the OC or a link, with the age of that news"
+        "the macro observation of `gatherzoo.learning.macro`: its own telemetry, the OC's "
+        "broadcast of open unclaimed requests (its K candidates, FMM travel time and age), and "
+        "teammates as last heard through the OC or a link, with the age of that news"
         if mode == "macro"
         else "the env's primitive observation (egocentric window and features)"
     )

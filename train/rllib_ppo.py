@@ -2,7 +2,7 @@
 
 Reads top to bottom: arguments, Ray (a local instance sized to the machine, or the cluster of
 ``--address`` / ``RAY_ADDRESS``: nothing else changes), the PPO config of
-:func:`gatherzoo.rllib.ppo_config` (RLlib's action-masking RLModule; one policy per role,
+:func:`gatherzoo.learning.rllib.ppo_config` (RLlib's action-masking RLModule; one policy per role,
 mapped by the scenario's ``n_collectors``, or ``--shared`` for one policy), training with one
 progress line per iteration, checkpoints, and the policy directory that
 ``gatherzoo evaluate --policy rllib:OUT`` runs.
@@ -11,7 +11,7 @@ progress line per iteration, checkpoints, and the policy directory that
 
 Writes into ``--out``: ``checkpoint/`` (the full algorithm, RLlib's format, for ``--resume``:
 running the same command again continues from it), ``policy/`` (the RLModules, their settings
-and ``MANIFEST.sha256``: :mod:`gatherzoo.rllib_policy`), ``progress.csv`` (one row per
+and ``MANIFEST.sha256``: :mod:`gatherzoo.learning.rllib_policy`), ``progress.csv`` (one row per
 iteration) and ``run.json`` (arguments, machine, budget).
 
 Progress figures: ``return`` is the env's own return of the team (the shared reward summed
@@ -36,9 +36,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from gatherzoo.rllib import ACTION_MODES, init_ray, progress, train_config
-from gatherzoo.rllib_policy import RLlibSettings, export_policy
-from gatherzoo.scenario import load_scenario, parse_override
+from gatherzoo.learning.rllib import ACTION_MODES, init_ray, progress, train_config
+from gatherzoo.learning.rllib_policy import RLlibSettings, export_policy
+from gatherzoo.scenario.config import load_scenario, parse_override
 
 PROGRESS_FIELDS = (
     "iteration",

@@ -23,9 +23,9 @@ from pathlib import Path
 from typing import Any
 
 from gatherzoo.experiments.evaluation import card_figures, evaluate
-from gatherzoo.learned import write_card
-from gatherzoo.rllib_policy import check_manifest, read_settings
-from gatherzoo.scenario import load_scenario, parse_override
+from gatherzoo.learning.rllib_policy import check_manifest, read_settings
+from gatherzoo.policies.cards import write_card
+from gatherzoo.scenario.config import load_scenario, parse_override
 
 BASELINES = ("expert", "direct", "greedy", "random")
 
@@ -110,9 +110,9 @@ def main(argv: list[str] | None = None) -> Path:
     )
     mode = settings.action_mode
     reads = (
-        "The macro observation of `gatherzoo.macro`: its own telemetry, the OC's broadcast of "
-        "open unclaimed requests (its K candidates with FMM travel time and age), and teammates "
-        "as last heard through the OC or a link, with the age of that news."
+        "The macro observation of `gatherzoo.learning.macro`: its own telemetry, the OC's "
+        "broadcast of open unclaimed requests (its K candidates with FMM travel time and age), "
+        "and teammates as last heard through the OC or a link, with the age of that news."
         if mode == "macro"
         else "The env's primitive observation (egocentric window and features)."
     )

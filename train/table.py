@@ -20,8 +20,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gatherzoo.learned import read_card, read_evaluations
-from gatherzoo.training import COMPARISON_COLUMNS, SCRIPTED, parse_args
+from gatherzoo.learning.training import COMPARISON_COLUMNS, SCRIPTED, parse_args
+from gatherzoo.policies.cards import read_card, read_evaluations
 
 COLUMNS = tuple(COMPARISON_COLUMNS)
 #: The scripted policies' figures on every column (``train/baselines.py``).

@@ -1,7 +1,7 @@
 """A Ray Tune sweep of RLlib PPO over seeds, learning rate, entropy and batch size, with ASHA.
 
 Reads top to bottom: arguments, Ray (local, or the cluster of ``--address`` / ``RAY_ADDRESS``),
-the PPO config of ``train/rllib_ppo.py`` (:func:`gatherzoo.rllib.train_config`) with a grid
+the PPO config of ``train/rllib_ppo.py`` (:func:`gatherzoo.learning.rllib.train_config`) with a grid
 over ``--seeds`` x ``--lr`` x ``--entropy`` x ``--train-batch``, the ASHA scheduler
 (asynchronous successive halving: trials below the top ``1/reduction`` at a rung stop early;
 ``--grace`` iterations before the first cut) on the team's training return, and the outputs.
@@ -26,9 +26,9 @@ import csv
 from pathlib import Path
 from typing import Any
 
-from gatherzoo.rllib import ACTION_MODES, init_ray, progress, train_config
-from gatherzoo.rllib_policy import RLlibSettings, export_policy
-from gatherzoo.scenario import load_scenario, parse_override
+from gatherzoo.learning.rllib import ACTION_MODES, init_ray, progress, train_config
+from gatherzoo.learning.rllib_policy import RLlibSettings, export_policy
+from gatherzoo.scenario.config import load_scenario, parse_override
 
 METRIC = "env_runners/episode_return_mean"
 COLUMNS = (

@@ -15,9 +15,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from gatherzoo.maps import GridMap, load_map
+from gatherzoo.grid.maps import GridMap, load_map
 from gatherzoo.mission import ENV_ID, register
-from gatherzoo.scenario import Scenario, ScenarioError, list_scenarios, load_scenario
+from gatherzoo.scenario.config import Scenario, ScenarioError, list_scenarios, load_scenario
 
 if TYPE_CHECKING:  # pragma: no cover
     import numpy as np

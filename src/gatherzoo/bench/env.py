@@ -82,7 +82,7 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
         "results": rows,
     }
     if json_out:
-        from gatherzoo.io import print_json
+        from gatherzoo.utils.io import print_json
 
         print_json(result)
     else:

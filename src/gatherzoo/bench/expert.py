@@ -20,7 +20,7 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
     from gatherzoo.mission.data_gathering import DataGatheringEnv
     from gatherzoo.planner.configurations import search_configurations
     from gatherzoo.policies.expert import ExpertPolicy
-    from gatherzoo.scenario import load_scenario
+    from gatherzoo.scenario.config import load_scenario
 
     sc = load_scenario("tiny", t_mission=100.0) if quick else load_scenario("paper-a")
     t0 = time.perf_counter()
@@ -68,7 +68,7 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
         "route_plans": int(policy.stats["plans"]),
     }
     if json_out:
-        from gatherzoo.io import print_json
+        from gatherzoo.utils.io import print_json
 
         print_json(result)
     else:

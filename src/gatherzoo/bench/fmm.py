@@ -1,19 +1,19 @@
-"""``gatherzoo bench fmm``: timings of the FMM toolkit (:mod:`gatherzoo.fmm`, paper Sect. 3.2).
+"""``gatherzoo bench fmm``: timings of the FMM toolkit (:mod:`gatherzoo.grid.fmm`, paper Sect. 3.2).
 
 For each map -- the real ROS maps of ``../shared/maps`` (or ``$GATHERZOO_SHARED_MAPS``; a
 missing one is skipped with a note) and generated rooms / halls maps of 512x512 and 1024x1024
 cells -- on its mission space (the largest 4-connected free region), from a source at the cell
 farthest from any obstacle:
 
-* ``tt_ms``: :func:`~gatherzoo.fmm.travel_time` (order 2), and ``raw_ms``: the bare
+* ``tt_ms``: :func:`~gatherzoo.grid.fmm.travel_time` (order 2), and ``raw_ms``: the bare
   ``skfmm.distance`` call on a prepared masked level set, so ``overhead_pct`` is what the
   wrapper adds (input checks, level set, ``inf`` fill). Target: at most 10 %.
-* ``part20_ms``: :func:`~gatherzoo.fmm.partition` with 20 seeded random sources, next to
+* ``part20_ms``: :func:`~gatherzoo.grid.fmm.partition` with 20 seeded random sources, next to
   ``single20_ms``, twenty single-source ``travel_time`` passes; ``part_ratio`` = ``part20_ms``
   / ``tt_ms``. Target: at most 2 (twenty passes cost about 20).
-* ``descend_us``: microseconds per :func:`~gatherzoo.fmm.descend` path from seeded random
+* ``descend_us``: microseconds per :func:`~gatherzoo.grid.fmm.descend` path from seeded random
   starts, and ``path_ratio``, the mean path length over the field value at the start.
-* ``los_long_ms`` / ``los_short_ms``: :func:`~gatherzoo.links.line_of_sight_many` per 10,000
+* ``los_long_ms`` / ``los_short_ms``: :func:`~gatherzoo.grid.links.line_of_sight_many` per 10,000
   pairs, random pairs over the whole mission space / pairs at most 10 cells apart (``d_com``).
 
 Figures are medians over repeats (5, or 3 on maps over a million cells), after a warm-up that
@@ -36,8 +36,8 @@ from typing import Any
 import numpy as np
 import skfmm
 
-from gatherzoo import fmm, links, mapgen
-from gatherzoo.maps import MAPS_DIR, GridMap, load_map, mission_space
+from gatherzoo.grid import fmm, links, mapgen
+from gatherzoo.grid.maps import MAPS_DIR, GridMap, load_map, mission_space
 
 __all__ = ["SHARED_MAPS", "main", "measure"]
 

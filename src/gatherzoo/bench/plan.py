@@ -5,7 +5,7 @@
   :func:`search_configurations` including the pool start, the summed per-configuration wall
   (``compute``) and CPU (``cpu``) times, and the chosen configuration. Run as ``gatherzoo
   bench plan``, the command starts Alg. 3's worker first, as every planning command does
-  (:func:`gatherzoo.cli.start_planner_pool`), so the worker starts up while the command
+  (:func:`gatherzoo.commands.cli.start_planner_pool`), so the worker starts up while the command
   does, and paper-d finds it warm. The goal is at
   most 10 s wall on a 2-core machine (the paper's C++: under a minute).
 * The routing methods of Sect. 6.1 via :func:`gatherzoo.bench.routing.run` (BF at 8, 10, 12,
@@ -31,7 +31,7 @@ __all__ = ["main"]
 
 def _alg3(name: str, processes: int | None) -> dict[str, Any]:
     from gatherzoo.planner.configurations import search_configurations
-    from gatherzoo.scenario import load_scenario
+    from gatherzoo.scenario.config import load_scenario
 
     sc = load_scenario(name, n_collectors=None)
     t0 = time.perf_counter()

@@ -2,8 +2,8 @@
 
 For each action mode (primitive moves, and the macro-actions the committed RLlib policies use)
 and for 1 and 2 remote env runners, the PPO config of the training scripts
-(:func:`gatherzoo.rllib.train_config`: two role policies, RLlib's action-masking module) runs
-one warm-up iteration and then ``ITERATIONS`` timed ones of ``BATCH`` env steps. Reported per
+(:func:`gatherzoo.learning.rllib.train_config`: two role policies, RLlib's action-masking module)
+runs one warm-up iteration and then ``ITERATIONS`` timed ones of ``BATCH`` env steps. Reported per
 case, medians over the timed iterations: sampling throughput (agent-steps sampled per second
 of RLlib's ``env_runner_sampling_timer``, the runners working in parallel), the learner's update
 time per iteration (``learner_update_timer``: 4 epochs of minibatches of 256 over the batch,
@@ -33,8 +33,8 @@ MODES = ("primitive", "macro")
 
 
 def measure(mode: str, runners: int, batch: int, iterations: int, seed: int = 1) -> dict[str, Any]:
-    from gatherzoo.rllib import progress, train_config
-    from gatherzoo.scenario import load_scenario
+    from gatherzoo.learning.rllib import progress, train_config
+    from gatherzoo.scenario.config import load_scenario
 
     scenario = load_scenario(SCENARIO)
     macro = {"k": 4, "wait_s": 2.0} if mode == "macro" else {}
@@ -72,7 +72,7 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
     import ray
     import torch
 
-    from gatherzoo.rllib import init_ray
+    from gatherzoo.learning.rllib import init_ray
 
     torch.set_num_threads(1)
     batch, iterations = (200, 1) if quick else (BATCH, ITERATIONS)

@@ -3,7 +3,7 @@
 Prints, on ``tiny`` (N = 4) with 16 env copies and 1 torch thread:
 
 * the env's raw rate (masked random primitive actions, :mod:`gatherzoo.bench.env`);
-* the SB3 bridge's rate (:class:`gatherzoo.sb3.ParallelVecEnv`, random masked actions);
+* the SB3 bridge's rate (:class:`gatherzoo.learning.sb3.ParallelVecEnv`, random masked actions);
 * the macro wrapper's rate with random macros: decisions/s (choices of deciding agents) and
   samples/s (every agent of every wrapper step, "continue" included, as PPO sees them);
 * MaskablePPO training (rollouts and updates) in primitive mode, agent-steps/s, and in macro
@@ -22,13 +22,13 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.learned import ActionMode
+from gatherzoo.learning.saved import ActionMode
 
 
 def _vec(mode: ActionMode, copies: int) -> Any:
-    from gatherzoo.learned import PolicySettings
-    from gatherzoo.scenario import load_scenario
-    from gatherzoo.training import make_vec_env
+    from gatherzoo.learning.saved import PolicySettings
+    from gatherzoo.learning.training import make_vec_env
+    from gatherzoo.scenario.config import load_scenario
 
     return make_vec_env(load_scenario("tiny"), PolicySettings(action_mode=mode), copies, seed=0)
 
@@ -75,7 +75,7 @@ def ppo_rate(mode: ActionMode, copies: int, steps: int) -> dict[str, float]:
 
 def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
     from gatherzoo.bench.env import measure
-    from gatherzoo.io import print_json
+    from gatherzoo.utils.io import print_json
 
     seconds = 0.5 if quick else 5.0
     ppo_steps = 4096 if quick else 65536

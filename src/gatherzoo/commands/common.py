@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 from typing import TYPE_CHECKING, Any
 
-from gatherzoo.io import fmt as fmt  # the commands' table formatter lives in io
-from gatherzoo.scenario import Scenario, load_scenario, parse_overrides
+from gatherzoo.scenario.config import Scenario, load_scenario, parse_overrides
+from gatherzoo.utils.io import fmt as fmt  # the commands' table formatter lives in io
 
 if TYPE_CHECKING:  # pragma: no cover
-    from gatherzoo.generated import EpisodeSource
+    from gatherzoo.scenario.generated import EpisodeSource
 
 
 def add_scenario_args(
@@ -37,8 +37,8 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 
 
 def source_from_args(args: argparse.Namespace) -> EpisodeSource:
-    """A scenario, or a family of :mod:`gatherzoo.generated` by name (``generated``)."""
-    from gatherzoo.generated import load_source
+    """A scenario, or a family of :mod:`gatherzoo.scenario.generated` by name (``generated``)."""
+    from gatherzoo.scenario.generated import load_source
 
     return load_source(args.scenario, **parse_overrides(args.overrides))
 

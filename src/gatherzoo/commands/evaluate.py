@@ -8,7 +8,7 @@ Writes ``DIR/episodes.csv`` and ``DIR/summary.json`` (:mod:`gatherzoo.experiment
 prints a short table, or with ``--json`` the summary and nothing else on stdout (the progress
 bar goes to stderr). ``--backend ray`` runs the episodes as Ray tasks (the optional extra ``ray``):
 on the cluster named by ``RAY_ADDRESS`` when set, else on a local Ray. ``--scenario generated``
-plays each episode on the generated map of its seed (:mod:`gatherzoo.generated`; seeds from
+plays each episode on the generated map of its seed (:mod:`gatherzoo.scenario.generated`; seeds from
 200000 are the published held-out maps).
 """
 
@@ -23,8 +23,8 @@ from gatherzoo.commands.common import (
     positive_int,
     source_from_args,
 )
-from gatherzoo.io import print_json
-from gatherzoo.parallel import BACKENDS
+from gatherzoo.utils.io import print_json
+from gatherzoo.utils.parallel import BACKENDS
 
 POLICY_CHOICES = ("expert", "direct", "greedy", "random")
 

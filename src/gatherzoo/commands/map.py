@@ -9,7 +9,7 @@
 * ``gatherzoo map show PATH [--oc ROW,COL] [--downsample F] --out FILE.png`` -- the map, the
   mission space, and the FMM travel-time field (cells) from the OC when one is given.
 
-``PATH`` is a map file of any format :func:`gatherzoo.maps.load_map` reads, or the name of a
+``PATH`` is a map file of any format :func:`gatherzoo.grid.maps.load_map` reads, or the name of a
 map in ``maps/``. The OC is given in cells of the (downsampled) map.
 """
 
@@ -19,11 +19,11 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from gatherzoo import fmm
 from gatherzoo.commands.common import parse_cell, positive_int
-from gatherzoo.io import print_json
-from gatherzoo.mapinfo import map_summary
-from gatherzoo.maps import GridMap, load_map, mission_space, resolve_map_path
+from gatherzoo.grid import fmm
+from gatherzoo.grid.mapinfo import map_summary
+from gatherzoo.grid.maps import GridMap, load_map, mission_space, resolve_map_path
+from gatherzoo.utils.io import print_json
 
 __all__ = ["configure", "load_for_command", "map_summary", "run"]
 

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from gatherzoo.commands.common import add_scenario_args, scenario_from_args
-from gatherzoo.io import print_json
+from gatherzoo.utils.io import print_json
 
 FIGURES = {
     "segmentations": "segmentations.png",

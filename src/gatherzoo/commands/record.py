@@ -17,7 +17,8 @@ import argparse
 from pathlib import Path
 
 from gatherzoo.commands.common import add_scenario_args, scenario_from_args
-from gatherzoo.io import VIDEO_FORMATS, print_json, write_video
+from gatherzoo.experiments.recording import VIDEO_FORMATS, write_video
+from gatherzoo.utils.io import print_json
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

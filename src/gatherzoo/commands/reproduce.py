@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 
 from gatherzoo.commands.common import add_scenario_args, positive_int, scenario_from_args
-from gatherzoo.parallel import BACKENDS
+from gatherzoo.utils.parallel import BACKENDS
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

@@ -35,12 +35,12 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo import fmm
-from gatherzoo.io import fmt
-from gatherzoo.mapinfo import map_summary
+from gatherzoo.grid import fmm
+from gatherzoo.grid.mapinfo import map_summary
 from gatherzoo.planner.plan import Plan
 from gatherzoo.policies.base import RunSummary
-from gatherzoo.scenario import Scenario
+from gatherzoo.scenario.config import Scenario
+from gatherzoo.utils.io import fmt
 
 __all__ = ["DemoResult", "default_learned_policy", "run_demo", "scenario_summary"]
 
@@ -51,8 +51,8 @@ def default_learned_policy(scenario: Scenario) -> Path | None:
     Among the source checkout's ``policies/NAME.zip`` files, the one whose published
     evaluation (``NAME.eval.json``, 20 held-out seeds, ``train/publish.py``) has the highest
     mean env return on the scenario's name; None without a checkout or such an evaluation."""
-    from gatherzoo.learned import read_card, read_evaluations
-    from gatherzoo.project_files import checkout_root
+    from gatherzoo.policies.cards import read_card, read_evaluations
+    from gatherzoo.utils.project_files import checkout_root
 
     root = checkout_root()
     if root is None:
@@ -121,10 +121,9 @@ def run_demo(
 
     ``learned``: a policy file to run beside the expert on the same seed, True for
     :func:`default_learned_policy`, False or None for none."""
-    from gatherzoo.experiments.recording import record_episode
+    from gatherzoo.experiments.recording import record_episode, write_gif
     from gatherzoo.figures import plan as plan_figures
     from gatherzoo.figures.maps import save_map_figure
-    from gatherzoo.io import write_gif
     from gatherzoo.mission.data_gathering import DataGatheringEnv
     from gatherzoo.planner.configurations import search_configurations
     from gatherzoo.policies.expert import ExpertPolicy
@@ -192,11 +191,11 @@ def run_demo(
     t_learned = 0.0
     runs: list[tuple[str, RunSummary]] = [("expert", ep)]  # the executed columns
     if lp is not None:
-        from gatherzoo.learned import load_policy
+        from gatherzoo.policies import make_policy
 
         t2 = time.perf_counter()
         lenv = DataGatheringEnv(scenario, render_mode="rgb_array")
-        lrec = record_episode(lenv, load_policy(lp), seed=seed, every=every)
+        lrec = record_episode(lenv, make_policy(str(lp)), seed=seed, every=every)
         t_learned = time.perf_counter() - t2
         lep = lrec.summary
         runs.append((lp.stem, lep))

@@ -17,10 +17,10 @@ Choices:
   :class:`~gatherzoo.planner.plan.Plan` travels with each task; a process keeps one policy
   per plan (:func:`~gatherzoo.policies.planned.policy_for_plan`) so that its distance fields
   are built once.
-* Episodes are independent tasks for :func:`gatherzoo.parallel.parallel_map` (``local``
+* Episodes are independent tasks for :func:`gatherzoo.utils.parallel.parallel_map` (``local``
   processes or ``ray`` tasks, same code); results come back in episode order, so the output
   does not depend on the backend or the number of processes.
-* A :class:`~gatherzoo.generated.ScenarioFamily` (``--scenario generated``) in place of a
+* A :class:`~gatherzoo.scenario.generated.ScenarioFamily` (``--scenario generated``) in place of a
   scenario gives each episode the map of its seed (``family.draw(seed + k)``): the same maps
   for every policy evaluated from the same seed. Plan-based policies then plan each episode's
   map in the task that runs it (Alg. 3 once per map and process, through
@@ -50,10 +50,10 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.caching import LRUCache
-from gatherzoo.generated import EpisodeSource, ScenarioFamily, scenario_for
-from gatherzoo.parallel import Backend, parallel_map
-from gatherzoo.scenario import Scenario
+from gatherzoo.scenario.config import Scenario
+from gatherzoo.scenario.generated import EpisodeSource, ScenarioFamily, scenario_for
+from gatherzoo.utils.caching import LRUCache
+from gatherzoo.utils.parallel import Backend, parallel_map
 
 __all__ = [
     "CSV_FIELDS",
@@ -260,19 +260,11 @@ def evaluate(
     collectors: int | None = None,
 ) -> Evaluation:
     """Run ``episodes`` seeded episodes of ``policy`` on ``scenario`` (see the module docstring)."""
+    from gatherzoo.policies import check_saved_policy, is_saved_policy
     from gatherzoo.policies.planned import planned_policy
 
-    if policy.startswith("rllib:"):
-        from gatherzoo.rllib_policy import check_manifest, policy_dir
-
-        d = policy_dir(policy)  # fail here, with the manifest's error, not in a task
-        if not trust:
-            check_manifest(d)
-        planned = None
-    elif policy.endswith(".zip"):
-        from gatherzoo.learned import load_model
-
-        load_model(policy, trust=trust)  # fail here, with the card's error, not in a task
+    if is_saved_policy(policy):
+        check_saved_policy(policy, trust=trust)  # fail here, with the card's error, not in a task
         planned = None
     else:
         planned = planned_policy(policy)  # an unknown name is an error that lists the names

@@ -12,7 +12,7 @@ configuration). Per configuration it reports the planner's estimates (``T_refres
 the planner's ``weighting`` (the env's page, "Refresh time") -- and deliveries, and the mean
 of the per-request ``mean_tau`` beside them), and eq. (5) utilities: the estimated ones of
 Alg. 3's table and the executed ones, eq. (5) over the executed means of ``t_refresh`` and
-``M_d`` of all configurations (:func:`gatherzoo.utility.eq5_utilities`); ``tau_utility`` is
+``M_d`` of all configurations (:func:`gatherzoo.scenario.utility.eq5_utilities`); ``tau_utility`` is
 the same with ``mean_tau`` in place of ``t_refresh``, for comparison.
 
 Outputs (:func:`write_outputs`): ``results.json`` (everything), ``episodes.csv`` (one row
@@ -22,7 +22,7 @@ Fig. 6 and 7, drawn by :mod:`gatherzoo.figures.experiment`).
 Choices: each episode task carries the index of its configuration (the row of Alg. 3's
 table), and executed values are grouped by it; the scenario's ``n_collectors`` pin is
 ignored (the grid covers every ``N_c``); infeasible rows are listed with no values; episodes
-are tasks of :func:`gatherzoo.parallel.parallel_map` (``local`` or ``ray``); the overall best
+are tasks of :func:`gatherzoo.utils.parallel.parallel_map` (``local`` or ``ray``); the overall best
 is the row with the highest utility.
 """
 
@@ -37,9 +37,9 @@ from typing import Any
 import numpy as np
 
 from gatherzoo.experiments.evaluation import EpisodeTask, run_task, write_episodes
-from gatherzoo.parallel import Backend, parallel_map
-from gatherzoo.scenario import Scenario
-from gatherzoo.utility import eq5_utilities
+from gatherzoo.scenario.config import Scenario
+from gatherzoo.scenario.utility import eq5_utilities
+from gatherzoo.utils.parallel import Backend, parallel_map
 
 __all__ = ["PAPER_FINDINGS", "reproduce", "table_markdown", "write_outputs"]
 

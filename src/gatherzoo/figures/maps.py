@@ -1,6 +1,6 @@
 """Figures of a map: obstacles, mission space, the OC and an FMM field (paper Fig. 2a, 2c).
 
-Drawing only; the fields come from :mod:`gatherzoo.fmm`. matplotlib is imported lazily and
+Drawing only; the fields come from :mod:`gatherzoo.grid.fmm`. matplotlib is imported lazily and
 figures are plain ``matplotlib.figure.Figure`` objects (not pyplot), saved through the
 headless Agg canvas: no display, no global backend switch.
 
@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from gatherzoo.figures import palette
-from gatherzoo.maps import GridMap
+from gatherzoo.grid.maps import GridMap
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

@@ -17,7 +17,7 @@ from collections.abc import Mapping, Sequence
 import numba
 import numpy as np
 
-from gatherzoo.arrays import Int8Array, IntArray
+from gatherzoo.grid.arrays import Int8Array, IntArray
 from gatherzoo.mission.errors import ActionError
 from gatherzoo.mission.records import MaskedAction
 from gatherzoo.mission.world import Action, World

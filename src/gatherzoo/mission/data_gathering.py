@@ -52,7 +52,7 @@ gathers on arrival). Starting a move or being disabled resets the progress and f
 claim.
 
 **Links.** Two parties (agent-agent, agent-OC) can communicate when the Euclidean distance
-between their cell centres is at most ``d_com`` and :func:`gatherzoo.links.line_of_sight`
+between their cell centres is at most ``d_com`` and :func:`gatherzoo.grid.links.line_of_sight`
 between the centres is clear on the map's obstacles. Disabled agents have no links. Links are
 sampled at step ends (after motion).
 
@@ -142,7 +142,7 @@ Unknown option keys are ignored with a ``UserWarning`` (PettingZoo's conformance
 
 Arguments
 ---------
-``scenario`` (a :class:`~gatherzoo.scenario.Scenario`, a name in ``envs/`` or a TOML path;
+``scenario`` (a :class:`~gatherzoo.scenario.config.Scenario`, a name in ``envs/`` or a TOML path;
 default ``"tiny"``), ``render_mode`` (``None``, ``"rgb_array"``, ``"ansi"``, ``"human"``),
 ``masked_action`` (``"stay"``, ``"warn"`` or ``"raise"``, see "Masked actions"), ``max_cycles``
 (optional step cap; PettingZoo's ``max_cycles_test`` passes ``max_cycles=4`` to ``env()`` and
@@ -238,9 +238,9 @@ and actions, same episode, step for step.
 Clients
 -------
 PettingZoo's test utilities pass on default settings. Stable-Baselines3 runs through
-:mod:`gatherzoo.sb3` (parameter sharing, ``action_masks()`` for MaskablePPO; plain PPO too),
-RLlib through :mod:`gatherzoo.rllib` (RLlib's observation keys, a masked PPO config), TorchRL's
-``PettingZooWrapper`` on the ``ParallelEnv`` and Tianshou's ``PettingZooEnv`` on the AEC
+:mod:`gatherzoo.learning.sb3` (parameter sharing, ``action_masks()`` for MaskablePPO; plain PPO
+too), RLlib through :mod:`gatherzoo.learning.rllib` (RLlib's observation keys, a masked PPO config),
+TorchRL's ``PettingZooWrapper`` on the ``ParallelEnv`` and Tianshou's ``PettingZooEnv`` on the AEC
 ``env()`` as they are (README, "Using gatherzoo with ...").
 
 Version history
@@ -267,7 +267,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 from pettingzoo import AECEnv, ParallelEnv
 
-from gatherzoo.arrays import Float32Array
+from gatherzoo.grid.arrays import Float32Array
 from gatherzoo.mission import ENV_ID
 from gatherzoo.mission.actions import ActionParser
 from gatherzoo.mission.errors import EpisodeEndedError, OptionError
@@ -295,8 +295,8 @@ from gatherzoo.mission.records import (
 )
 from gatherzoo.mission.reward import default_t_ref
 from gatherzoo.mission.world import Snapshot, World
-from gatherzoo.scenario import Scenario, ScenarioFields, load_scenario
-from gatherzoo.utility import WEIGHTINGS, Weighting
+from gatherzoo.scenario.config import Scenario, ScenarioFields, load_scenario
+from gatherzoo.scenario.utility import WEIGHTINGS, Weighting
 
 if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions for 3.10
     from typing_extensions import Unpack

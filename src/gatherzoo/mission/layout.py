@@ -3,17 +3,17 @@
 Everything the environment reads at every step but that never changes during a mission lives
 in one frozen :class:`Layout`, cached across environments that share it:
 
-* ``mission`` -- the free region 4-connected to the OC (:func:`gatherzoo.maps.mission_space`);
+* ``mission`` -- the free region 4-connected to the OC (:func:`gatherzoo.grid.maps.mission_space`);
   other free cells count as blocked for motion and requests.
 * ``move_mask[r, c, a]`` -- which of the 9 actions (stay, then the 8 moves of
-  :data:`gatherzoo.fmm.MOVES`) are allowed on a resting agent at ``(r, c)``: a move must end
+  :data:`gatherzoo.grid.fmm.MOVES`) are allowed on a resting agent at ``(r, c)``: a move must end
   on a mission cell, and a diagonal is refused when both cells beside the corner it cuts are
-  blocked (the rule of :func:`gatherzoo.fmm.descend`).
+  blocked (the rule of :func:`gatherzoo.grid.fmm.descend`).
 * ``oc_time`` -- the FMM distance (cells) from the OC over the mission space (eq. 4, F = 1),
   its maximum, and the steepest-descent action ``oc_action`` and unit direction ``oc_dir``
-  towards the OC at every cell (:func:`gatherzoo.fmm.descent_actions`).
+  towards the OC at every cell (:func:`gatherzoo.grid.fmm.descent_actions`).
 * ``oc_link[r, c]`` -- whether an agent at ``(r, c)`` can talk to the OC: the link rule
-  :func:`gatherzoo.links.linked` (cell centres within ``d_com`` and a clear line of sight).
+  :func:`gatherzoo.grid.links.linked` (cell centres within ``d_com`` and a clear line of sight).
   Line of sight is tested on the map's physical obstacles (``grid.free``), not on the mission
   mask: free space outside the mission does not block radio.
 * ``planes`` -- the static observation channels (blocked, OC), padded by the window radius so
@@ -27,9 +27,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gatherzoo.fmm import MOVES, descent_actions, travel_time
-from gatherzoo.links import linked_many
-from gatherzoo.maps import GridMap, mission_space
+from gatherzoo.grid.fmm import MOVES, descent_actions, travel_time
+from gatherzoo.grid.links import linked_many
+from gatherzoo.grid.maps import GridMap, mission_space
 
 __all__ = ["Layout", "get_layout"]
 

@@ -32,7 +32,7 @@ import numba
 import numpy as np
 from gymnasium import spaces
 
-from gatherzoo.arrays import BoolArray, Float32Array, FloatArray, Int8Array, IntArray
+from gatherzoo.grid.arrays import BoolArray, Float32Array, FloatArray, Int8Array, IntArray
 from gatherzoo.mission.layout import Layout
 from gatherzoo.mission.world import OC, RequestState, World
 

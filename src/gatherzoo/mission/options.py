@@ -21,7 +21,7 @@ from gatherzoo.mission import ENV_ID
 from gatherzoo.mission.errors import OptionError
 from gatherzoo.mission.layout import Layout
 from gatherzoo.mission.world import Role
-from gatherzoo.scenario import Scenario
+from gatherzoo.scenario.config import Scenario
 
 __all__ = ["OPTION_KEYS", "ResetOptionParser"]
 

@@ -19,8 +19,8 @@ from typing import Literal, TypedDict
 import numpy as np
 import numpy.typing as npt
 
-from gatherzoo.arrays import Float32Array, Int8Array, IntArray
-from gatherzoo.scenario import ScenarioFields
+from gatherzoo.grid.arrays import Float32Array, Int8Array, IntArray
+from gatherzoo.scenario.config import ScenarioFields
 
 __all__ = [
     "ActionLike",

@@ -17,13 +17,13 @@ so an episode returns ``beta * M_d / M + alpha * (M_d / M) * (1 - mean(tau) / T_
 every ``tau <= T_ref`` (the clip only raises the return above that expression otherwise).
 Dense (paid when the data arrives), additive, comparable across policies and episodes, and
 monotone in both of eq. (5)'s goals: more deliveries and fresher data. To compare plans the
-paper's way, :func:`eq5_utilities` (defined in :mod:`gatherzoo.utility`, the one home of
+paper's way, :func:`eq5_utilities` (defined in :mod:`gatherzoo.scenario.utility`, the one home of
 eq. (5), and re-exported here) recomputes eq. (5) from the episode summaries.
 """
 
 from __future__ import annotations
 
-from gatherzoo.utility import eq5_utilities
+from gatherzoo.scenario.utility import eq5_utilities
 
 __all__ = ["default_t_ref", "delivery_reward", "eq5_utilities"]
 

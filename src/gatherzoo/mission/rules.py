@@ -12,7 +12,7 @@ states 0 open / 1 held / 2 delivered, the last only until the world refills the 
    and the request was free through it), claims that reached the needed steps become held
    packages.
 3. links -- the worker-collector pairs within ``d_com`` and line of sight, by the link rule's
-   own kernel :func:`gatherzoo.links.link_matrix` (one owner of the rule for env and policies).
+   own kernel :func:`gatherzoo.grid.links.link_matrix` (one owner of the rule for env and policies).
 4. :func:`transmit` -- transmissions in progress continue or break, complete ones hand the
    package over, idle senders holding packages start their oldest towards the OC or the
    nearest linked collector (the ``direct`` workers towards the OC only). Under
@@ -31,7 +31,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from gatherzoo.arrays import EPS, BoolArray, FloatArray, Int8Array, IntArray
+from gatherzoo.grid.arrays import EPS, BoolArray, FloatArray, Int8Array, IntArray
 
 __all__ = [
     "DELIVERED",

@@ -33,17 +33,17 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.arrays import EPS
-from gatherzoo.fmm import MOVE_LENGTHS, MOVES
-from gatherzoo.links import link_matrix
+from gatherzoo.grid.arrays import EPS
+from gatherzoo.grid.fmm import MOVE_LENGTHS, MOVES
+from gatherzoo.grid.links import link_matrix
 from gatherzoo.mission import rules
 from gatherzoo.mission.layout import Layout
 from gatherzoo.mission.records import Metrics, WorldSummary
 from gatherzoo.mission.reward import delivery_reward
 from gatherzoo.mission.rules import NOBODY, OC
-from gatherzoo.roles import Role
-from gatherzoo.scenario import Scenario
-from gatherzoo.utility import Weighting, refresh_time
+from gatherzoo.scenario.config import Scenario
+from gatherzoo.scenario.roles import Role
+from gatherzoo.scenario.utility import Weighting, refresh_time
 
 __all__ = ["OC", "Action", "RequestState", "Role", "Snapshot", "World"]
 
@@ -54,7 +54,7 @@ class RequestState(IntEnum):
 
 
 class Action(IntEnum):
-    """The 9 actions: stay, then the 8 moves of :data:`gatherzoo.fmm.MOVES`."""
+    """The 9 actions: stay, then the 8 moves of :data:`gatherzoo.grid.fmm.MOVES`."""
 
     STAY = 0
     N = 1
@@ -280,7 +280,8 @@ class World:
             self.target[i] = self.pos[i]
 
     def compute_links(self) -> None:
-        """Worker-collector links at this instant: the link rule, :func:`gatherzoo.links.linked`."""
+        """Worker-collector links at this instant: the link rule,
+        :func:`gatherzoo.grid.links.linked`."""
         link_matrix(
             self._free,
             self.pos,

@@ -1,5 +1,5 @@
 """Process-wide caches of planning results, each owned by one bounded
-:class:`~gatherzoo.caching.LRUCache`.
+:class:`~gatherzoo.utils.caching.LRUCache`.
 
 Alg. 3 (Sect. 5.2) draws no random numbers, so its result for a scenario can be kept and
 shared: policies that plan at reset (:mod:`gatherzoo.policies.expert`), the evaluation of
@@ -38,12 +38,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gatherzoo.caching import LRUCache
 from gatherzoo.planner.plan import Plan
+from gatherzoo.utils.caching import LRUCache
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.planner.configurations import ConfigurationSearch
-    from gatherzoo.scenario import Scenario
+    from gatherzoo.scenario.config import Scenario
 
 __all__ = [
     "SEARCHES",

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from gatherzoo import fmm, links
+from gatherzoo.grid import fmm, links
 from gatherzoo.planner.estimate import WorkEstimate
 from gatherzoo.planner.iterative_partition import COLLECTOR_GAMMA, StepRule, it_part
 from gatherzoo.planner.periods import (
@@ -66,8 +66,8 @@ from gatherzoo.planner.plan import Uploads
 from gatherzoo.planner.regions import frontier, graph_levels
 from gatherzoo.planner.segmentation import Segmentation
 from gatherzoo.planner.steady_state import reach_quantiles
-from gatherzoo.scenario import TX_MODES, TxMode
-from gatherzoo.utility import WEIGHTINGS, Weighting
+from gatherzoo.scenario.config import TX_MODES, TxMode
+from gatherzoo.scenario.utility import WEIGHTINGS, Weighting
 
 __all__ = [
     "DELIVERY_MODELS",

@@ -5,7 +5,7 @@ For each partition method (BAP, PAP, RAP; l.3) and each ``N_c = 0 .. floor(N/2)`
 estimate the working times (l.7, Sect. 5.1), compute the collector paths, ``P_cw``, ``T_c``
 and ``M_d`` (l.8, Sect. 5.3, :func:`~gatherzoo.planner.collectors.plan_collectors`) and keep
 every configuration's ``(T_refresh, M_d)`` (l.9).
-The plan is the configuration maximising eq. (5) (l.12; :mod:`gatherzoo.utility`):
+The plan is the configuration maximising eq. (5) (l.12; :mod:`gatherzoo.scenario.utility`):
 
     U = alpha (1 - T_refresh / max T_refresh) + beta M_d / max M_d
 
@@ -13,12 +13,12 @@ with the scenario's ``alpha`` and ``beta``, the maxima taken over all feasible
 configurations of the table, as in the paper. Choices:
 
 * Configurations are independent, so they run in parallel processes
-  (:func:`gatherzoo.parallel.parallel_map`; scikit-fmm holds the GIL), dearest first
+  (:func:`gatherzoo.utils.parallel.parallel_map`; scikit-fmm holds the GIL), dearest first
   (:func:`_cost_rank`); the table is always in the order BAP, PAP, RAP x ``N_c``
   ascending. ``processes`` counts the calling process, which evaluates configurations too
   (``in_parent``: it starts at once while the ``processes - 1`` spawned workers start up;
   the planning commands start that worker as they start, so it is mostly up by then,
-  :func:`gatherzoo.cli.start_planner_pool`). Each process computes ``D_OC`` once per map
+  :func:`gatherzoo.commands.cli.start_planner_pool`). Each process computes ``D_OC`` once per map
   and OC (a cache of :data:`OC_FIELD_CACHE_SIZE` fields). Worker processes are spawned,
   so a script calling :func:`search_configurations` with more than one process needs the
   ``if __name__ == "__main__":`` guard; ``processes=1`` runs in-process.
@@ -41,10 +41,8 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo import fmm
-from gatherzoo.caching import LRUCache
-from gatherzoo.maps import GridMap
-from gatherzoo.parallel import Backend, parallel_map
+from gatherzoo.grid import fmm
+from gatherzoo.grid.maps import GridMap
 from gatherzoo.planner.collectors import (
     DELIVERY_MODELS,
     REFRESH_MODELS,
@@ -66,8 +64,10 @@ from gatherzoo.planner.iterative_partition import (
 )
 from gatherzoo.planner.plan import Plan
 from gatherzoo.planner.segmentation import PARTITIONS, Partition, Segmentation, segment
-from gatherzoo.scenario import Scenario
-from gatherzoo.utility import eq5_utilities
+from gatherzoo.scenario.config import Scenario
+from gatherzoo.scenario.utility import eq5_utilities
+from gatherzoo.utils.caching import LRUCache
+from gatherzoo.utils.parallel import Backend, parallel_map
 
 __all__ = [
     "Configuration",

@@ -40,8 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gatherzoo import fmm
-from gatherzoo.caching import LRUCache
+from gatherzoo.grid import fmm
 from gatherzoo.planner.iterative_partition import (
     GOAL_GAMMA,
     StepRule,
@@ -51,6 +50,7 @@ from gatherzoo.planner.iterative_partition import (
 from gatherzoo.planner.regions import crop_box
 from gatherzoo.planner.routing import best_route
 from gatherzoo.planner.segmentation import Segmentation
+from gatherzoo.utils.caching import LRUCache
 
 __all__ = ["ROUTES", "ROUTE_CACHE_SIZE", "WorkEstimate", "apportion", "estimate_work"]
 

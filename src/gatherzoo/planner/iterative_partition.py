@@ -13,7 +13,7 @@ segments) the remaining centroids are chosen by farthest-point sampling (the fre
 largest Euclidean distance to the centroids already chosen).
 
 :func:`it_part` -- Alg. 2. Each iteration runs one multi-source FMM from the centroids over
-the costmap (l.2, :func:`gatherzoo.fmm.partition`), takes in every segment the cell of
+the costmap (l.2, :func:`gatherzoo.grid.fmm.partition`), takes in every segment the cell of
 largest travel time ``x_pf`` (l.3), descends the field from ``x_pf`` back to the centroid
 (l.4; the descent stays inside the segment) and moves the centroid along that path toward
 ``x_pf`` (l.5). Choices:
@@ -47,7 +47,7 @@ from typing import Literal
 import numpy as np
 from scipy import ndimage
 
-from gatherzoo import fmm
+from gatherzoo.grid import fmm
 from gatherzoo.planner.regions import crop_box, farthest_per_label
 
 __all__ = [

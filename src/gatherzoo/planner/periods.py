@@ -61,12 +61,12 @@ from typing import Literal, get_args
 
 import numpy as np
 
-from gatherzoo.arrays import EPS
+from gatherzoo.grid.arrays import EPS
 from gatherzoo.planner.estimate import WorkEstimate
 from gatherzoo.planner.segmentation import Segmentation
 from gatherzoo.planner.steady_state import collector_upload_periods, steady_deliveries
-from gatherzoo.scenario import TxMode
-from gatherzoo.utility import Weighting, refresh_time
+from gatherzoo.scenario.config import TxMode
+from gatherzoo.scenario.utility import Weighting, refresh_time
 
 __all__ = [
     "DELIVERY_MODELS",
@@ -95,7 +95,7 @@ REFRESH_MODELS: tuple[RefreshModel, ...] = get_args(RefreshModel)
 
 def tx_split(goals: np.ndarray, t_tx: float, tx_mode: TxMode) -> tuple[np.ndarray, np.ndarray]:
     """``(per_goal, once)``: a cycle of ``k`` goals transmits for ``k per_goal + once`` seconds
-    under the scenario's reading (:func:`gatherzoo.scenario.transmission_time`)."""
+    under the scenario's reading (:func:`gatherzoo.scenario.config.transmission_time`)."""
     k = np.asarray(goals, dtype=np.float64)
     if tx_mode == "batch":
         return np.zeros_like(k), np.where(k > 0, float(t_tx), 0.0)

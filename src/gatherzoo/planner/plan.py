@@ -8,8 +8,8 @@ behind them, and the table of every configuration Alg. 3 evaluated.
 **Agents.** Agent ``i`` is named ``agent_i`` (``i = 0 .. N-1``). Agents ``0 .. N_w-1`` are the
 workers, agent ``i`` working segment ``i`` (``labels == i``); agents ``N_w .. N-1`` are the
 collectors, agent ``N_w + j`` driving collector path ``j``. ``roles[i]`` is a
-:class:`~gatherzoo.roles.Role` (written ``"worker"`` or ``"collector"`` in the file). A worker
-delivers to ``delivery[i]``: ``-1`` for the OC, else collector
+:class:`~gatherzoo.scenario.roles.Role` (written ``"worker"`` or ``"collector"`` in the file). A
+worker delivers to ``delivery[i]``: ``-1`` for the OC, else collector
 ``j`` (agent ``N_w + j``), at ``delivery_cell[i]`` (the OC, or the cell of the collector's
 path it aims for). Collector ``j`` travels ``collector_paths[j]`` (cells OC -> ``x_col``) out
 and back without stopping, one round trip every ``t_c[j]`` seconds.
@@ -32,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from gatherzoo.arrays import BoolArray, FloatArray, IntArray
-from gatherzoo.roles import Role
-from gatherzoo.scenario import ScenarioValue
+from gatherzoo.grid.arrays import BoolArray, FloatArray, IntArray
+from gatherzoo.scenario.config import ScenarioValue
+from gatherzoo.scenario.roles import Role
 
 __all__ = ["PLAN_FILE", "SEGMENTS_FILE", "ConfigurationRow", "Plan", "Uploads"]
 

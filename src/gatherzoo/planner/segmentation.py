@@ -28,10 +28,10 @@ area. Choices the paper leaves open:
   5.1) is the segment cell nearest to the segment's mean cell position.
 
 **PAP / RAP** (Alg. 1): centroids initialised at successive maxima of ``D_o`` (the obstacle
-field, :func:`gatherzoo.fmm.obstacle_distance` of the mission mask), then
+field, :func:`gatherzoo.grid.fmm.obstacle_distance` of the mission mask), then
 :func:`gatherzoo.planner.iterative_partition.it_part` on the plain grid (PAP, F = 1) or on the
 speed map
-``F = D_o / max D_o`` (RAP, :func:`gatherzoo.fmm.speed_map`); the step rule, iteration bound
+``F = D_o / max D_o`` (RAP, :func:`gatherzoo.grid.fmm.speed_map`); the step rule, iteration bound
 and cycle test are those of ``it_part``. BAP's ``iterations`` counts its wavefront rounds and
 it is always ``converged``.
 """
@@ -45,7 +45,7 @@ from typing import Literal
 import numpy as np
 from scipy import ndimage
 
-from gatherzoo import fmm
+from gatherzoo.grid import fmm
 from gatherzoo.planner.iterative_partition import (
     SEGMENT_GAMMA,
     StepRule,

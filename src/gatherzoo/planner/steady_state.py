@@ -65,9 +65,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from gatherzoo.arrays import EPS
+from gatherzoo.grid.arrays import EPS
 from gatherzoo.planner.estimate import WorkEstimate
-from gatherzoo.scenario import TxMode
+from gatherzoo.scenario.config import TxMode
 
 __all__ = [
     "CYCLES_IN_SYSTEM",

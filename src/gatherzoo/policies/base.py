@@ -31,7 +31,7 @@ What a policy may read
 * **Infos** -- the team metrics (:mod:`gatherzoo.mission.data_gathering`, "Metrics").
 
 A learned model fits the same interface through a small wrapper (for SB3 models:
-:class:`gatherzoo.sb3.ModelPolicy`).
+:class:`gatherzoo.learning.sb3.ModelPolicy`).
 """
 
 from __future__ import annotations
@@ -44,7 +44,7 @@ from gatherzoo.mission.records import AgentObservation, EpisodeSummary, Info
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
-    from gatherzoo.scenario import Scenario
+    from gatherzoo.scenario.config import Scenario
 
 __all__ = ["Observations", "Policy", "RunSummary", "run_episode"]
 

@@ -23,14 +23,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from gatherzoo.fmm import descent_actions, travel_time
+from gatherzoo.grid.fmm import descent_actions, travel_time
 from gatherzoo.policies.base import Observations, Policy
-from gatherzoo.roles import Role
+from gatherzoo.scenario.roles import Role
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
     from gatherzoo.mission.world import Snapshot
-    from gatherzoo.scenario import Scenario
+    from gatherzoo.scenario.config import Scenario
 
 __all__ = ["GreedyPolicy", "RandomPolicy"]
 

@@ -104,13 +104,12 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from gatherzoo.fmm import MOVES
+from gatherzoo.grid.fmm import MOVES
 from gatherzoo.planner.cache import plan_for, scenario_key, search_for
 from gatherzoo.planner.plan import Plan
 from gatherzoo.planner.routing import DEFAULT_SWITCH
 from gatherzoo.policies.base import Observations
 from gatherzoo.policies.planned import PlanPolicy
-from gatherzoo.policies.registry import register_policy
 from gatherzoo.policies.sync import CollectorTrack, SyncEvent
 from gatherzoo.policies.worker_cycle import (
     CycleSettings,
@@ -121,12 +120,12 @@ from gatherzoo.policies.worker_cycle import (
     WorkerSetup,
     new_stats,
 )
-from gatherzoo.roles import Role
+from gatherzoo.scenario.roles import Role
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
     from gatherzoo.mission.layout import Layout
-    from gatherzoo.scenario import Scenario
+    from gatherzoo.scenario.config import Scenario
 
 __all__ = [
     "CollectorRide",
@@ -391,7 +390,3 @@ class DirectPolicy(ExpertPolicy):
             refill=refill,
             processes=processes,
         )
-
-
-register_policy("expert", ExpertPolicy, replace=True)
-register_policy("direct", DirectPolicy, replace=True)

@@ -3,8 +3,8 @@
 The paper's workers read their routing costs "from the FMM gradient" (Sect. 6.1) and follow
 its steepest descent. Running a full-map FMM per agent per step would cost far more than the
 environment itself, so the expert keeps three kinds of fields, all built with
-:func:`gatherzoo.fmm.travel_time` and turned into per-cell descent actions with the env's own
-rule (:func:`gatherzoo.fmm.descent_actions`, the rule of :func:`gatherzoo.fmm.descend`):
+:func:`gatherzoo.grid.fmm.travel_time` and turned into per-cell descent actions with the env's own
+rule (:func:`gatherzoo.grid.fmm.descent_actions`, the rule of :func:`gatherzoo.grid.fmm.descend`):
 
 * **The OC's field** -- the env's static ``Layout.oc_time`` / ``oc_action`` (computed once per
   map by the env). It is also the descent that produced the collectors' paths (Sect. 5.3: the
@@ -23,7 +23,7 @@ falls back to the anchor field of the segment centroid, so the worker first walk
 its segment; the routing cost of such a start is ``D_centroid(start) + D_goal(centroid)`` (an
 upper bound by the triangle inequality). The distances a field reports (:meth:`FullField.time`,
 :meth:`WorkArea.time`) are the lengths of the paths its descent actions walk
-(:func:`gatherzoo.fmm.descent_lengths`), not the FMM values: an 8-neighbour path is about 5%
+(:func:`gatherzoo.grid.fmm.descent_lengths`), not the FMM values: an 8-neighbour path is about 5%
 longer than the geodesic on the paper's maps (8-13 cells on the far segments of paper-a), and a
 worker that timed its trip by the FMM value reached a 5-13 s link window of its collector
 late. Distances are in cells; the expert converts them to seconds with the scenario's speed.
@@ -35,7 +35,7 @@ from collections import OrderedDict
 
 import numpy as np
 
-from gatherzoo.fmm import MOVES, descent_actions, descent_lengths, travel_time
+from gatherzoo.grid.fmm import MOVES, descent_actions, descent_lengths, travel_time
 
 __all__ = ["FullField", "WorkArea", "greedy_step"]
 

@@ -23,13 +23,14 @@ import json
 from abc import abstractmethod
 from typing import TYPE_CHECKING
 
-from gatherzoo.caching import LRUCache
-from gatherzoo.policies import POLICIES, make_policy, policy_names
+from gatherzoo.policies import make_policy, policy_names
 from gatherzoo.policies.base import Policy
+from gatherzoo.policies.registry import factory as registered_factory
+from gatherzoo.utils.caching import LRUCache
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.planner.plan import Plan
-    from gatherzoo.scenario import Scenario
+    from gatherzoo.scenario.config import Scenario
 
 __all__ = ["POLICY_CACHE_SIZE", "PlanPolicy", "planned_policy", "policy_for_plan"]
 
@@ -50,7 +51,7 @@ def planned_policy(name: str) -> type[PlanPolicy] | None:
     """The class of the registered policy ``name`` if it executes a plan, else None."""
     if name not in policy_names():
         raise ValueError(f"policy {name!r}: expected one of {policy_names()}")
-    factory = POLICIES[name]
+    factory = registered_factory(name)
     if isinstance(factory, type) and issubclass(factory, PlanPolicy):
         return factory
     return None

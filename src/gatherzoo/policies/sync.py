@@ -26,7 +26,8 @@ Choices the paper leaves open, made here:
 * The rendezvous point is the worker's delivery cell of the plan (``delivery_cell``: the path
   cell the planner associated with the segment). Its windows are the maximal time intervals in
   which the planned collector is within ``d_com`` (Euclidean, cell centres) and line of sight
-  of the point, the env's link rule (:func:`gatherzoo.links.linked`); they repeat with the period.
+  of the point, the env's link rule (:func:`gatherzoo.grid.links.linked`); they repeat with the
+  period.
 * Thresholds: ``INTERCEPT`` when the contact time needed is at most ``W / 2`` (the worker can
   cross half the area while transmitting), ``WAIT`` up to ``W``, ``FOLLOW`` beyond. The contact
   time needed for ``k`` packages is ``(k * ceil(t_tx / dt) + 1) * dt``: the env starts a
@@ -43,8 +44,8 @@ from enum import Enum
 
 import numpy as np
 
-from gatherzoo.arrays import EPS
-from gatherzoo.links import linked_many
+from gatherzoo.grid.arrays import EPS
+from gatherzoo.grid.links import linked_many
 
 __all__ = ["CollectorTrack", "SyncMode", "choose_mode", "contact_time"]
 
@@ -134,7 +135,7 @@ class CollectorTrack:
     def in_range(self, free: np.ndarray, point: Cell, d_com: float) -> np.ndarray:
         """Per cycle vertex: is the planned collector linked with ``point`` there?
 
-        The env's link rule, :func:`gatherzoo.links.linked`.
+        The env's link rule, :func:`gatherzoo.grid.links.linked`.
         """
         return linked_many(free, np.asarray([point]), self.cycle, d_com)
 

@@ -48,7 +48,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.layout import Layout
     from gatherzoo.mission.world import Snapshot
     from gatherzoo.planner.plan import Plan
-    from gatherzoo.scenario import Scenario
+    from gatherzoo.scenario.config import Scenario
 
 __all__ = [
     "CycleSettings",

@@ -1,18 +1,18 @@
 """``RedrawnEnv``: a ParallelEnv that plays each episode on the map its seed draws from a family.
 
-A PettingZoo ``ParallelEnv`` over a :class:`~gatherzoo.generated.ScenarioFamily` (issue 11's
-generalist: "a new map per episode"). ``reset(seed)`` draws the scenario of ``seed``
+A PettingZoo ``ParallelEnv`` over a :class:`~gatherzoo.scenario.generated.ScenarioFamily` (issue
+11's generalist: "a new map per episode"). ``reset(seed)`` draws the scenario of ``seed``
 (:meth:`ScenarioFamily.draw`), builds a fresh env on it with ``build`` (``DataGatheringEnv``,
-its macro mode :class:`~gatherzoo.macro.env.MacroEnv`, optionally shaped: whatever the
-caller's factory makes of a :class:`~gatherzoo.scenario.Scenario`) and resets that env with the
-same seed. So an episode is a function of its seed alone: same seed, same map, same episode,
+its macro mode :class:`~gatherzoo.learning.macro.env.MacroEnv`, optionally shaped: whatever the
+caller's factory makes of a :class:`~gatherzoo.scenario.config.Scenario`) and resets that env with
+the same seed. So an episode is a function of its seed alone: same seed, same map, same episode,
 whether it is the first reset or the hundredth.
 
 ``reset()`` without a seed draws the next episode seed, uniformly below
-:data:`~gatherzoo.generated.TRAIN_SEED_LIMIT`, from a generator of this env seeded by the last
-explicit seed (or 0): the training copies of :func:`gatherzoo.training.make_vec_env` start from
-the seeds ``train/ppo.py`` gives them (``1000 * s + N * c`` for copy ``c`` of N agents, run
-seed ``s``) and then follow these sequences, always below the evaluation seeds (100000 ...
+:data:`~gatherzoo.scenario.generated.TRAIN_SEED_LIMIT`, from a generator of this env seeded by the
+last explicit seed (or 0): the training copies of :func:`gatherzoo.learning.training.make_vec_env`
+start from the seeds ``train/ppo.py`` gives them (``1000 * s + N * c`` for copy ``c`` of N agents,
+run seed ``s``) and then follow these sequences, always below the evaluation seeds (100000 ...
 during training, 200000 ... when published).
 
 Spaces: those of the current episode's env (seeded by its reset), equal to those of a probe
@@ -22,7 +22,7 @@ shares; the map size does not enter), and a mismatch raises ``ValueError``.
 
 Nothing is cached here across episodes: the previous env is dropped at each reset. What the
 episodes share lives in bounded LRUs, so thousands of maps do not grow memory: maps by spec
-(:func:`gatherzoo.mapgen.from_spec`, 64), draws of a family (64), a scenario's grid and
+(:func:`gatherzoo.grid.mapgen.from_spec`, 64), draws of a family (64), a scenario's grid and
 mission mask (32 each), layouts (:func:`gatherzoo.mission.layout.get_layout`, 16), and the
 planning caches listed in :mod:`gatherzoo.planner.cache` (a test checks the first five stay
 within their sizes over 80 maps).
@@ -37,9 +37,9 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from gatherzoo.generated import TRAIN_SEED_LIMIT, ScenarioFamily
 from gatherzoo.mission.errors import OptionError
-from gatherzoo.scenario import Scenario
+from gatherzoo.scenario.config import Scenario
+from gatherzoo.scenario.generated import TRAIN_SEED_LIMIT, ScenarioFamily
 
 __all__ = ["RedrawnEnv"]
 

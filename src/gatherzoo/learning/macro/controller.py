@@ -6,8 +6,9 @@ workers). Learning over such options, which end at different times for different
 the MacDec-POMDP setting (Amato et al., JAIR 2019; Xiao et al., CoRL 2019). A
 :class:`MacroController` sits on a :class:`~gatherzoo.mission.data_gathering.DataGatheringEnv`,
 keeps each agent's current macro, turns it into one primitive action per step, and says who
-must choose a new one. :class:`gatherzoo.macro.env.MacroEnv` (the ParallelEnv wrapper) and
-:class:`gatherzoo.macro.policy.MacroPolicy` (the policy interface on the primitive env) share it.
+must choose a new one. :class:`gatherzoo.learning.macro.env.MacroEnv` (the ParallelEnv wrapper) and
+:class:`gatherzoo.learning.macro.policy.MacroPolicy` (the policy interface on the primitive env)
+share it.
 
 Macros (one ``Discrete(4 + K)`` space for both roles, so one shared policy serves both):
 
@@ -43,7 +44,7 @@ Choices:
   heard itself over a link (``d_com`` and line of sight), with the age of that news. The
   handover and the collector's target macro navigate to the *last-heard* cell.
 * **Navigation.** Steepest descent on the FMM field of the target cell over the mission space
-  (:func:`gatherzoo.fmm.travel_time`, :func:`gatherzoo.mission.layout.descent_actions`),
+  (:func:`gatherzoo.grid.fmm.travel_time`, :func:`gatherzoo.mission.layout.descent_actions`),
   fields cached per cell in an LRU; the OC's field is the layout's.
 """
 
@@ -58,9 +59,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from gymnasium import spaces
 
-from gatherzoo.arrays import BoolArray, Cell, Float32Array, FloatArray, Int8Array, IntArray
-from gatherzoo.fmm import descent_actions, travel_time
-from gatherzoo.links import line_of_sight_many
+from gatherzoo.grid.arrays import BoolArray, Cell, Float32Array, FloatArray, Int8Array, IntArray
+from gatherzoo.grid.fmm import descent_actions, travel_time
+from gatherzoo.grid.links import line_of_sight_many
 from gatherzoo.mission.world import RequestState, Role
 
 if TYPE_CHECKING:  # pragma: no cover

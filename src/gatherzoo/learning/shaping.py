@@ -1,7 +1,7 @@
 """Potential-based reward shaping for training (Ng, Harada and Russell, ICML 1999).
 
 :class:`PotentialShaping` wraps a ``DataGathering-v0`` env, or its macro mode
-(:class:`~gatherzoo.macro.env.MacroEnv`), and adds to each agent's reward
+(:class:`~gatherzoo.learning.macro.env.MacroEnv`), and adds to each agent's reward
 ``gamma ** elapsed * Phi(s') - Phi(s)``, which leaves the optimal policies unchanged. The
 potential is minus the FMM travel time to the agent's next useful target, over the largest
 travel time from the OC, times ``scale``:
@@ -19,8 +19,8 @@ import numpy as np
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-from gatherzoo.arrays import FloatArray
-from gatherzoo.macro.env import MacroEnv
+from gatherzoo.grid.arrays import FloatArray
+from gatherzoo.learning.macro.env import MacroEnv
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.records import AgentObservation
 from gatherzoo.mission.world import RequestState, Role

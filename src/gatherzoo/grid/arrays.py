@@ -9,7 +9,7 @@ shape is in each function's docstring. Parameters that are converted with ``np.a
 accept :data:`numpy.typing.ArrayLike` instead. A cell is a ``(row, col)`` pair of ints.
 Two conventions live here too, as every layer shares them: :func:`as_free`, how a grid
 argument (a boolean array or anything with a ``.free`` mask, such as a
-:class:`~gatherzoo.maps.GridMap`) is read, and :data:`EPS`, the one rounding tolerance.
+:class:`~gatherzoo.grid.maps.GridMap`) is read, and :data:`EPS`, the one rounding tolerance.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 if TYPE_CHECKING:  # pragma: no cover
-    from gatherzoo.maps import GridMap
+    from gatherzoo.grid.maps import GridMap
 
 __all__ = [
     "EPS",

@@ -2,8 +2,8 @@
 
 Size, free cells, 4-connected free regions, the mission space from an OC (the free region
 4-connected to it) with the cells it leaves out, and the largest FMM distance from the OC. It
-sits above :mod:`gatherzoo.maps` and :mod:`gatherzoo.fmm`, which do not import each other's
-callers.
+sits above :mod:`gatherzoo.grid.maps` and :mod:`gatherzoo.grid.fmm`, which do not import each
+other's callers.
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-from gatherzoo import fmm
-from gatherzoo.maps import GridMap, mission_space
+from gatherzoo.grid import fmm
+from gatherzoo.grid.maps import GridMap, mission_space
 
 __all__ = ["map_summary"]
 

@@ -2,7 +2,7 @@
 
 The planner and the env's travel-time features stand on it. Conventions and open choices:
 
-* Grids are boolean ``free[row, col]`` arrays (a :class:`~gatherzoo.maps.GridMap` is accepted
+* Grids are boolean ``free[row, col]`` arrays (a :class:`~gatherzoo.grid.maps.GridMap` is accepted
   too); cells are ``(row, col)`` integer pairs.
 * :func:`travel_time` returns the geodesic distance **from the source cell's centre**, in
   cells (``speed`` None) or seconds (``speed`` = F of eq. 4, a scalar or an array in cells/s).
@@ -27,11 +27,11 @@ The planner and the env's travel-time features stand on it. Conventions and open
 * :func:`descend` is discrete 8-neighbour steepest descent (largest drop per unit length) on a
   travel-time field: strictly decreasing, so it always ends, and on an FMM field it ends at a
   source. A diagonal step between two blocked corner cells is never taken (one blocked corner
-  is allowed, as in :func:`gatherzoo.links.line_of_sight`). ``smooth=True`` applies
+  is allowed, as in :func:`gatherzoo.grid.links.line_of_sight`). ``smooth=True`` applies
   line-of-sight string pulling; :func:`descent_actions` tabulates the rule as the env's move
   per cell.
-* Line of sight and the link rule (Sect. 3.1) live in :mod:`gatherzoo.links`; the
-  rounding tolerance :data:`~gatherzoo.arrays.EPS` in :mod:`gatherzoo.arrays`.
+* Line of sight and the link rule (Sect. 3.1) live in :mod:`gatherzoo.grid.links`; the
+  rounding tolerance :data:`~gatherzoo.grid.arrays.EPS` in :mod:`gatherzoo.grid.arrays`.
 * A source outside the grid, on an obstacle, or walled in (none of its 4 neighbours free, so
   the 4-neighbour front cannot leave it) raises ``ValueError`` naming the cell.
 * scikit-fmm holds the GIL: parallelise over processes, not threads.
@@ -47,11 +47,11 @@ import numpy.typing as npt
 import skfmm
 from scipy import ndimage
 
-from gatherzoo.arrays import BoolArray, Cell, FloatArray, Int8Array, IntArray, as_free
-from gatherzoo.links import string_pull
+from gatherzoo.grid.arrays import BoolArray, Cell, FloatArray, Int8Array, IntArray, as_free
+from gatherzoo.grid.links import string_pull
 
 if TYPE_CHECKING:
-    from gatherzoo.maps import GridMap
+    from gatherzoo.grid.maps import GridMap
 
 __all__ = [
     "MOVES",

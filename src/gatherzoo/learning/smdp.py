@@ -11,7 +11,7 @@ mission time), and GAE becomes
     A_t     = delta_t + (gamma ** d_t) * lambda * (1 - done_t+1) * A_t+1
 
 (``lambda`` stays per decision). ``r_t`` is the env's reward summed over the macro step, as
-:class:`~gatherzoo.macro.env.MacroEnv` reports it: rewards inside one macro step are not
+:class:`~gatherzoo.learning.macro.env.MacroEnv` reports it: rewards inside one macro step are not
 discounted among themselves, which for the env's sparse delivery rewards (one macro step ends
 at most a few seconds after a delivery) changes little.
 

@@ -9,11 +9,11 @@ rule. Conventions and open choices:
   blocked only when both cells beside the corner are obstacles.
 * The link rule is :func:`linked` and its batched forms (:func:`linked_many`,
   :func:`link_matrix` for the env's agents): Euclidean distance between cell centres with
-  ``d**2 <= d_com**2 + EPS`` (:func:`link_range2`; :data:`~gatherzoo.arrays.EPS` absorbs the
+  ``d**2 <= d_com**2 + EPS`` (:func:`link_range2`; :data:`~gatherzoo.grid.arrays.EPS` absorbs the
   rounding of ``d_com**2``) and a clear :func:`line_of_sight`, which is tested on the physical
   obstacles only.
 * :func:`string_pull` shortens a cell path to the cells needed for line-of-sight hops (the
-  ``smooth`` option of :func:`gatherzoo.fmm.descend`).
+  ``smooth`` option of :func:`gatherzoo.grid.fmm.descend`).
 """
 
 from __future__ import annotations
@@ -24,10 +24,10 @@ import numba
 import numpy as np
 import numpy.typing as npt
 
-from gatherzoo.arrays import EPS, BoolArray, Cell, IntArray, as_free
+from gatherzoo.grid.arrays import EPS, BoolArray, Cell, IntArray, as_free
 
 if TYPE_CHECKING:  # pragma: no cover
-    from gatherzoo.maps import GridMap
+    from gatherzoo.grid.maps import GridMap
 
 __all__ = [
     "line_of_sight",

@@ -22,8 +22,8 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-from gatherzoo.arrays import Cell, Float32Array, Int8Array
-from gatherzoo.fmm import MOVES, descent_actions, travel_time
+from gatherzoo.grid.arrays import Cell, Float32Array, Int8Array
+from gatherzoo.grid.fmm import MOVES, descent_actions, travel_time
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.observation import REQUEST_FEATURES
 from gatherzoo.mission.records import AgentObservation, Observations

@@ -25,9 +25,9 @@ Fields that the paper does not fix, and our defaults:
 * ``downsample`` -- coarsening factor applied to the map on load (for large real maps); the OC
   is given in coarse cells.
 * ``map`` -- a map file, a name in ``maps/``, or a generator spec ``mapgen:KIND:ROWSxCOLS:SEED
-  ?param=value...`` (:mod:`gatherzoo.mapgen`): a map made in memory from its text, so that a
+  ?param=value...`` (:mod:`gatherzoo.grid.mapgen`): a map made in memory from its text, so that a
   scenario on a generated map is still a plain value (the generated family of
-  :mod:`gatherzoo.generated` draws such scenarios, one per seed).
+  :mod:`gatherzoo.scenario.generated` draws such scenarios, one per seed).
 * ``tx_mode`` -- how ``t_tx`` reads (Sect. 7: "the time to gather data at one goal is 5
   seconds and to transmit this data is 1 second"; eq. 6: "t_tx is the time to transmit the
   data of already collected information"). ``"package"`` (default): one package crosses per
@@ -49,9 +49,9 @@ from typing import TYPE_CHECKING, Literal, TypedDict, cast, get_args
 
 import numpy as np
 
-from gatherzoo.arrays import BoolArray
-from gatherzoo.maps import GridMap, MapFormatError, load_map, mission_space, resolve_map_path
-from gatherzoo.project_files import project_folder
+from gatherzoo.grid.arrays import BoolArray
+from gatherzoo.grid.maps import GridMap, MapFormatError, load_map, mission_space, resolve_map_path
+from gatherzoo.utils.project_files import project_folder
 
 if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions for 3.10
     from typing_extensions import Unpack
@@ -91,11 +91,11 @@ def transmission_time(packages: float, t_tx: float, tx_mode: TxMode) -> float:
 
 
 #: Scenario files shipped with the project: the top-level ``envs/`` of the repository, or its
-#: copy inside an installed package (see :mod:`gatherzoo.project_files`).
+#: copy inside an installed package (see :mod:`gatherzoo.utils.project_files`).
 ENVS_DIR = project_folder("envs")
 
 
-#: The prefix of a generator spec in the ``map`` field (:data:`gatherzoo.mapgen.SPEC_PREFIX`;
+#: The prefix of a generator spec in the ``map`` field (:data:`gatherzoo.grid.mapgen.SPEC_PREFIX`;
 #: a test keeps the two equal, mapgen is imported only when such a map is read).
 MAP_SPEC_PREFIX = "mapgen:"
 
@@ -114,7 +114,7 @@ def _load_grid(path: str, mtime: float, factor: int) -> GridMap:
 
 @functools.lru_cache(maxsize=32)
 def _spec_grid(spec: str, factor: int) -> GridMap:
-    from gatherzoo.mapgen import from_spec
+    from gatherzoo.grid.mapgen import from_spec
 
     return from_spec(spec).downsample(factor)
 
@@ -125,7 +125,7 @@ class Scenario:
 
     map: str
     """Path to a map file, the name of one in ``maps/`` (suffix optional), or a generator spec
-    ``mapgen:...`` (:func:`gatherzoo.mapgen.map_spec`)."""
+    ``mapgen:...`` (:func:`gatherzoo.grid.mapgen.map_spec`)."""
     oc: tuple[int, int]
     """The operation centre's cell (row, col); must lie on a free cell."""
     name: str = "custom"

@@ -1,8 +1,8 @@
 """Where the project's scenario files and maps are found (the scenarios of paper Sect. 7).
 
 The repository keeps them in two top-level folders, ``envs/`` (``NAME.toml``, read by
-:mod:`gatherzoo.scenario`) and ``maps/`` (``NAME.map``, read by :mod:`gatherzoo.maps`, written
-by ``python -m gatherzoo.mapgen``). Which copy is used, in this order:
+:mod:`gatherzoo.scenario.config`) and ``maps/`` (``NAME.map``, read by :mod:`gatherzoo.grid.maps`,
+written by ``python -m gatherzoo.grid.mapgen``). Which copy is used, in this order:
 
 1. **A source checkout** -- this package lies in ``src/gatherzoo`` beside a ``pyproject.toml``
    whose project is ``gatherzoo`` (an editable install, or ``PYTHONPATH=src``): the checkout's
@@ -42,7 +42,7 @@ PACKAGED: dict[ProjectFolder, str] = {"envs": "project_envs", "maps": "project_m
 @functools.cache
 def checkout_root() -> Path | None:
     """The repository root when this package runs from its source checkout, else ``None``."""
-    package = Path(__file__).resolve().parent
+    package = Path(__file__).resolve().parent.parent  # utils/ -> gatherzoo/
     if package.parent.name != "src":
         return None
     root = package.parent.parent

@@ -3,13 +3,14 @@
 * :func:`parse_args` -- a dataclass of arguments as an ``argparse`` command line (``--help``
   shows each field's ``help`` metadata and default);
 * :func:`make_vec_env` -- copies of the env in primitive or macro mode (optionally with
-  :class:`~gatherzoo.shaping.PotentialShaping`) as one SB3 ``VecEnv`` with parameter sharing
-  (:class:`gatherzoo.sb3.ParallelVecEnv`); the role is a feature of the observation;
+  :class:`~gatherzoo.learning.shaping.PotentialShaping`) as one SB3 ``VecEnv`` with parameter
+  sharing (:class:`gatherzoo.learning.sb3.ParallelVecEnv`); the role is a feature of the
+  observation;
 * :func:`evaluate_policy`, :func:`baselines` -- seeded episodes on the primitive env under the
   env's own reward (never the shaped one): the policy being trained, and the expert,
   ``direct``, greedy and random on the same seeds;
 * :class:`EvalCallback` -- periodic evaluation, TensorBoard scalars, the best and the last
-  checkpoint (policy files of :mod:`gatherzoo.learned`), ``curve.csv`` and ``curve.png``
+  checkpoint (policy files of :mod:`gatherzoo.learning.saved`), ``curve.csv`` and ``curve.png``
   (return against agent-steps, baselines as horizontal lines); :class:`ProgressCallback` -- a
   tqdm bar.
 
@@ -17,10 +18,10 @@ Seeds: training copy ``c`` of a run with seed ``s`` starts from reset seed ``100
 and continues its own seed sequence; evaluation uses reset seeds ``eval_seed ..
 eval_seed + n - 1`` (default from 100000), so the two never share an episode.
 
-Every function that takes a scenario also takes a :class:`~gatherzoo.generated.ScenarioFamily`
-(``--scenario generated``): each training copy is then a
-:class:`~gatherzoo.generated_env.RedrawnEnv`, a new map per episode, drawn by the episode seed
-(below 100000 for training), and each evaluation episode plays the map of its seed.
+Every function that takes a scenario also takes a
+:class:`~gatherzoo.scenario.generated.ScenarioFamily` (``--scenario generated``): each training copy
+is then a :class:`~gatherzoo.learning.redrawn.RedrawnEnv`, a new map per episode, drawn by the
+episode seed (below 100000 for training), and each evaluation episode plays the map of its seed.
 """
 
 from __future__ import annotations
@@ -44,12 +45,12 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from gatherzoo.experiments.evaluation import mean_ci
-from gatherzoo.generated import EpisodeSource, ScenarioFamily, load_source, scenario_for
-from gatherzoo.learned import LearnedPolicy, PolicySettings, save_model
-from gatherzoo.macro.controller import MacroConfig
+from gatherzoo.learning.macro.controller import MacroConfig
+from gatherzoo.learning.saved import LearnedPolicy, PolicySettings, save_model
+from gatherzoo.learning.sb3 import ParallelVecEnv
 from gatherzoo.policies.base import Policy, RunSummary
-from gatherzoo.sb3 import ParallelVecEnv
-from gatherzoo.scenario import Scenario
+from gatherzoo.scenario.config import Scenario
+from gatherzoo.scenario.generated import EpisodeSource, ScenarioFamily, load_source, scenario_for
 
 __all__ = [
     "BASELINES",
@@ -71,7 +72,7 @@ BASELINES = ("expert", "direct", "greedy", "random")
 #: The scripted rows of the comparison table (``docs/learning.md``), in its row order.
 SCRIPTED = ("random", "greedy", "direct", "expert", "macro-nearest")
 #: The comparison table's columns: scenario name -> the source it is loaded from
-#: (:func:`gatherzoo.generated.load_source`), in column order.
+#: (:func:`gatherzoo.scenario.generated.load_source`), in column order.
 COMPARISON_COLUMNS = {
     "tiny": "tiny",
     "small-rooms": "small-rooms",
@@ -146,10 +147,10 @@ def make_vec_env(
 ) -> Any:
     """``n_copies`` copies of ``scenario`` in the settings' action mode as one SB3 VecEnv (of a
     family: copies that draw a new map per episode)."""
-    from gatherzoo.generated_env import RedrawnEnv
-    from gatherzoo.macro.env import MacroEnv
+    from gatherzoo.learning.macro.env import MacroEnv
+    from gatherzoo.learning.redrawn import RedrawnEnv
+    from gatherzoo.learning.shaping import PotentialShaping
     from gatherzoo.mission.data_gathering import DataGatheringEnv
-    from gatherzoo.shaping import PotentialShaping
 
     source = load_source(scenario, n_collectors=0) if settings.roles == "workers" else scenario
 
@@ -163,7 +164,7 @@ def make_vec_env(
         if settings.action_mode == "macro":
             env = MacroEnv(env, settings.macro_config())
         elif settings.geodesic:
-            from gatherzoo.geodesic import GeodesicObservation
+            from gatherzoo.learning.geodesic import GeodesicObservation
 
             env = GeodesicObservation(env)
         if shaping > 0:

@@ -1,7 +1,7 @@
 """``MacroEnv``: the data-gathering mission as a ParallelEnv over macro-actions (an SMDP).
 
 A PettingZoo ``ParallelEnv`` wrapper of :class:`~gatherzoo.mission.data_gathering.
-DataGatheringEnv` in which agents choose the macros of :mod:`gatherzoo.macro.controller`
+DataGatheringEnv` in which agents choose the macros of :mod:`gatherzoo.learning.macro.controller`
 instead of primitive moves (MacDec-POMDP options, Amato et al., JAIR 2019). One ``step``:
 
 1. the agents at a decision point start the macros they chose; every other live agent must
@@ -15,7 +15,7 @@ instead of primitive moves (MacDec-POMDP options, Amato et al., JAIR 2019). One 
    ``deciding`` (whether the agent chooses next).
 
 Observation: ``Dict(observation=Box(-1, 1, (10 + 6K + 6,)), action_mask=Box(0, 1, (4 + K,)))``,
-features named in :mod:`gatherzoo.macro.controller`: the agent's own telemetry, the OC's
+features named in :mod:`gatherzoo.learning.macro.controller`: the agent's own telemetry, the OC's
 broadcast of open and unclaimed requests (its K candidates with FMM travel time and age),
 teammates as last heard through the OC or a link with the age of that news (a collector's
 candidates are workers with their loads; a worker sees its nearest collector). It reads
@@ -33,8 +33,8 @@ import numpy.typing as npt
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from gatherzoo.arrays import Float32Array
-from gatherzoo.macro.controller import Macro, MacroConfig, MacroController
+from gatherzoo.grid.arrays import Float32Array
+from gatherzoo.learning.macro.controller import Macro, MacroConfig, MacroController
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.errors import ActionError, EpisodeEndedError
 from gatherzoo.mission.layout import Layout
@@ -48,7 +48,7 @@ from gatherzoo.mission.records import (
     RenderMode,
 )
 from gatherzoo.mission.world import Snapshot, World
-from gatherzoo.scenario import Scenario
+from gatherzoo.scenario.config import Scenario
 
 if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions for 3.10
     from typing_extensions import Unpack

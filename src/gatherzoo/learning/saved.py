@@ -14,7 +14,6 @@ for any name that ends in ``.zip``.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import zipfile
 from collections.abc import Mapping
@@ -23,39 +22,30 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-import yaml
 
-from gatherzoo.macro.controller import MacroConfig
+from gatherzoo.learning.macro.controller import MacroConfig
 from gatherzoo.policies.base import Observations, Policy
+from gatherzoo.policies.cards import UntrustedPolicyError, card_path, read_card, sha256_of
 
 if TYPE_CHECKING:  # pragma: no cover
-    from gatherzoo.geodesic import GeodesicFeatures
+    from gatherzoo.learning.geodesic import GeodesicFeatures
     from gatherzoo.mission.data_gathering import DataGatheringEnv
     from gatherzoo.mission.records import AgentObservation
-    from gatherzoo.scenario import Scenario
+    from gatherzoo.scenario.config import Scenario
 
 __all__ = [
     "SETTINGS_MEMBER",
     "ActionMode",
     "LearnedPolicy",
     "PolicySettings",
-    "UntrustedPolicyError",
-    "card_path",
+    "check_policy",
     "load_policy",
-    "read_card",
-    "read_evaluations",
     "read_settings",
     "save_model",
-    "sha256_of",
-    "write_card",
 ]
 
 ActionMode = Literal["macro", "primitive"]
 SETTINGS_MEMBER = "gatherzoo.json"
-
-
-class UntrustedPolicyError(RuntimeError):
-    """A policy file whose model card is missing or whose sha256 does not match."""
 
 
 @dataclass(frozen=True)
@@ -71,7 +61,7 @@ class PolicySettings:
     deterministic: bool = False
     """Act by the most probable action; default: sample it, seeded by the episode seed."""
     geodesic: bool = False
-    """Primitive mode: observations carry :mod:`gatherzoo.geodesic` request features."""
+    """Primitive mode: observations carry :mod:`gatherzoo.learning.geodesic` request features."""
 
     def __post_init__(self) -> None:
         if self.action_mode not in ("macro", "primitive"):
@@ -85,18 +75,6 @@ class PolicySettings:
 
     def macro_config(self) -> MacroConfig:
         return MacroConfig(**self.macro)
-
-
-def sha256_of(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with Path(path).open("rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
-def card_path(path: str | Path) -> Path:
-    return Path(path).with_suffix(".md")
 
 
 def save_model(model: Any, path: str | Path, settings: PolicySettings) -> Path:
@@ -127,48 +105,11 @@ def read_settings(path: str | Path) -> PolicySettings:
     except KeyError:
         raise ValueError(
             f"policy file {str(p)!r}: no {SETTINGS_MEMBER} member (not saved by "
-            "gatherzoo.learned.save_model)"
+            "gatherzoo.learning.saved.save_model)"
         ) from None
     except zipfile.BadZipFile:
         raise ValueError(f"policy file {str(p)!r}: not a zip archive") from None
     return PolicySettings(**raw)
-
-
-def read_card(path: str | Path) -> dict[str, Any]:
-    """The YAML front matter of a model card (``NAME.md``)."""
-    p = Path(path)
-    text = p.read_text(encoding="utf-8")
-    if not text.startswith("---\n"):
-        raise ValueError(f"model card {str(p)!r}: expected YAML front matter between '---' lines")
-    end = text.find("\n---", 4)
-    if end < 0:
-        raise ValueError(f"model card {str(p)!r}: the front matter has no closing '---'")
-    meta = yaml.safe_load(text[4:end])
-    if not isinstance(meta, dict):
-        raise ValueError(f"model card {str(p)!r}: the front matter is not a mapping")
-    return meta
-
-
-def read_evaluations(path: str | Path, scenario: str) -> dict[str, dict[str, Any]]:
-    """The figures of a ``NAME.eval.json`` by scenario, then by policy.
-
-    ``train/publish.py`` writes ``{"scenarios": {SCENARIO: {POLICY: figures}}}``; files written
-    before it evaluated on several scenarios hold the flat ``{POLICY: figures}`` of the policy's
-    own ``scenario`` (its card's), which is returned as ``{scenario: {POLICY: figures}}``.
-    """
-    saved = json.loads(Path(path).read_text(encoding="utf-8"))
-    if not isinstance(saved, dict):
-        raise ValueError(f"evaluation file {str(path)!r}: expected a JSON object")
-    per_scenario: dict[str, dict[str, Any]] = saved.get("scenarios", {scenario: saved})
-    return per_scenario
-
-
-def write_card(path: str | Path, meta: Mapping[str, Any], body: str) -> Path:
-    """Write a model card: ``meta`` as YAML front matter, then ``body`` (Markdown)."""
-    p = Path(path)
-    front = yaml.safe_dump(dict(meta), sort_keys=False, default_flow_style=None, width=100)
-    p.write_text(f"---\n{front}---\n\n{body.strip()}\n", encoding="utf-8")
-    return p
 
 
 def _check_hash(path: Path) -> None:
@@ -189,24 +130,48 @@ def _check_hash(path: Path) -> None:
         )
 
 
-def load_model(path: str | Path, *, trust: bool = False) -> tuple[Any, PolicySettings]:
-    """The MaskablePPO model and settings of a policy file (hash checked unless ``trust``)."""
+def check_policy(path: str | Path, *, trust: bool = False) -> PolicySettings:
+    """The settings of a policy file, once it exists and (unless ``trust``) its hash matches
+    its card; nothing is unpickled."""
     p = Path(path)
     if not p.exists():
         raise FileNotFoundError(f"policy file {str(p)!r} does not exist")
     if not trust:
         _check_hash(p)
-    settings = read_settings(p)
+    return read_settings(p)
+
+
+def load_model(path: str | Path, *, trust: bool = False) -> tuple[Any, PolicySettings]:
+    """The MaskablePPO model and settings of a policy file (hash checked unless ``trust``)."""
+    p = Path(path)
+    settings = check_policy(p, trust=trust)
     from sb3_contrib import MaskablePPO
 
-    return MaskablePPO.load(p, device="cpu"), settings
+    return MaskablePPO.load(p, device="cpu", custom_objects=_own_classes(p)), settings
+
+
+def _own_classes(path: Path) -> dict[str, Any]:
+    """This package's classes that SB3 pickled by module path, given by their current home.
+
+    SB3 saves a model's ``rollout_buffer_class`` by reference; a zip trained with
+    :class:`~gatherzoo.learning.smdp.SMDPRolloutBuffer` names the module that held it then. The
+    ``data`` member is JSON: reading it unpickles nothing.
+    """
+    with zipfile.ZipFile(path) as z:
+        data = json.loads(z.read("data")) if "data" in z.namelist() else {}
+    item = data.get("rollout_buffer_class") if isinstance(data, dict) else None
+    if isinstance(item, dict) and str(item.get("__module__", "")).startswith("gatherzoo."):
+        from gatherzoo.learning.smdp import SMDPRolloutBuffer
+
+        return {"rollout_buffer_class": SMDPRolloutBuffer}
+    return {}
 
 
 class LearnedPolicy(Policy):
     """A trained MaskablePPO model as a :class:`Policy` on the primitive env.
 
-    In macro mode it runs :class:`gatherzoo.macro.policy.MacroPolicy` with the model as the
-    chooser; in primitive mode :class:`gatherzoo.sb3.ModelPolicy`. By default actions are
+    In macro mode it runs :class:`gatherzoo.learning.macro.policy.MacroPolicy` with the model as the
+    chooser; in primitive mode :class:`gatherzoo.learning.sb3.ModelPolicy`. By default actions are
     *sampled* from the masked distribution, with a torch RNG state of its own seeded by the
     episode seed (same seed, same episode; the global torch RNG is left as it was): the argmax
     of a macro policy can repeat "wait" in a state that does not change, and measured lower
@@ -223,11 +188,11 @@ class LearnedPolicy(Policy):
         self.name = label  # type: ignore[misc]
         det = bool(settings.deterministic)
         if settings.action_mode == "macro":
-            from gatherzoo.macro.policy import MacroPolicy
+            from gatherzoo.learning.macro.policy import MacroPolicy
 
             self._inner: Policy = MacroPolicy(self._choose, settings.macro_config())
         else:
-            from gatherzoo.sb3 import ModelPolicy
+            from gatherzoo.learning.sb3 import ModelPolicy
 
             self._inner = ModelPolicy(model, deterministic=det)
         self._geodesic: GeodesicFeatures | None = None
@@ -251,7 +216,7 @@ class LearnedPolicy(Policy):
             torch.manual_seed(0 if seed is None else int(seed))
             self._rng_state = torch.get_rng_state()
         if self.settings.geodesic and self.settings.action_mode == "primitive":
-            from gatherzoo.geodesic import GeodesicFeatures
+            from gatherzoo.learning.geodesic import GeodesicFeatures
 
             if self._geodesic is None or self._geodesic.env is not env:
                 self._geodesic = GeodesicFeatures(env)

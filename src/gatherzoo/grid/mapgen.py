@@ -11,7 +11,7 @@
 
 The paper shows its two maps only as figures (Fig. 6a, 6d, taken from a patrolling
 benchmark); these generators are our reading of "homogeneous obstacle distribution" and "large
-diaphanous areas and narrow corridors". Both return a :class:`~gatherzoo.maps.GridMap` whose
+diaphanous areas and narrow corridors". Both return a :class:`~gatherzoo.grid.maps.GridMap` whose
 free cells form one 4-connected region (anything cut off is dropped), with an obstacle border.
 Same arguments and seed, same map: all randomness comes from one ``numpy`` Generator.
 
@@ -19,8 +19,8 @@ Same arguments and seed, same map: all randomness comes from one ``numpy`` Gener
 with the generator's keyword parameters as a query (``mapgen:halls:44x52:17?n_halls=4&
 corridor=2``): :func:`map_spec` writes one, :func:`parse_spec` reads it back and
 :func:`from_spec` makes the map. A scenario's ``map`` field takes such a string
-(:mod:`gatherzoo.scenario`), so a scenario on a generated map stays a plain, frozen value that
-pickles, compares and keys the caches by its text, with no file written. :func:`from_spec`
+(:mod:`gatherzoo.scenario.config`), so a scenario on a generated map stays a plain, frozen value
+that pickles, compares and keys the caches by its text, with no file written. :func:`from_spec`
 keeps the last :data:`SPEC_CACHE_SIZE` maps (a 60 x 60 map is 3.6 kB).
 """
 
@@ -37,7 +37,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.sparse.csgraph import minimum_spanning_tree
 
-from gatherzoo.maps import GridMap, MapFormatError
+from gatherzoo.grid.maps import GridMap, MapFormatError
 
 __all__ = [
     "MAP_KINDS",
@@ -303,7 +303,7 @@ def from_spec(spec: str) -> GridMap:
 
 
 #: How each map in ``maps/`` was made: name -> (kind, rows, cols, seed, parameters).
-#: ``python -m gatherzoo.mapgen`` writes them again; a test checks they match the files.
+#: ``python -m gatherzoo.grid.mapgen`` writes them again; a test checks they match the files.
 PROJECT_MAPS: dict[str, tuple[MapKind, int, int, int, dict[str, float]]] = {
     "paper-a": (
         "rooms",
@@ -340,8 +340,8 @@ def write_project_maps(out: str | Path | None = None) -> list[Path]:
     ``out`` defaults to the repository's ``maps/``, which exists only in a source checkout
     (an editable install or ``PYTHONPATH=src``); an installed wheel's copies are not rewritten.
     """
-    from gatherzoo.maps import save_map
-    from gatherzoo.project_files import checkout_root
+    from gatherzoo.grid.maps import save_map
+    from gatherzoo.utils.project_files import checkout_root
 
     if out is None:
         root = checkout_root()
@@ -355,15 +355,15 @@ def write_project_maps(out: str | Path | None = None) -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m gatherzoo.mapgen [OUT_DIR]``: rewrite the project maps (default maps/)."""
+    """``python -m gatherzoo.grid.mapgen [OUT_DIR]``: rewrite the project maps (default maps/)."""
     args = sys.argv[1:] if argv is None else argv
     if len(args) > 1 or any(a.startswith("-") for a in args):
-        print("usage: python -m gatherzoo.mapgen [OUT_DIR]", file=sys.stderr)
+        print("usage: python -m gatherzoo.grid.mapgen [OUT_DIR]", file=sys.stderr)
         return 2
     try:
         paths = write_project_maps(args[0] if args else None)
     except FileNotFoundError as exc:
-        print(f"gatherzoo.mapgen: error: {exc}", file=sys.stderr)
+        print(f"gatherzoo.grid.mapgen: error: {exc}", file=sys.stderr)
         return 2
     for p in paths:
         print(p)

@@ -12,8 +12,8 @@ that gap so that a user writes no wrapper:
   ``unwrapped.episode_summary()``) passes through.
 * :func:`env_creator` -- ``config -> ParallelPettingZooEnv`` (the config holds env arguments
   and scenario overrides, as :func:`gatherzoo.parallel_env` takes them, plus ``action_mode``:
-  primitive moves or the macro-actions of :mod:`gatherzoo.macro`, an SMDP whose step runs to
-  the next decision point).
+  primitive moves or the macro-actions of :mod:`gatherzoo.learning.macro`, an SMDP whose step runs
+  to the next decision point).
 * :func:`register` -- registers that creator with Ray Tune under a name.
 * :func:`init_ray` -- the cluster of an address (or ``RAY_ADDRESS``), else a local Ray sized
   to the machine; :func:`log_deliveries` (an episode-end callback) and :func:`progress` (one
@@ -22,14 +22,15 @@ that gap so that a user writes no wrapper:
   training scripts (``train/rllib_ppo.py``, ``train/tune.py``) set.
 * :func:`ppo_config` -- a ``PPOConfig`` on the new API stack with the action-masking module,
   so masked actions are never sampled, and either one policy shared by all agents
-  (parameter sharing, as in :mod:`gatherzoo.sb3`) or one policy per role (Sect. 3.1: workers
-  gather, collectors relay), ``worker`` and ``collector``.
+  (parameter sharing, as in :mod:`gatherzoo.learning.sb3`) or one policy per role (Sect. 3.1:
+  workers gather, collectors relay), ``worker`` and ``collector``.
 
 Roles and policies. RLlib maps an agent to its policy once, when the agent first appears, from
 its id alone; the mission fixes each agent's role at reset. The mapping here is therefore the
 scenario's: the env's default roles make the last ``n_collectors`` agents collectors
 (:func:`agent_roles`), and every episode of training and of evaluation
-(:class:`gatherzoo.rllib_policy.RLlibPolicy` passes those roles as reset options) keeps them.
+(:class:`gatherzoo.learning.rllib_policy.RLlibPolicy` passes those roles as reset options) keeps
+them.
 
 Ray is imported only inside the functions: importing this module needs neither ray nor torch.
 """
@@ -46,8 +47,8 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 
-from gatherzoo.roles import Role
-from gatherzoo.scenario import Scenario, load_scenario
+from gatherzoo.scenario.config import Scenario, load_scenario
+from gatherzoo.scenario.roles import Role
 
 __all__ = [
     "ACTION_MODES",
@@ -178,10 +179,10 @@ def env_creator(config: Mapping[str, Any] | None = None) -> Any:
 
     ``config`` (RLlib's ``env_config``) takes ``scenario`` and any other argument of
     :func:`gatherzoo.parallel_env`, and three keys of its own: ``action_mode``
-    (``"primitive"``, the default, or ``"macro"``: :class:`gatherzoo.macro.MacroEnv`),
-    ``macro`` (:class:`~gatherzoo.macro.controller.MacroConfig` fields) and ``reward_scale``
-    (multiplies the training reward, default 1). RLlib's own ``EnvContext`` attributes are not
-    keys, so it can be passed as it is.
+    (``"primitive"``, the default, or ``"macro"``: :class:`gatherzoo.learning.macro.MacroEnv`),
+    ``macro`` (:class:`~gatherzoo.learning.macro.controller.MacroConfig` fields) and
+    ``reward_scale`` (multiplies the training reward, default 1). RLlib's own ``EnvContext``
+    attributes are not keys, so it can be passed as it is.
     """
     from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
 
@@ -189,7 +190,7 @@ def env_creator(config: Mapping[str, Any] | None = None) -> Any:
 
     mode, macro, scale, kw = _split_config(config or {})
     if mode == "macro":
-        from gatherzoo.macro import MacroConfig, MacroEnv
+        from gatherzoo.learning.macro import MacroConfig, MacroEnv
 
         scenario = kw.pop("scenario", "tiny")
         env: Any = MacroEnv(scenario, MacroConfig(**macro), **kw)

@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from gatherzoo.project_files import project_folder
+from gatherzoo.utils.project_files import project_folder
 
 __all__ = [
     "MAPS_DIR",
@@ -59,7 +59,7 @@ __all__ = [
 ]
 
 #: Maps made by this project: the top-level ``maps/`` of the repository, or its copy inside an
-#: installed package (see :mod:`gatherzoo.project_files`).
+#: installed package (see :mod:`gatherzoo.utils.project_files`).
 MAPS_DIR = project_folder("maps")
 
 _FOUR = ndimage.generate_binary_structure(2, 1)

@@ -1,10 +1,11 @@
 """Macro-action policies on the primitive env: a chooser of macros as a :class:`Policy`.
 
-:class:`MacroPolicy` runs a :class:`~gatherzoo.macro.controller.MacroController` inside
+:class:`MacroPolicy` runs a :class:`~gatherzoo.learning.macro.controller.MacroController` inside
 :func:`gatherzoo.policies.run_episode`, so that a policy over macros (a learned model, or the
 scripted :class:`NearestMacro`) is evaluated on ``DataGathering-v0`` itself, under the env's
 reward, like every other policy. Its sequence of controller calls is the one of
-:class:`~gatherzoo.macro.env.MacroEnv`, so a model trained in the wrapper acts the same here.
+:class:`~gatherzoo.learning.macro.env.MacroEnv`, so a model trained in the wrapper acts the same
+here.
 
 :class:`NearestMacro` is the scripted baseline inside the macro structure (the issue's
 "nearest-request batches"): a worker takes its nearest candidate until it holds ``batch``
@@ -20,7 +21,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from gatherzoo.macro.controller import Macro, MacroConfig, MacroController
+from gatherzoo.learning.macro.controller import Macro, MacroConfig, MacroController
 from gatherzoo.mission.world import Role
 from gatherzoo.policies.base import Observations, Policy
 
@@ -73,7 +74,7 @@ class MacroPolicy(Policy):
 
 def nearest_choice(ctl: MacroController, batch: int = 2) -> Chooser:
     """The :class:`NearestMacro` rule as a chooser over ``ctl``'s observations."""
-    from gatherzoo.macro.controller import BASE_FEATURES, CANDIDATE_FEATURES
+    from gatherzoo.learning.macro.controller import BASE_FEATURES, CANDIDATE_FEATURES
 
     nb, nc = len(BASE_FEATURES), len(CANDIDATE_FEATURES)
     time_of = CANDIDATE_FEATURES.index("time")
@@ -114,13 +115,3 @@ class NearestMacro(MacroPolicy):
             raise ValueError(f"NearestMacro batch {batch!r}: expected an integer >= 1")
         super().__init__(lambda o, m, i: np.zeros(len(i), dtype=np.int64), config)
         self.chooser = nearest_choice(self.controller, batch)
-
-
-def _register() -> None:
-    from gatherzoo.policies.registry import POLICIES, register_policy
-
-    if NearestMacro.name not in POLICIES:
-        register_policy(NearestMacro.name, NearestMacro)
-
-
-_register()

@@ -2,9 +2,9 @@
 
 The paper plans for one map at a time (Sect. 7); a learned policy that is meant to generalise
 is trained on many. :class:`ScenarioFamily` is a frozen, validated spec of such a family:
-which map kinds of :mod:`gatherzoo.mapgen` (``rooms``, ``halls``), the range of map sizes, the
+which map kinds of :mod:`gatherzoo.grid.mapgen` (``rooms``, ``halls``), the range of map sizes, the
 rule that places the OC, and the scenario fields every mission shares (team, goals, timing).
-:meth:`ScenarioFamily.draw` turns a seed into a :class:`~gatherzoo.scenario.Scenario` whose
+:meth:`ScenarioFamily.draw` turns a seed into a :class:`~gatherzoo.scenario.config.Scenario` whose
 ``map`` is a generator spec (``mapgen:...``): nothing is written to disk, and the scenario
 pickles, compares and keys every cache by its text. Same seed, same map, same OC, and (the env
 being reset with that seed) the same episode.
@@ -22,14 +22,14 @@ seed itself as the generator's seed, and the OC is placed by ``oc_rule``:
 
 The generator parameters other than the size are fixed per kind (:data:`ROOMS_PARAMS`,
 :data:`HALLS_PARAMS`): those of ``small-rooms`` and ``small-halls``
-(:data:`gatherzoo.mapgen.PROJECT_MAPS`), so that the family is sized like the small scenarios
+(:data:`gatherzoo.grid.mapgen.PROJECT_MAPS`), so that the family is sized like the small scenarios
 of ``envs/``. Default team and timing (:data:`DEFAULT_FIELDS`): those scenarios' too, 6 agents
 (one collector), 30 goals, ``d_com`` = 6, ``t_gather`` = 3 s, a 300 s mission, on maps of 30 to
 60 cells a side.
 
 **Seeds.** The family does not split seeds itself; the callers do (``docs/learning.md``, "The
 generalist"): training copies draw maps from seeds below :data:`TRAIN_SEED_LIMIT` (100000;
-:class:`gatherzoo.generated_env.RedrawnEnv`), the evaluations during training use 100000 ...
+:class:`gatherzoo.learning.redrawn.RedrawnEnv`), the evaluations during training use 100000 ...
 and the published evaluation 200000 ..., so a held-out map is one no training episode saw
 (the seed fixes the map; maps of different seeds may coincide only by chance).
 
@@ -48,8 +48,8 @@ from typing import TYPE_CHECKING, Literal, cast, get_args
 
 import numpy as np
 
-from gatherzoo.mapgen import MAP_KINDS, MapKind, from_spec, map_spec
-from gatherzoo.scenario import (
+from gatherzoo.grid.mapgen import MAP_KINDS, MapKind, from_spec, map_spec
+from gatherzoo.scenario.config import (
     FIELD_NAMES,
     Scenario,
     ScenarioError,
@@ -254,7 +254,7 @@ EpisodeSource = Scenario | ScenarioFamily
 def load_source(
     name_or_path: str | Path | EpisodeSource, **overrides: Unpack[ScenarioFields]
 ) -> EpisodeSource:
-    """A family by name (:data:`FAMILIES`), else :func:`gatherzoo.scenario.load_scenario`."""
+    """A family by name (:data:`FAMILIES`), else :func:`gatherzoo.scenario.config.load_scenario`."""
     if isinstance(name_or_path, ScenarioFamily):
         return name_or_path.replace(**overrides) if overrides else name_or_path
     if isinstance(name_or_path, str) and name_or_path in FAMILIES:

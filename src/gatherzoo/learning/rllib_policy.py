@@ -7,19 +7,19 @@
 mode, the macro settings, the agent -> policy mapping; plain JSON) and ``MANIFEST.sha256``.
 
 **Loading runs pickled code** (an RLModule checkpoint holds pickles of its class and
-constructor arguments), so the rule of :mod:`gatherzoo.learned` for SB3 zips holds here too:
+constructor arguments), so the rule of :mod:`gatherzoo.learning.saved` for SB3 zips holds here too:
 :func:`check_manifest` recomputes the sha256 of every file against the manifest written at
 save time and, where a model card ``DIR.md`` sits beside the directory (the Hugging Face form
 of ``policies/``), compares the manifest's own sha256 with the card's ``sha256``. A missing
 manifest, a file added, changed or missing, or a card that does not match raises
-:class:`~gatherzoo.learned.UntrustedPolicyError` unless ``trust=True`` (``--trust``).
+:class:`~gatherzoo.learning.saved.UntrustedPolicyError` unless ``trust=True`` (``--trust``).
 
 :class:`RLlibPolicy` acts with each module's ``forward_inference`` (the masked logits'
 argmax: deterministic) behind the one policy interface, so ``gatherzoo evaluate --policy
 rllib:DIR`` runs the same seeds, reward and summary as every other policy. In macro mode it is
-a :class:`~gatherzoo.macro.policy.MacroPolicy` whose chooser asks each deciding agent's
+a :class:`~gatherzoo.learning.macro.policy.MacroPolicy` whose chooser asks each deciding agent's
 module; the reset options fix the roles the modules were trained for (the scenario's
-``n_collectors``, :func:`gatherzoo.rllib.agent_roles`).
+``n_collectors``, :func:`gatherzoo.learning.rllib.agent_roles`).
 """
 
 from __future__ import annotations
@@ -33,10 +33,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from gatherzoo.learned import UntrustedPolicyError, card_path, read_card, sha256_of
+from gatherzoo.learning.rllib import (
+    ACTION_MODES,
+    ActionMode,
+    PolicyMapping,
+    agent_roles,
+    policy_map,
+)
 from gatherzoo.policies.base import Observations, Policy
-from gatherzoo.rllib import ACTION_MODES, ActionMode, PolicyMapping, agent_roles, policy_map
-from gatherzoo.scenario import Scenario
+from gatherzoo.policies.cards import UntrustedPolicyError, card_path, read_card, sha256_of
+from gatherzoo.scenario.config import Scenario
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -48,6 +54,7 @@ __all__ = [
     "RLlibPolicy",
     "RLlibSettings",
     "check_manifest",
+    "check_policy",
     "export_policy",
     "load_policy",
     "policy_dir",
@@ -72,7 +79,7 @@ class RLlibSettings:
     """Each agent's role label, in agent order, as in training (reset option ``roles``)."""
     scenario: str = "tiny"
     macro: dict[str, Any] = field(default_factory=dict)
-    """:class:`~gatherzoo.macro.controller.MacroConfig` fields (macro mode)."""
+    """:class:`~gatherzoo.learning.macro.controller.MacroConfig` fields (macro mode)."""
 
     @classmethod
     def of(
@@ -123,7 +130,7 @@ def write_manifest(directory: str | Path) -> str:
 def check_manifest(directory: str | Path) -> str:
     """Verify a policy directory against its manifest (and card); return the manifest's hash.
 
-    Raises :class:`~gatherzoo.learned.UntrustedPolicyError` naming what does not match.
+    Raises :class:`~gatherzoo.learning.saved.UntrustedPolicyError` naming what does not match.
     """
     d = Path(directory)
     hint = "loading an RLlib checkpoint runs pickled code: pass trust=True (--trust) only for"
@@ -227,8 +234,8 @@ class RLlibPolicy(Policy):
         self._agent_policy = [settings.policies[a] for a in agents]
         self._inner: Policy | None = None
         if settings.action_mode == "macro":
-            from gatherzoo.macro.controller import MacroConfig
-            from gatherzoo.macro.policy import MacroPolicy
+            from gatherzoo.learning.macro.controller import MacroConfig
+            from gatherzoo.learning.macro.policy import MacroPolicy
 
             self._inner = MacroPolicy(self._choose, MacroConfig(**settings.macro))
 
@@ -283,15 +290,22 @@ class RLlibPolicy(Policy):
         return {a: int(v) for a, v in zip(live, acts.tolist())}
 
 
+def check_policy(path: str | Path, *, trust: bool = False) -> Path:
+    """The policy directory of ``path`` (or ``rllib:path``), once its manifest (and the card
+    beside it) match, unless ``trust``; nothing is unpickled."""
+    d = policy_dir(path)
+    if not trust:
+        check_manifest(d)
+    return d
+
+
 def load_policy(path: str | Path, *, trust: bool = False) -> RLlibPolicy:
     """The policy directory ``path`` (or ``rllib:path``) as an :class:`RLlibPolicy`.
 
     The manifest (and the card beside the directory) is checked before any pickle is read,
     unless ``trust``.
     """
-    d = policy_dir(path)
-    if not trust:
-        check_manifest(d)
+    d = check_policy(path, trust=trust)
     settings = read_settings(d)
     import torch
     from ray.rllib.core.rl_module.rl_module import RLModule

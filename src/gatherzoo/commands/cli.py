@@ -115,7 +115,7 @@ def start_planner_pool(argv: list[str]) -> bool:
 
     The worker then imports the planner while this process builds the parser, loads the
     scenario and its own planner modules, so Alg. 3 waits less for it, or not at all
-    (:func:`gatherzoo.parallel.start_pool`). Only the default ``--processes`` (or an
+    (:func:`gatherzoo.utils.parallel.start_pool`). Only the default ``--processes`` (or an
     explicit count up to the CPU count) and ``--backend local`` qualify, and never
     ``--help``; a failed guess costs an idle worker, never a result. Returns whether it
     started one (which the command then closes when it ends).
@@ -137,7 +137,7 @@ def start_planner_pool(argv: list[str]) -> bool:
         return False  # the parser reports it
     if processes is not None and int(processes) > (os.cpu_count() or 1):
         return False  # more than the CPUs: Alg. 3's map (at most one per task) would not fit
-    from gatherzoo.parallel import start_pool
+    from gatherzoo.utils.parallel import start_pool
 
     return start_pool(None if processes is None else int(processes), preload=PLANNER_MODULES)
 
@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         return _main(argv)
     finally:
         if started:  # the pool was this command's
-            from gatherzoo.parallel import close_pool
+            from gatherzoo.utils.parallel import close_pool
 
             close_pool()
 
