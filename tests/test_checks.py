@@ -72,7 +72,7 @@ def test_one_of_lists_the_choices_in_order_and_takes_unhashable_values():
 
 
 def test_the_caller_names_its_error_class():
-    with pytest.raises(OwnError, match="^x 1: expected something$"):
+    with pytest.raises(OwnError, match=r"^x 1: expected something$"):
         fail("x", 1, "something", OwnError)
     with pytest.raises(OwnError):
         integer("x", -1, low=0, error=OwnError)
