@@ -95,6 +95,24 @@ def test_aec_api_seed_and_state_tests_on_every_scenario(name):
         )
 
 
+def test_raw_env_is_the_aec_env_and_env_adds_the_usual_wrappers():
+    from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+    from pettingzoo.utils.wrappers import AssertOutOfBoundsWrapper, OrderEnforcingWrapper
+
+    raw = data_gathering_v0.raw_env("tiny")
+    assert isinstance(raw, pettingzoo.AECEnv) and isinstance(raw, parallel_to_aec_wrapper)
+    wrapped = data_gathering_v0.env("tiny")
+    assert isinstance(wrapped, OrderEnforcingWrapper)
+    assert isinstance(wrapped.env, AssertOutOfBoundsWrapper)
+    assert isinstance(wrapped.unwrapped, DataGatheringEnv)
+    with pytest.raises(AssertionError, match="reset"):  # order enforced: step needs a reset
+        wrapped.step(0)
+    wrapped.reset(seed=0)
+    with pytest.raises(AssertionError, match="not in action space"):
+        wrapped.step(9)
+    api_test(data_gathering_v0.raw_env("tiny", max_cycles=20), num_cycles=20)
+
+
 def test_max_cycles_test_on_the_module():
     max_cycles_test(data_gathering_v0)  # what a user runs: the module, scenario tiny
 

@@ -243,16 +243,24 @@ too), RLlib through :mod:`gatherzoo.learning.rllib` (RLlib's observation keys, a
 TorchRL's ``PettingZooWrapper`` on the ``ParallelEnv`` and Tianshou's ``PettingZooEnv`` on the AEC
 ``env()`` as they are (README, "Using gatherzoo with ...").
 
+Wrappers
+--------
+``env()`` is the AEC env as PettingZoo's own environments build theirs: :func:`raw_env`
+(``parallel_to_aec_wrapper`` over the ``ParallelEnv``), then ``AssertOutOfBoundsWrapper``
+(an action outside ``Discrete(9)`` is an error) and ``OrderEnforcingWrapper`` (``step``
+before ``reset`` is an error). The usual wrappers that do not apply:
+
+* ``TerminateIllegalWrapper`` reads ``_cumulative_rewards`` and the legal moves of the
+  agent selected, and ends the game on an illegal move: an AEC-native board game's rule.
+  Here the team acts in parallel, a masked move is a counted no-op (``masked_action``), and
+  the converted env keeps no ``_cumulative_rewards`` of its own.
+* ``CaptureStdoutWrapper`` turns a ``"human"`` render that prints text into ``"ansi"``; the
+  env renders ``"ansi"`` itself and its ``"human"`` mode opens a window.
+* ``ClipOutOfBoundsWrapper`` is for ``Box`` actions.
+
 Version history
 ---------------
-* v0 (gatherzoo 0.1.0): first release. Before the release: masked actions became a counted
-  no-op by default (``masked_action="stay"``; ``"warn"`` and ``"raise"`` are the noisy and the
-  strict options), size-1 action arrays are accepted, infos keep one layout for the whole
-  episode (no ``None``, no last-step ``summary``: see :meth:`DataGatheringEnv.episode_summary`,
-  which replaced ``summary()``), optional ``action_mask`` in infos; scenario field
-  ``tx_mode`` (``"batch"`` transmission); reset option ``direct``; ``t_refresh`` is the
-  paper's period measure (info and summary) and the per-request mean is ``mean_tau`` (was
-  ``mean_refresh``; the summary's ``max_refresh`` is ``max_tau``).
+* v0 (gatherzoo 0.1.0): the first release.
 """
 
 from __future__ import annotations
@@ -567,13 +575,26 @@ def parallel_env(
     return DataGatheringEnv(scenario, render_mode, **kw)
 
 
+def raw_env(
+    scenario: Scenario | str | Path = "tiny",
+    render_mode: RenderMode | None = None,
+    **kw: Unpack[EnvArguments],
+) -> AECEnv[str, AgentObservation, np.int64 | None]:
+    """The AEC env: the ``ParallelEnv`` through PettingZoo's ``parallel_to_aec_wrapper``,
+    with no other wrapper (see "Wrappers")."""
+    from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+
+    # pettingzoo types the converter's input as taking None actions (the AEC's dead steps).
+    return parallel_to_aec_wrapper(parallel_env(scenario, render_mode, **kw))  # type: ignore[arg-type]
+
+
 def env(
     scenario: Scenario | str | Path = "tiny",
     render_mode: RenderMode | None = None,
     **kw: Unpack[EnvArguments],
 ) -> AECEnv[str, AgentObservation, np.int64 | None]:
-    """The AEC version, through PettingZoo's ``parallel_to_aec``."""
-    from pettingzoo.utils.conversions import parallel_to_aec
+    """The AEC env with PettingZoo's usual wrappers: ``AssertOutOfBoundsWrapper``, then
+    ``OrderEnforcingWrapper`` (see "Wrappers")."""
+    from pettingzoo.utils.wrappers import AssertOutOfBoundsWrapper, OrderEnforcingWrapper
 
-    # pettingzoo types the converter's input as taking None actions (the AEC's dead steps).
-    return parallel_to_aec(parallel_env(scenario, render_mode, **kw))  # type: ignore[arg-type]
+    return OrderEnforcingWrapper(AssertOutOfBoundsWrapper(raw_env(scenario, render_mode, **kw)))
