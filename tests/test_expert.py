@@ -96,6 +96,15 @@ def test_plan_is_cached_per_scenario(tiny_plan):
     assert direct.reset_options(sc) == {"roles": [Role.WORKER] * 4, "direct": [True] * 4}
 
 
+def test_direct_is_the_expert_with_direct_and_its_options(tiny_plan):
+    assert DirectPolicy.__init__ is ExpertPolicy.__init__  # one signature, one set of defaults
+    direct = DirectPolicy(direct=False, dwell=False, strikes=3)
+    assert direct.direct and not direct.dwell and direct.strikes == 3
+    assert tiny_plan.n_collectors > 0
+    with pytest.raises(ValueError, match=r"DirectPolicy\(direct=True\): the plan has N_c = "):
+        DirectPolicy(tiny_plan)
+
+
 def test_plan_based_policies_say_which_plan_they_execute(tiny_plan):
     sc = load_scenario("tiny")
     assert planned_policy("expert") is ExpertPolicy

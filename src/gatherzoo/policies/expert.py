@@ -208,11 +208,13 @@ class ExpertPolicy(PlanPolicy):
         refill: bool = True,
         processes: int | None = 1,
     ) -> None:
+        direct = bool(direct) or self.direct_only
         if plan is not None and not isinstance(plan, Plan):
             raise TypeError(f"ExpertPolicy plan: expected a Plan or None, got {type(plan)}")
         if plan is not None and direct and plan.n_collectors:
             raise ValueError(
-                f"ExpertPolicy(direct=True): the plan has N_c = {plan.n_collectors}, expected 0"
+                f"{type(self).__name__}(direct=True): the plan has N_c = {plan.n_collectors}, "
+                "expected 0"
             )
         if isinstance(switch, bool) or not isinstance(switch, int) or switch < 0:
             raise ValueError(f"ExpertPolicy switch {switch!r}: expected an integer >= 0")
@@ -221,7 +223,7 @@ class ExpertPolicy(PlanPolicy):
         if isinstance(strikes, bool) or not isinstance(strikes, int) or strikes < 1:
             raise ValueError(f"ExpertPolicy strikes {strikes!r}: expected an integer >= 1")
         self._given = plan
-        self.direct = bool(direct)
+        self.direct = direct
         self.switch = switch
         self.pad = int(pad)
         self.lost_after = float(lost_after)
@@ -360,33 +362,9 @@ class ExpertPolicy(PlanPolicy):
 
 
 class DirectPolicy(ExpertPolicy):
-    """The expert restricted to ``N_c = 0``: every worker uploads to the OC (Alg. 3's baseline)."""
+    """The expert restricted to ``N_c = 0``: every worker uploads to the OC (Alg. 3's baseline).
+
+    It takes the expert's options; ``direct`` is always True."""
 
     name: ClassVar[str] = "direct"
     direct_only: ClassVar[bool] = True
-
-    def __init__(
-        self,
-        plan: Plan | None = None,
-        *,
-        direct: bool = True,
-        switch: int = DEFAULT_SWITCH,
-        pad: int = 4,
-        lost_after: float = 3.0,
-        strikes: int = 2,
-        dwell: bool = True,
-        refill: bool = True,
-        processes: int | None = 1,
-    ) -> None:
-        """The expert's options (``direct`` is accepted and always True)."""
-        super().__init__(
-            plan,
-            direct=True,
-            switch=switch,
-            pad=pad,
-            lost_after=lost_after,
-            strikes=strikes,
-            dwell=dwell,
-            refill=refill,
-            processes=processes,
-        )
