@@ -50,6 +50,20 @@ NOBODY = -2
 #: Slot state of a package just received by the OC (until the world issues a new request).
 DELIVERED = 2
 
+Ledger = tuple[
+    IntArray,  # held
+    IntArray,  # tx_slot
+    IntArray,  # tx_to
+    IntArray,  # tx_count
+    Int8Array,  # slot_state
+    IntArray,  # slot_holder
+    IntArray,  # slot_hops
+    BoolArray,  # slot_tx
+    IntArray,  # out_slot
+    IntArray,  # out_sender
+]
+"""The arrays a completed transmission writes, as one tuple for :func:`_hand_over`."""
+
 
 @numba.njit(cache=True)
 def motion(
@@ -198,21 +212,10 @@ def _pass(
 
 
 @numba.njit(cache=True)
-def _hand_over(
-    i: int,
-    nd: int,
-    held: IntArray,
-    tx_slot: IntArray,
-    tx_to: IntArray,
-    tx_count: IntArray,
-    slot_state: Int8Array,
-    slot_holder: IntArray,
-    slot_hops: IntArray,
-    slot_tx: BoolArray,
-    batch: bool,
-    out_slot: IntArray,
-    out_sender: IntArray,
-) -> int:
+def _hand_over(i: int, nd: int, ledger: Ledger, batch: bool) -> int:
+    """Complete sender ``i``'s transmission: its package (or batch) crosses to ``tx_to[i]``."""
+    held, tx_slot, tx_to, tx_count, slot_state, slot_holder, slot_hops, slot_tx = ledger[:8]
+    out_slot, out_sender = ledger[8], ledger[9]
     j = tx_to[i]
     if batch:  # every package of the batch (marked when it started) crosses at once
         for s in range(slot_state.shape[0]):
@@ -265,6 +268,10 @@ def transmit(
     m = slot_state.shape[0]
     sent = np.zeros(n, dtype=np.bool_)
     nd = 0
+    ledger = (
+        held, tx_slot, tx_to, tx_count, slot_state, slot_holder, slot_hops, slot_tx, out_slot,
+        out_sender,
+    )  # fmt: skip
     for i in range(n):  # contact sampled at the step end: continue or break
         if tx_slot[i] < 0:
             continue
@@ -283,21 +290,7 @@ def transmit(
             tx_count[i] = 0
     for i in range(n):  # complete
         if tx_slot[i] >= 0 and tx_count[i] >= need:
-            nd = _hand_over(
-                i,
-                nd,
-                held,
-                tx_slot,
-                tx_to,
-                tx_count,
-                slot_state,
-                slot_holder,
-                slot_hops,
-                slot_tx,
-                batch,
-                out_slot,
-                out_sender,
-            )
+            nd = _hand_over(i, nd, ledger, batch)
             sent[i] = True
     for i in range(n):  # start the oldest held package (or all held: a batch) towards a receiver
         if tx_slot[i] >= 0 or held[i] == 0 or not enabled[i]:
@@ -318,21 +311,7 @@ def transmit(
         tx_to[i] = j
         tx_count[i] = 0
         if need == 0 and not sent[i]:
-            nd = _hand_over(
-                i,
-                nd,
-                held,
-                tx_slot,
-                tx_to,
-                tx_count,
-                slot_state,
-                slot_holder,
-                slot_hops,
-                slot_tx,
-                batch,
-                out_slot,
-                out_sender,
-            )
+            nd = _hand_over(i, nd, ledger, batch)
             sent[i] = True
     return nd
 
