@@ -13,7 +13,7 @@ cells where it is finite with the ``viridis`` map and a colour bar; the OC is a 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypedDict
 
 import numpy as np
 
@@ -23,10 +23,21 @@ from gatherzoo.grid.maps import GridMap
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
+    from typing_extensions import Unpack
 
-__all__ = ["draw_map", "map_figure", "save_map_figure"]
+__all__ = ["MapLayers", "draw_map", "map_figure", "save_map_figure"]
 
 _MAX_INCHES = 10.0
+
+
+class MapLayers(TypedDict, total=False):
+    """What :func:`draw_map` draws over the map, as keywords of the figure functions."""
+
+    oc: tuple[int, int] | None
+    field: np.ndarray | None
+    mission: np.ndarray | None
+    field_label: str
+    title: str | None
 
 
 def draw_map(
@@ -71,44 +82,25 @@ def draw_map(
     return image
 
 
-def map_figure(
-    grid: GridMap,
-    *,
-    oc: tuple[int, int] | None = None,
-    field: np.ndarray | None = None,
-    mission: np.ndarray | None = None,
-    field_label: str = "travel time",
-    title: str | None = None,
-) -> Figure:
+def map_figure(grid: GridMap, **layers: Unpack[MapLayers]) -> Figure:
     """A new figure (not attached to pyplot) sized to the map's aspect, with :func:`draw_map`."""
     from matplotlib.figure import Figure
 
     aspect = grid.cols / grid.rows
     width = _MAX_INCHES if aspect >= 1 else max(4.0, _MAX_INCHES * aspect)
     height = max(3.0, min(_MAX_INCHES, width / aspect))
-    fig = Figure(figsize=(width + (1.5 if field is not None else 0.0), height))
+    fig = Figure(figsize=(width + (1.5 if layers.get("field") is not None else 0.0), height))
     ax = fig.add_subplot()
-    draw_map(ax, grid, oc=oc, field=field, mission=mission, field_label=field_label, title=title)
+    draw_map(ax, grid, **layers)
     fig.tight_layout()
     return fig
 
 
 def save_map_figure(
-    path: str | Path,
-    grid: GridMap,
-    *,
-    oc: tuple[int, int] | None = None,
-    field: np.ndarray | None = None,
-    mission: np.ndarray | None = None,
-    field_label: str = "travel time",
-    title: str | None = None,
-    dpi: int = 100,
+    path: str | Path, grid: GridMap, *, dpi: int = 100, **layers: Unpack[MapLayers]
 ) -> Path:
     """Write :func:`map_figure` to ``path`` (format from the suffix, e.g. ``.png``)."""
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
-    fig = map_figure(
-        grid, oc=oc, field=field, mission=mission, field_label=field_label, title=title
-    )
-    fig.savefig(p, dpi=dpi)
+    map_figure(grid, **layers).savefig(p, dpi=dpi)
     return p
