@@ -9,7 +9,7 @@ Prints, on ``tiny`` (N = 4) with 16 env copies and 1 torch thread:
 * MaskablePPO training (rollouts and updates) in primitive mode, agent-steps/s, and in macro
   mode, decisions/s and samples/s, timed over ``learn`` after a short warm-up.
 
-The issue's goals: at least 20,000 agent-steps/s of primitive training and 5,000 decisions/s
+The targets: at least 20,000 agent-steps/s of primitive training and 5,000 decisions/s
 of macro training. A script that prints figures, never a test.
 """
 

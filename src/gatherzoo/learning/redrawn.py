@@ -1,7 +1,7 @@
 """``RedrawnEnv``: a ParallelEnv that plays each episode on the map its seed draws from a family.
 
-A PettingZoo ``ParallelEnv`` over a :class:`~gatherzoo.scenario.generated.ScenarioFamily` (issue
-11's generalist: "a new map per episode"). ``reset(seed)`` draws the scenario of ``seed``
+A PettingZoo ``ParallelEnv`` over a :class:`~gatherzoo.scenario.generated.ScenarioFamily` (the
+generalist's training env: a new map per episode). ``reset(seed)`` draws the scenario of ``seed``
 (:meth:`ScenarioFamily.draw`), builds a fresh env on it with ``build`` (``DataGatheringEnv``,
 its macro mode :class:`~gatherzoo.learning.macro.env.MacroEnv`, optionally shaped: whatever the
 caller's factory makes of a :class:`~gatherzoo.scenario.config.Scenario`) and resets that env with

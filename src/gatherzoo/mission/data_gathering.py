@@ -241,18 +241,13 @@ PettingZoo's test utilities pass on default settings. Stable-Baselines3 runs thr
 :mod:`gatherzoo.learning.sb3` (parameter sharing, ``action_masks()`` for MaskablePPO; plain PPO
 too), RLlib through :mod:`gatherzoo.learning.rllib` (RLlib's observation keys, a masked PPO config),
 TorchRL's ``PettingZooWrapper`` on the ``ParallelEnv`` and Tianshou's ``PettingZooEnv`` on the AEC
-``env()`` as they are (README, "Using gatherzoo with ...").
+``env()`` as they are (``docs/clients.md`` has a runnable snippet for each).
 
-Version history
----------------
-* v0 (gatherzoo 0.1.0): first release. Before the release: masked actions became a counted
-  no-op by default (``masked_action="stay"``; ``"warn"`` and ``"raise"`` are the noisy and the
-  strict options), size-1 action arrays are accepted, infos keep one layout for the whole
-  episode (no ``None``, no last-step ``summary``: see :meth:`DataGatheringEnv.episode_summary`,
-  which replaced ``summary()``), optional ``action_mask`` in infos; scenario field
-  ``tx_mode`` (``"batch"`` transmission); reset option ``direct``; ``t_refresh`` is the
-  paper's period measure (info and summary) and the per-request mean is ``mean_tau`` (was
-  ``mean_refresh``; the summary's ``max_refresh`` is ``max_tau``).
+Version
+-------
+``DataGathering-v0``, in gatherzoo 0.1.0: the env as this page describes it. A change to the
+rules, spaces, options, metrics or reward that alters what an episode does or reports comes
+with a new version, ``DataGathering-v1``.
 """
 
 from __future__ import annotations

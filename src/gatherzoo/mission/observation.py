@@ -16,7 +16,7 @@ positions are divided by ``max(rows, cols)``, ages by ``t_mission`` (an age neve
 elapsed time), counts of packages by ``M`` (no agent holds more than the M undelivered
 packages), so every entry lies in ``[-1, 1]`` without clipping. Absent entries (fewer than K
 open requests, no collector) are all zero with ``present = 0``. Only enabled agents appear in
-the worker and collector planes (a disabled robot no longer reports its position).
+the worker and collector planes (a disabled robot reports no position).
 :class:`ObservationSpec` names every slice, for CNN encoders and for tests.
 
 The global ``state()`` (for centralised critics) is a flat vector in ``[0, 1]``:

@@ -1,4 +1,4 @@
-"""The generated family: one mission per seed on a freshly generated map (issue 11's generalist).
+"""The generated family: one mission per seed on a freshly generated map (for the generalist).
 
 The paper plans for one map at a time (Sect. 7); a learned policy that is meant to generalise
 is trained on many. :class:`ScenarioFamily` is a frozen, validated spec of such a family:

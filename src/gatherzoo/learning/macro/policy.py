@@ -7,8 +7,8 @@ reward, like every other policy. Its sequence of controller calls is the one of
 :class:`~gatherzoo.learning.macro.env.MacroEnv`, so a model trained in the wrapper acts the same
 here.
 
-:class:`NearestMacro` is the scripted baseline inside the macro structure (the issue's
-"nearest-request batches"): a worker takes its nearest candidate until it holds ``batch``
+:class:`NearestMacro` is the scripted baseline inside the macro structure
+("nearest-request batches"): a worker takes its nearest candidate until it holds ``batch``
 packages (or no candidate is left), then hands over when a collector is nearer than the OC's
 link area and uploads otherwise; a collector meets the nearest loaded worker and uploads once
 it holds anything and no loaded worker is known.
