@@ -1,4 +1,5 @@
-"""Every module path that README.md and docs/*.md name exists in this checkout.
+"""Every module path that README.md, docs/*.md and the folder READMEs name exists in this
+checkout, and so does every file their relative links point to.
 
 Checked without importing anything, from the files on disk:
 
@@ -8,7 +9,8 @@ Checked without importing anything, from the files on disk:
   import, read with :mod:`ast`), and a name after a class one its class defines;
 * file paths with a folder, ``src/gatherzoo/x/y.py``, ``train/ppo.py``, ``planner/collectors.py``:
   a file from the repository root, from ``src/`` or from ``src/gatherzoo/``;
-* the first column of the module table of docs/planner.md: modules of ``gatherzoo.planner``.
+* the first column of the module table of docs/planner.md: modules of ``gatherzoo.planner``;
+* relative Markdown links ``[text](path)``: a file or folder from the page's own folder.
 
 A dotted name ending in a file suffix (``gatherzoo.json``, a file inside a policy zip) is a
 file name, not a module, and is left alone.
@@ -26,10 +28,18 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src"
 PACKAGE = SRC / "gatherzoo"
-DOCS = sorted([ROOT / "README.md", *(ROOT / "docs").glob("*.md")])
+DOCS = sorted(
+    [
+        ROOT / "README.md",
+        *(ROOT / "docs").glob("*.md"),
+        ROOT / "policies" / "README.md",
+        ROOT / "train" / "README.md",
+    ]
+)
 
 DOTTED = re.compile(r"(?<![\w./-])gatherzoo(?:\.[A-Za-z_]\w*)+")
 FILE_PATH = re.compile(r"(?<![\w./-])((?:[A-Za-z_][\w-]*/)+[A-Za-z_]\w*\.py)\b")
+LINK = re.compile(r"\]\(([^)\s#]+)(?:#[^)]*)?\)")
 FILE_SUFFIXES = {"json", "toml", "yaml", "yml", "md", "txt", "csv", "zip", "png", "gif", "npy"}
 
 
@@ -138,9 +148,20 @@ def missing_names(text: str) -> list[str]:
     return missing
 
 
+def broken_links(text: str, folder: Path) -> list[str]:
+    """The relative link targets of ``text`` that do not exist from ``folder``."""
+    targets = [t for t in LINK.findall(text) if "://" not in t and not t.startswith("mailto:")]
+    return [t for t in targets if not (folder / t).exists()]
+
+
 @pytest.mark.parametrize("doc", DOCS, ids=lambda p: str(p.relative_to(ROOT)))
 def test_every_module_path_a_page_names_exists(doc):
     assert missing_names(doc.read_text(encoding="utf-8")) == []
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_relative_link_of_a_page_exists(doc):
+    assert broken_links(doc.read_text(encoding="utf-8"), doc.parent) == []
 
 
 def test_the_planner_page_names_only_planner_modules_that_exist():
@@ -163,6 +184,11 @@ def test_a_made_up_path_is_reported():
         "planner/nowhere.py",
         "src/gatherzoo/made/up.py",
     ]
+
+
+def test_a_broken_link_is_reported():
+    text = "[a](planner.md), [b](nowhere.md), [c](https://example.org/x.md), [d](layout.md#types)"
+    assert broken_links(text, ROOT / "docs") == ["nowhere.md"]
 
 
 def test_class_members_and_data_packages_resolve():
