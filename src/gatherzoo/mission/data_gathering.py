@@ -241,7 +241,7 @@ PettingZoo's test utilities pass on default settings. Stable-Baselines3 runs thr
 :mod:`gatherzoo.learning.sb3` (parameter sharing, ``action_masks()`` for MaskablePPO; plain PPO
 too), RLlib through :mod:`gatherzoo.learning.rllib` (RLlib's observation keys, a masked PPO config),
 TorchRL's ``PettingZooWrapper`` on the ``ParallelEnv`` and Tianshou's ``PettingZooEnv`` on the AEC
-``env()`` as they are (README, "Using gatherzoo with ...").
+``env()`` as they are (``docs/clients.md`` has a runnable snippet for each).
 
 Wrappers
 --------
@@ -258,9 +258,11 @@ before ``reset`` is an error). The usual wrappers that do not apply:
   env renders ``"ansi"`` itself and its ``"human"`` mode opens a window.
 * ``ClipOutOfBoundsWrapper`` is for ``Box`` actions.
 
-Version history
----------------
-* v0 (gatherzoo 0.1.0): the first release.
+Version
+-------
+``DataGathering-v0``, in gatherzoo 0.1.0: the env as this page describes it. A change to the
+rules, spaces, options, metrics or reward that alters what an episode does or reports comes
+with a new version, ``DataGathering-v1``.
 """
 
 from __future__ import annotations
