@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from gatherzoo.planner import cache, configurations, estimate
+from gatherzoo.planner.options import PlannerOptions
 from gatherzoo.policies import planned
 from gatherzoo.scenario.config import load_scenario
 from gatherzoo.utils.caching import LRUCache
@@ -75,26 +76,26 @@ def test_a_repeated_segment_reuses_its_route_bit_for_bit():
         return mask
 
     centroid = tuple(int(x) for x in np.argwhere(piece)[len(np.argwhere(piece)) // 2])
-    opts = {"step": "geometric", "gamma": estimate.GOAL_GAMMA, "max_iter": 50}
+    steps = PlannerOptions().goal_steps
     estimate.ROUTES.clear()
     goals, length = estimate._segment_route(
-        placed(1, 2), (centroid[0] + 1, centroid[1] + 2), 6, **opts
+        placed(1, 2), (centroid[0] + 1, centroid[1] + 2), 6, steps
     )
     assert len(estimate.ROUTES) == 1 and len(goals) == 6
     goals[:] = -1  # the caller's copy: the kept route is not touched
     # the same cells at another offset: served from the cache, shifted
     moved, again = estimate._segment_route(
-        placed(7, 9), (centroid[0] + 7, centroid[1] + 9), 6, **opts
+        placed(7, 9), (centroid[0] + 7, centroid[1] + 9), 6, steps
     )
     assert len(estimate.ROUTES) == 1 and again == length
     # a cold computation gives the same route
     estimate.ROUTES.clear()
     cold, cold_length = estimate._segment_route(
-        placed(7, 9), (centroid[0] + 7, centroid[1] + 9), 6, **opts
+        placed(7, 9), (centroid[0] + 7, centroid[1] + 9), 6, steps
     )
     assert np.array_equal(cold, moved) and cold_length == length
     assert (moved >= (7, 9)).all()
     # another k or another start is another entry
-    estimate._segment_route(placed(7, 9), (centroid[0] + 7, centroid[1] + 9), 5, **opts)
-    estimate._segment_route(placed(7, 9), (centroid[0] + 8, centroid[1] + 9), 6, **opts)
+    estimate._segment_route(placed(7, 9), (centroid[0] + 7, centroid[1] + 9), 5, steps)
+    estimate._segment_route(placed(7, 9), (centroid[0] + 8, centroid[1] + 9), 6, steps)
     assert len(estimate.ROUTES) == 3

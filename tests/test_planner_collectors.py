@@ -7,6 +7,7 @@ import itertools
 import numpy as np
 import pytest
 
+from env_helpers import ascii_scenario
 from gatherzoo.grid import fmm
 from gatherzoo.planner import steady_state
 from gatherzoo.planner.collectors import (
@@ -30,13 +31,16 @@ from gatherzoo.planner.steady_state import (
 )
 from gatherzoo.scenario.config import load_scenario, transmission_time
 
+#: A 1-cell corridor of 200 cells (row 1), the OC at its west end.
+CORRIDOR = "\n".join(["#" * 202, "#" + "." * 200 + "#", "#" * 202])
+
 
 def _setup(name: str, method: str, n_c: int, model: str = "steady", **over):
     sc = load_scenario(name, n_collectors=None, **over)
     free = sc.mission[0]
     d_oc = fmm.travel_time(free, [sc.oc])
     seg = segment(method, free, sc.n_agents - n_c, oc=sc.oc, d_oc=d_oc)
-    work = estimate_work(seg, n_goals=sc.n_goals, speed=sc.speed, t_gather=sc.t_gather)
+    work = estimate_work(sc, seg)
     col = plan_collectors(
         free,
         sc.oc,
@@ -283,7 +287,7 @@ def test_steady_state_estimate_keeps_littles_law(tx_mode: str) -> None:
     assert steady.t_refresh == pytest.approx(periods[periods <= sc.t_mission / 2].mean())
 
 
-def test_contraction_on_a_corridor_matches_eq3_by_hand() -> None:
+def test_contraction_on_a_corridor_matches_eq3_by_hand(tmp_path) -> None:
     # A 1-cell corridor of 200 cells, the OC at its west end; BAP gives the OC's half and
     # the far half, served by one collector running along the corridor.
     free = np.zeros((3, 202), dtype=bool)
@@ -292,7 +296,8 @@ def test_contraction_on_a_corridor_matches_eq3_by_hand() -> None:
     speed, d_com, t_tx = 2.0, 5.0, 1.0
     d_oc = fmm.travel_time(free, [oc])
     seg = segment("BAP", free, 2, oc=oc, d_oc=d_oc)
-    work = estimate_work(seg, n_goals=4, speed=speed, t_gather=2.0)
+    sc = ascii_scenario(tmp_path, CORRIDOR, oc, n_goals=4, speed=speed, t_mission=1000.0)
+    work = estimate_work(sc, seg)
     col = plan_collectors(
         free, oc, d_oc, seg, work, 1, speed=speed, d_com=d_com, t_tx=t_tx, t_mission=1000.0
     )
@@ -318,7 +323,9 @@ def test_contraction_on_a_corridor_matches_eq3_by_hand() -> None:
     assert tuple(col.delivery_cell[far]) == tuple(path[min(e, int(s_l))])
 
 
-def test_a_worker_meeting_its_collector_in_the_ocs_link_area_is_paired_with_the_oc() -> None:
+def test_a_worker_meeting_its_collector_in_the_ocs_link_area_is_paired_with_the_oc(
+    tmp_path,
+) -> None:
     # The corridor of the test above with d_com = 150 cells: the far segment's delivery cell
     # (where the contracted path ends) lies within d_com of the OC, in line of sight; in the
     # env that worker talks to the OC there, so the plan pairs it with the OC.
@@ -327,7 +334,8 @@ def test_a_worker_meeting_its_collector_in_the_ocs_link_area_is_paired_with_the_
     oc = (1, 1)
     d_oc = fmm.travel_time(free, [oc])
     seg = segment("BAP", free, 2, oc=oc, d_oc=d_oc)
-    work = estimate_work(seg, n_goals=4, speed=2.0, t_gather=2.0)
+    sc = ascii_scenario(tmp_path, CORRIDOR, oc, n_goals=4, speed=2.0, t_mission=1000.0)
+    work = estimate_work(sc, seg)
     kw = dict(speed=2.0, t_tx=1.0, t_mission=1000.0, refresh="paper")
     col = plan_collectors(free, oc, d_oc, seg, work, 1, d_com=150.0, **kw)
     t_i, _ = direct_times(seg, work, d_oc, speed=2.0, d_com=150.0, t_tx=1.0)

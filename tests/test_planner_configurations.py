@@ -40,7 +40,7 @@ GOLDEN = [
 ]
 GOLDEN_CHOSEN = ("RAP", 2)
 #: T_refresh and M_d of the same table under the paper's estimate
-#: (``PlannerOptions(deliveries="paper", refresh="paper")``: every cycle gathers the whole
+#: (``PlannerOptions(delivery_model="paper", refresh="paper")``: every cycle gathers the whole
 #: share k_i), the planner's default before the steady state.
 GOLDEN_PAPER_T_REFRESH = [
     37.809473017572536, 34.21617820953143, 32.81354955921257, None,
@@ -99,7 +99,7 @@ def test_golden_table_for_small_rooms(small_rooms) -> None:
 
 def test_the_papers_estimate_stays_an_option() -> None:
     sc = load_scenario("small-rooms", n_collectors=None, n_goals=12)
-    paper = PlannerOptions(deliveries="paper", refresh="paper")
+    paper = PlannerOptions(delivery_model="paper", refresh="paper")
     res = search_configurations(sc, processes=1, progress=False, options=paper)
     for key, golden in (
         ("deliveries", GOLDEN_PAPER_DELIVERIES),
@@ -112,11 +112,11 @@ def test_the_papers_estimate_stays_an_option() -> None:
                 assert g == pytest.approx(e, rel=1e-9)
     # The two models are independent: the paper's M_d beside the steady-state T_refresh.
     mixed = search_configurations(
-        sc, processes=1, progress=False, options=PlannerOptions(deliveries="paper")
+        sc, processes=1, progress=False, options=PlannerOptions(delivery_model="paper")
     )
     assert [r["t_refresh"] for r in mixed.plan.configurations] == [g[2] for g in GOLDEN]
-    for name in ("deliveries", "refresh"):
-        with pytest.raises(ValueError, match=name):
+    for name in ("delivery_model", "refresh"):
+        with pytest.raises(ValueError, match=rf"^PlannerOptions\.{name} 'mean': expected one of"):
             PlannerOptions(**{name: "mean"})  # type: ignore[arg-type]
 
 

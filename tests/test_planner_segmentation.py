@@ -8,7 +8,8 @@ from scipy import ndimage
 
 from gatherzoo.grid import fmm
 from gatherzoo.grid.maps import from_ascii
-from gatherzoo.planner.iterative_partition import initialize_centroids, it_part
+from gatherzoo.planner.iterative_partition import Steps, initialize_centroids, it_part
+from gatherzoo.planner.options import PlannerOptions
 from gatherzoo.planner.regions import (
     FOUR,
     adjacency,
@@ -92,7 +93,7 @@ def test_bap_halves_the_biggest_segment_when_too_few_remain() -> None:
     # with a high threshold small leftovers merge and halving must restore the count.
     free = np.zeros((3, 42), dtype=bool)
     free[1, 1:41] = True
-    seg = bap(free, (1, 1), 6, threshold=1.0)
+    seg = bap(free, (1, 1), 6, PlannerOptions(bap_threshold=1.0))
     check_segmentation(seg, free, 6)
     assert seg.area_spread <= 2.0
 
@@ -125,13 +126,13 @@ def test_initialize_centroids_takes_successive_maxima_and_clears_discs() -> None
 def test_it_part_detects_cycles_and_reports_its_bound() -> None:
     free = ROOMS
     init = initialize_centroids(free, 3)
-    res = it_part(free, init, step="unit", max_iter=400)
+    res = it_part(free, init, None, Steps("unit", max_iter=400))
     assert res.converged and res.cycle >= 1
     assert res.iterations < 400
     assert (res.labels[free] >= 0).all()
     for i, (r, c) in enumerate(res.centroids):
         assert res.labels[r, c] == i
-    bounded = it_part(free, init, step="unit", max_iter=2)
+    bounded = it_part(free, init, None, Steps("unit", max_iter=2))
     assert bounded.iterations == 2
     assert not bounded.converged and bounded.cycle == 0
     geo = it_part(free, init)
@@ -145,13 +146,15 @@ def test_it_part_is_deterministic_and_rejects_bad_input() -> None:
     assert np.array_equal(a.labels, b.labels) and np.array_equal(a.centroids, b.centroids)
     with pytest.raises(ValueError, match="distinct"):
         it_part(free, np.array([[1, 1], [1, 1]]))
-    with pytest.raises(ValueError, match="step"):
-        it_part(free, init, step="huge")  # type: ignore[arg-type]
-    with pytest.raises(ValueError, match="max_iter"):
-        it_part(free, init, max_iter=0)
+    with pytest.raises(ValueError, match=r"^Steps\.step 'huge': expected one of"):
+        Steps("huge")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"^Steps\.max_iter 0: expected an integer >= 1"):
+        Steps(max_iter=0)
+    with pytest.raises(ValueError, match=r"^Steps\.decay 1\.5: expected a finite number in"):
+        Steps(decay=1.5)
     with pytest.raises(ValueError, match="n"):
         segment("PAP", free, 0)
-    with pytest.raises(ValueError, match="method"):
+    with pytest.raises(ValueError, match=r"^segment method 'XAP': expected one of"):
         segment("XAP", free, 3)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="oc"):
         segment("BAP", free, 3)

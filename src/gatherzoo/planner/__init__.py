@@ -21,7 +21,7 @@ from typing import Any
 _EXPORTS = {
     "ConfigurationSearch": "configurations",
     "Configuration": "configurations",
-    "PlannerOptions": "configurations",
+    "PlannerOptions": "options",
     "search_configurations": "configurations",
     "Plan": "plan",
     "Segmentation": "segmentation",

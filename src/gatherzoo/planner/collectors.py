@@ -48,7 +48,8 @@ import numpy as np
 
 from gatherzoo.grid import fmm, links
 from gatherzoo.planner.estimate import WorkEstimate
-from gatherzoo.planner.iterative_partition import COLLECTOR_GAMMA, StepRule, it_part
+from gatherzoo.planner.iterative_partition import Steps, it_part
+from gatherzoo.planner.options import DEFAULT_OPTIONS
 from gatherzoo.planner.periods import (
     DELIVERY_MODELS,
     REFRESH_MODELS,
@@ -166,10 +167,7 @@ def _collector_segments(
     d_oc: np.ndarray,
     n_c: int,
     rest: np.ndarray,
-    *,
-    step: StepRule,
-    gamma: float,
-    max_iter: int,
+    steps: Steps,
 ) -> tuple[np.ndarray, np.ndarray, int]:
     """``[S_col, x_col] <- it_part(x_col, grad D_front)`` over the non-direct segments ``rest``.
 
@@ -192,7 +190,7 @@ def _collector_segments(
     top = float(d_front[finite].max()) if finite.any() else 0.0
     d_front = np.where(domain & ~np.isfinite(d_front), top, d_front)
     speed_map = np.where(domain, (d_front + 1.0) / (top + 1.0), 0.0)
-    res = it_part(domain, x0, speed_map, step=step, gamma=gamma, max_iter=max_iter)
+    res = it_part(domain, x0, speed_map, steps)
     return res.centroids, res.labels, res.iterations
 
 
@@ -213,9 +211,7 @@ def _level(
     weighting: Weighting,
     model: DeliveryModel,
     refresh: RefreshModel,
-    step: StepRule,
-    gamma: float,
-    max_iter: int,
+    steps: Steps,
     level: int,
     quantiles: np.ndarray,
     previous: CollectorPlan | None = None,
@@ -240,9 +236,7 @@ def _level(
         col_labels = np.where(np.isin(seg.labels, rest), previous.col_labels, -1)
         delivery = np.where(direct, OC, previous.delivery)
     else:
-        x_far, col_labels, iterations = _collector_segments(
-            free, seg, d_oc, n_c, rest, step=step, gamma=gamma, max_iter=max_iter
-        )
+        x_far, col_labels, iterations = _collector_segments(free, seg, d_oc, n_c, rest, steps)
         delivery = np.full(n_w, OC, dtype=np.int64)
         for s in rest:
             lab = col_labels[seg.labels == s]
@@ -396,9 +390,7 @@ def plan_collectors(
     weighting: Weighting = "uploaders",
     model: DeliveryModel = "steady",
     refresh: RefreshModel = "steady",
-    step: StepRule = "geometric",
-    gamma: float = COLLECTOR_GAMMA,
-    max_iter: int = 50,
+    steps: Steps = DEFAULT_OPTIONS.collector_steps,
     start_level: int = 1,
 ) -> CollectorPlan:
     """Alg. 3 l.8 (the paper's ``coll_paths``): collector paths, ``P_cw``, ``T_c``,
@@ -487,9 +479,7 @@ def plan_collectors(
             weighting=weighting,
             model=model,
             refresh=refresh,
-            step=step,
-            gamma=gamma,
-            max_iter=max_iter,
+            steps=steps,
             level=level,
             quantiles=quantiles,
             previous=best,

@@ -43,30 +43,15 @@ import numpy as np
 
 from gatherzoo.grid import fmm
 from gatherzoo.grid.maps import GridMap
-from gatherzoo.planner.collectors import (
-    DELIVERY_MODELS,
-    REFRESH_MODELS,
-    WEIGHTINGS,
-    CollectorPlan,
-    DeliveryModel,
-    RefreshModel,
-    Weighting,
-    infeasible_plan,
-    plan_collectors,
-)
+from gatherzoo.planner.collectors import CollectorPlan, infeasible_plan, plan_collectors
 from gatherzoo.planner.estimate import WorkEstimate, estimate_work
-from gatherzoo.planner.iterative_partition import (
-    COLLECTOR_GAMMA,
-    GOAL_GAMMA,
-    SEGMENT_GAMMA,
-    STEP_RULES,
-    StepRule,
-)
+from gatherzoo.planner.options import PlannerOptions
 from gatherzoo.planner.plan import Plan
 from gatherzoo.planner.segmentation import PARTITIONS, Partition, Segmentation, segment
 from gatherzoo.scenario.config import Scenario
 from gatherzoo.scenario.utility import eq5_utilities
 from gatherzoo.utils.caching import LRUCache
+from gatherzoo.utils.checks import one_of
 from gatherzoo.utils.parallel import Backend, parallel_map
 
 __all__ = [
@@ -80,59 +65,6 @@ __all__ = [
     "plan",
     "search_configurations",
 ]
-
-
-@dataclass(frozen=True)
-class PlannerOptions:
-    """The planner's own knobs (choices the paper leaves open; see ``docs/planner.md``)."""
-
-    step: StepRule = "geometric"
-    """``it_part`` step rule (:mod:`gatherzoo.planner.iterative_partition`)."""
-    eta: float = 0.5
-    gamma: float = SEGMENT_GAMMA
-    """Step decay of ``it_part`` in the segmentation (PAP, RAP)."""
-    goal_gamma: float = GOAL_GAMMA
-    """Step decay of ``it_part`` placing the pseudo-goals (Sect. 5.1)."""
-    collector_gamma: float = COLLECTOR_GAMMA
-    """Step decay of ``it_part`` forming the collector segments (Sect. 5.3)."""
-    max_iter: int = 50
-    """Bound on ``it_part`` iterations."""
-    bap_threshold: float = 0.5
-    """BAP's new-segment threshold, a fraction of ``A_opt``."""
-    weighting: Weighting = "uploaders"
-    """How ``T_refresh`` averages the uploaders (:mod:`gatherzoo.planner.collectors`)."""
-    deliveries: DeliveryModel = "steady"
-    """How ``M_d`` is estimated: ``"steady"`` (:mod:`gatherzoo.planner.steady_state`) or
-    ``"paper"`` (every cycle gathers the segment's whole share ``k_i``, Sect. 5.1)."""
-    refresh: RefreshModel = "steady"
-    """How the uploaders' periods enter ``T_refresh``: ``"steady"`` (the steady state's upload
-    periods of direct workers and collectors) or ``"paper"`` (``T_i`` with the whole share
-    ``k_i``, Sect. 5.1, and ``T_c``)."""
-    start_level: int = 1
-    """First graph level of direct-to-OC workers."""
-
-    def __post_init__(self) -> None:
-        def bad(name: str, allowed: str) -> ValueError:
-            return ValueError(
-                f"PlannerOptions.{name} = {getattr(self, name)!r}: expected {allowed}"
-            )
-
-        if self.step not in STEP_RULES:
-            raise bad("step", f"one of {STEP_RULES}")
-        for name in ("eta", "gamma", "goal_gamma", "collector_gamma", "bap_threshold"):
-            v = getattr(self, name)
-            if not isinstance(v, int | float) or not 0 < v <= 1:
-                raise bad(name, "a number in (0, 1]")
-        for name, lo in (("max_iter", 1), ("start_level", 0)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-                raise bad(name, f"an integer >= {lo}")
-        if self.weighting not in WEIGHTINGS:
-            raise bad("weighting", f"one of {WEIGHTINGS}")
-        if self.deliveries not in DELIVERY_MODELS:
-            raise bad("deliveries", f"one of {DELIVERY_MODELS}")
-        if self.refresh not in REFRESH_MODELS:
-            raise bad("refresh", f"one of {REFRESH_MODELS}")
 
 
 @dataclass(frozen=True, eq=False)
@@ -237,8 +169,7 @@ def evaluate(
 ) -> Configuration:
     """Alg. 3 l.5-8 for one configuration."""
     opt = options or PlannerOptions()
-    if partition not in PARTITIONS:
-        raise ValueError(f"partition must be one of {PARTITIONS}, got {partition!r}")
+    one_of("partition", partition, PARTITIONS)
     t0, c0 = time.perf_counter(), time.process_time()
     free = scenario.mission[0]
     d_oc = _d_oc(scenario)
@@ -254,27 +185,8 @@ def evaluate(
 
     if infeasible_from_counts(scenario.n_agents, n_collectors):
         return done(None, None, infeasible_plan(n_w, scenario.oc, n_collectors))
-    seg = segment(
-        partition,
-        free,
-        n_w,
-        oc=scenario.oc,
-        d_oc=d_oc,
-        step=opt.step,
-        eta=opt.eta,
-        gamma=opt.gamma,
-        max_iter=opt.max_iter,
-        bap_threshold=opt.bap_threshold,
-    )
-    work = estimate_work(
-        seg,
-        n_goals=scenario.n_goals,
-        speed=scenario.speed,
-        t_gather=scenario.t_gather,
-        step=opt.step,
-        gamma=opt.goal_gamma,
-        max_iter=opt.max_iter,
-    )
+    seg = segment(partition, free, n_w, opt, oc=scenario.oc, d_oc=d_oc)
+    work = estimate_work(scenario, seg, opt)
     uploads = plan_collectors(
         free,
         scenario.oc,
@@ -288,11 +200,9 @@ def evaluate(
         t_mission=scenario.t_mission,
         tx_mode=scenario.tx_mode,
         weighting=opt.weighting,
-        model=opt.deliveries,
+        model=opt.delivery_model,
         refresh=opt.refresh,
-        step=opt.step,
-        gamma=opt.collector_gamma,
-        max_iter=opt.max_iter,
+        steps=opt.collector_steps,
         start_level=opt.start_level,
     )
     return done(seg, work, uploads)
@@ -384,8 +294,7 @@ def search_configurations(
     """Alg. 3 on ``scenario``: every configuration, eq. (5), the chosen :class:`Plan`."""
     opt = options or PlannerOptions()
     for p in partitions:
-        if p not in PARTITIONS:
-            raise ValueError(f"partitions: expected some of {PARTITIONS}, got {p!r}")
+        one_of("partition", p, PARTITIONS)
     t0 = time.perf_counter()
     counts = collector_counts(scenario)
     tasks = [(scenario, p, n, opt) for p in partitions for n in counts]

@@ -22,8 +22,8 @@ Choices the paper leaves open:
   symmetric with the smaller of the two directions (second-order FMM is not exactly
   symmetric). Times are cells / ``speed``.
 * Pseudo-goals are placed by ``it_part`` from ``initialize_centroids`` on the segment alone
-  (plain grid, as PAP); ``gamma`` is the step decay (default
-  :data:`~gatherzoo.planner.iterative_partition.GOAL_GAMMA`).
+  (plain grid, as PAP), with the options' ``goal_steps`` (the step decay ``goal_decay``,
+  default :data:`~gatherzoo.planner.iterative_partition.GOAL_DECAY`).
 * A segment's pseudo-goals and route depend only on its cells (its bounding-box crop), its
   centroid, ``k_i`` and the step options, and segmentations for different ``N_w`` often
   share whole segments (on ``paper-d``, halls behind narrow corridors: a third of the
@@ -41,15 +41,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from gatherzoo.grid import fmm
-from gatherzoo.planner.iterative_partition import (
-    GOAL_GAMMA,
-    StepRule,
-    initialize_centroids,
-    it_part,
-)
+from gatherzoo.planner.iterative_partition import Steps, initialize_centroids, it_part
+from gatherzoo.planner.options import DEFAULT_OPTIONS, PlannerOptions
 from gatherzoo.planner.regions import crop_box
 from gatherzoo.planner.routing import best_route
 from gatherzoo.planner.segmentation import Segmentation
+from gatherzoo.scenario.config import Scenario
 from gatherzoo.utils.caching import LRUCache
 
 __all__ = ["ROUTES", "ROUTE_CACHE_SIZE", "WorkEstimate", "apportion", "estimate_work"]
@@ -91,13 +88,7 @@ def apportion(total: int, weights: np.ndarray) -> np.ndarray:
 
 
 def _segment_route(
-    mask: np.ndarray,
-    centroid: tuple[int, int],
-    k: int,
-    *,
-    step: StepRule,
-    gamma: float,
-    max_iter: int,
+    mask: np.ndarray, centroid: tuple[int, int], k: int, steps: Steps
 ) -> tuple[np.ndarray, float]:
     """Pseudo-goals of one segment (visiting order, cells) and the route length (cells)."""
     box = crop_box(mask, pad=0)
@@ -112,11 +103,11 @@ def _segment_route(
         return goals + off, 0.0
     start = np.asarray(centroid, dtype=np.int64) - off
     digest = hashlib.blake2b(np.packbits(sub).tobytes(), digest_size=20)
-    digest.update(repr((sub.shape, start.tolist(), k, step, gamma, max_iter)).encode())
+    digest.update(repr((sub.shape, start.tolist(), k, steps)).encode())
     key = digest.digest()
     cached = ROUTES.get(key)
     if cached is None:
-        cached = _place_and_route(sub, start, k, step=step, gamma=gamma, max_iter=max_iter)
+        cached = _place_and_route(sub, start, k, steps)
         cached[0].setflags(write=False)
         ROUTES.put(key, cached)
     goals, length = cached
@@ -124,11 +115,11 @@ def _segment_route(
 
 
 def _place_and_route(
-    sub: np.ndarray, start: np.ndarray, k: int, *, step: StepRule, gamma: float, max_iter: int
+    sub: np.ndarray, start: np.ndarray, k: int, steps: Steps
 ) -> tuple[np.ndarray, float]:
     """:func:`_segment_route` on the crop ``sub`` from crop cell ``start`` (``k >= 1``)."""
     init = initialize_centroids(sub, k)
-    goals = it_part(sub, init, None, step=step, gamma=gamma, max_iter=max_iter).centroids
+    goals = it_part(sub, init, None, steps).centroids
     nodes = np.vstack([start, goals])
     # One FMM per pseudo-goal; the centroid's row follows by symmetry of travel times.
     cost = np.zeros((len(nodes), len(nodes)))
@@ -143,38 +134,22 @@ def _place_and_route(
 
 
 def estimate_work(
-    seg: Segmentation,
-    *,
-    n_goals: int,
-    speed: float,
-    t_gather: float,
-    step: StepRule = "geometric",
-    gamma: float = GOAL_GAMMA,
-    max_iter: int = 50,
+    scenario: Scenario, seg: Segmentation, options: PlannerOptions = DEFAULT_OPTIONS
 ) -> WorkEstimate:
-    """``estim_work_time(S_w)`` of Alg. 3 l.7 for every segment of ``seg`` (Sect. 5.1)."""
-    if isinstance(n_goals, bool) or not isinstance(n_goals, int | np.integer) or n_goals < 0:
-        raise ValueError(f"estimate_work: n_goals must be an integer >= 0, got {n_goals!r}")
-    if not speed > 0:
-        raise ValueError(f"estimate_work: speed must be > 0, got {speed!r}")
-    if not t_gather >= 0:
-        raise ValueError(f"estimate_work: t_gather must be >= 0, got {t_gather!r}")
+    """``estim_work_time(S_w)`` of Alg. 3 l.7 for every segment of ``seg`` (Sect. 5.1), for the
+    scenario's ``n_goals``, ``speed`` and ``t_gather``."""
+    n_goals = scenario.n_goals
     areas = seg.areas.astype(np.float64)
     share = n_goals * areas / areas.sum()
     goals = apportion(int(n_goals), areas) if n_goals > 0 else np.zeros(seg.n, np.int64)
     placed: list[np.ndarray] = []
     travel = np.zeros(seg.n)
+    steps = options.goal_steps
     for i in range(seg.n):
-        cells, length = _segment_route(
-            seg.labels == i,
-            tuple(seg.centroids[i]),
-            int(goals[i]),
-            step=step,
-            gamma=gamma,
-            max_iter=max_iter,
-        )
+        mask = seg.labels == i
+        cells, length = _segment_route(mask, tuple(seg.centroids[i]), int(goals[i]), steps)
         placed.append(cells)
-        travel[i] = length / speed
+        travel[i] = length / scenario.speed
     goals = np.array([len(p) for p in placed], dtype=np.int64)
-    t_work = travel + goals * float(t_gather)
+    t_work = travel + goals * float(scenario.t_gather)
     return WorkEstimate(share, goals, placed, travel, t_work)

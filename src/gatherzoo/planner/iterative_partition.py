@@ -18,23 +18,25 @@ largest travel time ``x_pf`` (l.3), descends the field from ``x_pf`` back to the
 (l.4; the descent stays inside the segment) and moves the centroid along that path toward
 ``x_pf`` (l.5). Choices:
 
-* How far a centroid moves per iteration (``step``). ``"geometric"`` (default): at
-  iteration ``k`` (0-based) it moves ``round(eta * gamma**k * L)`` path cells, ``L`` the
-  length of its descent path in cells (``eta = 0.5``; ``gamma`` :data:`SEGMENT_GAMMA` = 0.6
-  for the segmentation, :data:`GOAL_GAMMA` = :data:`COLLECTOR_GAMMA` = 0.4 for the pseudo-goals
-  and the collector segments, see :class:`gatherzoo.planner.configurations.PlannerOptions`).
-  Early iterations make large moves, later ones ever smaller, so the positions repeat after
-  about ten FMM passes on the 220 x 300 paper-a map (20 segments: 10 passes, largest segment
-  radius 81 cells; ``gamma = 0.7``: 13 passes, 76 cells). A faster decay (0.5 / 0.3 / 0.3)
+* How far a centroid moves per iteration (:class:`Steps`: ``step``, ``eta``, ``decay``).
+  ``"geometric"`` (default): at iteration ``k`` (0-based) it moves ``round(eta * decay**k *
+  L)`` path cells, ``L`` the length of its descent path in cells (``eta`` = :data:`ETA` =
+  0.5; ``decay`` :data:`SEGMENT_DECAY` = 0.6 for the segmentation, :data:`GOAL_DECAY` =
+  :data:`COLLECTOR_DECAY` = 0.4 for the pseudo-goals and the collector segments, see
+  :class:`gatherzoo.planner.options.PlannerOptions`). Early iterations make large moves,
+  later ones ever smaller, so the positions repeat after about ten FMM passes on the 220 x
+  300 paper-a map (20 segments: 10 passes, largest segment radius 81 cells; ``decay =
+  0.7``: 13 passes, 76 cells). A faster decay (0.5 / 0.3 / 0.3)
   makes Alg. 3 about 0.88 as long but its plans execute worse: on paper-a the collector's
   turning point of BAP N_c = 1 moves and the expert delivers 253 packages instead of 290
   (``docs/planner.md``). ``"unit"``: one path cell per iteration (the most literal reading);
   on paper-a it takes 150-200 passes to cycle (period 2) for a largest radius of 76-80 cells.
 * Termination (``repeated_positions`` of l.1): the joint centroid positions are hashed after
   every move; stop as soon as a position vector repeats (a fixed point is a cycle of length
-  1), or after ``max_iter`` iterations. The result reports ``converged``, ``iterations`` and
-  the ``cycle`` length. The returned labels are those of the last FMM pass, i.e. of the
-  returned centroids (a consistent pair), not of the repeated position.
+  1), or after ``max_iter`` iterations (:data:`MAX_ITER` = 50). The result reports
+  ``converged``, ``iterations`` and the ``cycle`` length. The returned labels are those of
+  the last FMM pass, i.e. of the returned centroids (a consistent pair), not of the
+  repeated position.
 * The FMM runs on the bounding box of the free mask (cheaper for small regions); cells of
   the box outside the mask are obstacles.
 """
@@ -49,14 +51,18 @@ from scipy import ndimage
 
 from gatherzoo.grid import fmm
 from gatherzoo.planner.regions import crop_box, farthest_per_label
+from gatherzoo.utils.checks import integer, number, one_of
 
 __all__ = [
-    "COLLECTOR_GAMMA",
-    "GOAL_GAMMA",
-    "SEGMENT_GAMMA",
+    "COLLECTOR_DECAY",
+    "ETA",
+    "GOAL_DECAY",
+    "MAX_ITER",
+    "SEGMENT_DECAY",
     "STEP_RULES",
     "ItPartResult",
     "StepRule",
+    "Steps",
     "initialize_centroids",
     "it_part",
 ]
@@ -64,14 +70,40 @@ __all__ = [
 StepRule = Literal["geometric", "unit"]
 STEP_RULES: tuple[StepRule, ...] = ("geometric", "unit")
 
-#: The geometric rule's decay ``gamma`` for each use of ``it_part``: the planner's defaults
-#: (:class:`gatherzoo.planner.configurations.PlannerOptions`; the module docstring says why).
-SEGMENT_GAMMA = 0.6
+ETA = 0.5
+"""The geometric rule's first move, a fraction of the descent path."""
+MAX_ITER = 50
+"""The bound on ``it_part`` iterations."""
+#: The geometric rule's decay for each use of ``it_part``: the planner's defaults
+#: (:class:`gatherzoo.planner.options.PlannerOptions`; the module docstring says why).
+SEGMENT_DECAY = 0.6
 """PAP and RAP (Sect. 4.2-4.3)."""
-GOAL_GAMMA = 0.4
+GOAL_DECAY = 0.4
 """The pseudo-goals of the working-time estimate (Sect. 5.1)."""
-COLLECTOR_GAMMA = 0.4
+COLLECTOR_DECAY = 0.4
 """The collector segments (Sect. 5.3)."""
+
+
+@dataclass(frozen=True)
+class Steps:
+    """How one use of ``it_part`` moves its centroids and when it stops (module docstring)."""
+
+    step: StepRule = "geometric"
+    """The step rule: ``"geometric"`` or ``"unit"`` (one path cell per iteration)."""
+    eta: float = ETA
+    """The geometric rule's first move, a fraction of the descent path, in (0, 1]."""
+    decay: float = SEGMENT_DECAY
+    """The geometric rule's decay per iteration, in (0, 1]: move ``k`` is ``eta decay**k`` of
+    the path."""
+    max_iter: int = MAX_ITER
+    """The bound on the iterations (FMM passes), at least 1."""
+
+    def __post_init__(self) -> None:
+        one_of("Steps.step", self.step, STEP_RULES)
+        for name in ("eta", "decay"):
+            v = number(f"Steps.{name}", getattr(self, name), positive=True, high=1)
+            object.__setattr__(self, name, v)
+        object.__setattr__(self, "max_iter", integer("Steps.max_iter", self.max_iter, low=1))
 
 
 @dataclass(frozen=True)
@@ -123,21 +155,17 @@ def initialize_centroids(free: np.ndarray, n: int, d_o: np.ndarray | None = None
     return np.array(out, dtype=np.int64)
 
 
-def _step(rule: StepRule, k: int, length: int, eta: float, gamma: float) -> int:
-    if rule == "unit":
+def _step(steps: Steps, k: int, length: int) -> int:
+    if steps.step == "unit":
         return 1 if length >= 1 else 0
-    return round(eta * gamma**k * length)
+    return round(steps.eta * steps.decay**k * length)
 
 
 def it_part(
     free: np.ndarray,
     centroids: np.ndarray,
     speed: float | np.ndarray | None = None,
-    *,
-    step: StepRule = "geometric",
-    eta: float = 0.5,
-    gamma: float = SEGMENT_GAMMA,
-    max_iter: int = 50,
+    steps: Steps = Steps(),
 ) -> ItPartResult:
     """Alg. 2 on ``free`` from ``centroids`` with costmap ``speed`` (None: the plain grid).
 
@@ -149,12 +177,6 @@ def it_part(
     n = len(cents)
     if n == 0:
         raise ValueError("it_part: centroids must hold at least one (row, col) cell")
-    if step not in STEP_RULES:
-        raise ValueError(f"it_part: step must be one of {STEP_RULES}, got {step!r}")
-    if not (0 < eta <= 1) or not (0 < gamma <= 1):
-        raise ValueError(f"it_part: eta and gamma must lie in (0, 1], got {eta!r}, {gamma!r}")
-    if isinstance(max_iter, bool) or not isinstance(max_iter, int) or max_iter < 1:
-        raise ValueError(f"it_part: max_iter must be a positive integer, got {max_iter!r}")
     if len({(int(r), int(c)) for r, c in cents}) != n:
         raise ValueError(f"it_part: centroids must be distinct cells, got {cents.tolist()}")
     box = crop_box(free, pad=0)
@@ -168,7 +190,7 @@ def it_part(
     seen = {c.tobytes(): 0}
     converged, cycle, iterations = False, 0, 0
     labels = times = None
-    for k in range(max_iter):
+    for k in range(steps.max_iter):
         labels, times = fmm.partition(sub, c, spd)
         iterations = k + 1
         far = farthest_per_label(times, labels, n)
@@ -181,7 +203,7 @@ def it_part(
             except ValueError:
                 continue
             length = len(path) - 1
-            s = min(_step(step, k, length, eta, gamma), length)
+            s = min(_step(steps, k, length), length)
             new[i] = path[length - s]
         key = new.tobytes()
         if key in seen:

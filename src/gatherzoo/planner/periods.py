@@ -57,12 +57,17 @@ worker ``i``, ``T_work,i`` of Sect. 5.1, ``s(l)`` = arc length of the path up to
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal, get_args
 
 import numpy as np
 
 from gatherzoo.grid.arrays import EPS
 from gatherzoo.planner.estimate import WorkEstimate
+from gatherzoo.planner.options import (
+    DELIVERY_MODELS,
+    REFRESH_MODELS,
+    DeliveryModel,
+    RefreshModel,
+)
 from gatherzoo.planner.segmentation import Segmentation
 from gatherzoo.planner.steady_state import collector_upload_periods, steady_deliveries
 from gatherzoo.scenario.config import TxMode
@@ -82,15 +87,6 @@ __all__ = [
     "mission_deliveries",
     "tx_split",
 ]
-
-DeliveryModel = Literal["steady", "paper"]
-"""How ``M_d`` is estimated: the steady state (default) or the paper's ``k_i`` every cycle."""
-DELIVERY_MODELS: tuple[DeliveryModel, ...] = get_args(DeliveryModel)
-RefreshModel = Literal["steady", "paper"]
-"""How the uploaders' periods in ``T_refresh`` are estimated: steady state (default: the
-direct workers' ``P_i`` and the collectors' ``T_c / (1 - exp(-R T_c))``) or the paper's
-``T_i`` with the whole share ``k_i`` every cycle and ``T_c``."""
-REFRESH_MODELS: tuple[RefreshModel, ...] = get_args(RefreshModel)
 
 
 def tx_split(goals: np.ndarray, t_tx: float, tx_mode: TxMode) -> tuple[np.ndarray, np.ndarray]:

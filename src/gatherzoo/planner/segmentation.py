@@ -15,7 +15,8 @@ segments exist, they form a new segment; otherwise they join the adjacent segmen
 area. Choices the paper leaves open:
 
 * "Expanding A_opt cells" = the ``ceil(A_opt)`` cells of smallest travel time from the
-  origin (ties: row-major order); the threshold is ``A_opt / 2`` (``threshold = 0.5``).
+  origin (ties: row-major order); the threshold is ``A_opt / 2`` (``bap_threshold = 0.5`` of
+  :class:`~gatherzoo.planner.options.PlannerOptions`).
 * Adjacency for the merge is 4-neighbour contact; ties between equal smallest areas go to
   the lower segment index. A piece touching no segment at all (only possible in the first
   round) starts a segment.
@@ -30,10 +31,9 @@ area. Choices the paper leaves open:
 **PAP / RAP** (Alg. 1): centroids initialised at successive maxima of ``D_o`` (the obstacle
 field, :func:`gatherzoo.grid.fmm.obstacle_distance` of the mission mask), then
 :func:`gatherzoo.planner.iterative_partition.it_part` on the plain grid (PAP, F = 1) or on the
-speed map
-``F = D_o / max D_o`` (RAP, :func:`gatherzoo.grid.fmm.speed_map`); the step rule, iteration bound
-and cycle test are those of ``it_part``. BAP's ``iterations`` counts its wavefront rounds and
-it is always ``converged``.
+speed map ``F = D_o / max D_o`` (RAP, :func:`gatherzoo.grid.fmm.speed_map`); the step rule,
+iteration bound and cycle test are those of ``it_part`` with the options' ``segment_steps``.
+BAP's ``iterations`` counts its wavefront rounds and it is always ``converged``.
 """
 
 from __future__ import annotations
@@ -46,12 +46,8 @@ import numpy as np
 from scipy import ndimage
 
 from gatherzoo.grid import fmm
-from gatherzoo.planner.iterative_partition import (
-    SEGMENT_GAMMA,
-    StepRule,
-    initialize_centroids,
-    it_part,
-)
+from gatherzoo.planner.iterative_partition import Steps, initialize_centroids, it_part
+from gatherzoo.planner.options import DEFAULT_OPTIONS, PlannerOptions
 from gatherzoo.planner.regions import (
     FOUR,
     adjacency,
@@ -60,6 +56,7 @@ from gatherzoo.planner.regions import (
     enforce_connectivity,
     snapped_centroids,
 )
+from gatherzoo.utils.checks import one_of
 
 __all__ = ["PARTITIONS", "Partition", "Segmentation", "bap", "pap", "rap", "segment"]
 
@@ -172,15 +169,15 @@ def bap(
     free: np.ndarray,
     oc: tuple[int, int],
     n: int,
-    *,
+    options: PlannerOptions = DEFAULT_OPTIONS,
     d_oc: np.ndarray | None = None,
-    threshold: float = 0.5,
 ) -> Segmentation:
-    """Balanced Area Partition (Sect. 4.1) of ``free`` into ``n`` segments from the OC."""
+    """Balanced Area Partition (Sect. 4.1) of ``free`` into ``n`` segments from the OC.
+
+    ``d_oc``: the FMM field from the OC over ``free`` (computed when None).
+    """
     free = np.asarray(free, dtype=bool)
     n = _check_n(free, n)
-    if not 0 < threshold <= 1:
-        raise ValueError(f"bap: threshold must lie in (0, 1], got {threshold!r}")
     d = fmm.travel_time(free, [oc]) if d_oc is None else np.asarray(d_oc, dtype=np.float64)
     region = free & np.isfinite(d)
     a_opt = region.sum() / n
@@ -202,7 +199,7 @@ def bap(
         cells = _ball(component, origin, count)
         size = int(cells.sum())
         touching = _touching(labels, cells)
-        if len(areas) < n and (size >= threshold * a_opt or touching.size == 0):
+        if len(areas) < n and (size >= options.bap_threshold * a_opt or touching.size == 0):
             labels[cells] = len(areas)
             areas.append(size)
             origins.append(origin)
@@ -236,22 +233,13 @@ def _touching(labels: np.ndarray, cells: np.ndarray) -> np.ndarray:
     return np.unique(lab[lab >= 0])
 
 
-def _alg1(
-    method: Partition,
-    free: np.ndarray,
-    n: int,
-    *,
-    step: StepRule,
-    eta: float,
-    gamma: float,
-    max_iter: int,
-) -> Segmentation:
+def _alg1(method: Partition, free: np.ndarray, n: int, steps: Steps) -> Segmentation:
     free = np.asarray(free, dtype=bool)
     n = _check_n(free, n)
     d_o = fmm.obstacle_distance(free)
     cents = initialize_centroids(free, n, d_o)
     speed = fmm.speed_map(free, d_o) if method == "RAP" else None
-    res = it_part(free, cents, speed, step=step, eta=eta, gamma=gamma, max_iter=max_iter)
+    res = it_part(free, cents, speed, steps)
     labels = np.where(free, res.labels, -1)
     if (labels[free] < 0).any():
         raise ValueError(f"{method}: the free mask is not 4-connected (use the mission space)")
@@ -259,50 +247,29 @@ def _alg1(
     return Segmentation(method, labels, res.centroids, res.converged, res.iterations)
 
 
-def pap(
-    free: np.ndarray,
-    n: int,
-    *,
-    step: StepRule = "geometric",
-    eta: float = 0.5,
-    gamma: float = SEGMENT_GAMMA,
-    max_iter: int = 50,
-) -> Segmentation:
+def pap(free: np.ndarray, n: int, options: PlannerOptions = DEFAULT_OPTIONS) -> Segmentation:
     """Polygonal Area Partition (Sect. 4.2, Alg. 1 with ``costmap`` = the plain grid)."""
-    return _alg1("PAP", free, n, step=step, eta=eta, gamma=gamma, max_iter=max_iter)
+    return _alg1("PAP", free, n, options.segment_steps)
 
 
-def rap(
-    free: np.ndarray,
-    n: int,
-    *,
-    step: StepRule = "geometric",
-    eta: float = 0.5,
-    gamma: float = SEGMENT_GAMMA,
-    max_iter: int = 50,
-) -> Segmentation:
+def rap(free: np.ndarray, n: int, options: PlannerOptions = DEFAULT_OPTIONS) -> Segmentation:
     """Room-like Area Partition (Sect. 4.3, Alg. 1 with ``costmap`` = ``D_o``)."""
-    return _alg1("RAP", free, n, step=step, eta=eta, gamma=gamma, max_iter=max_iter)
+    return _alg1("RAP", free, n, options.segment_steps)
 
 
 def segment(
     method: Partition,
     free: np.ndarray,
     n: int,
+    options: PlannerOptions = DEFAULT_OPTIONS,
     *,
     oc: tuple[int, int] | None = None,
     d_oc: np.ndarray | None = None,
-    step: StepRule = "geometric",
-    eta: float = 0.5,
-    gamma: float = SEGMENT_GAMMA,
-    max_iter: int = 50,
-    bap_threshold: float = 0.5,
 ) -> Segmentation:
     """``segment(grid, N_w)`` of Alg. 3 l.6 by ``method`` (``"BAP"`` needs ``oc``)."""
+    one_of("segment method", method, PARTITIONS)
     if method == "BAP":
         if oc is None:
             raise ValueError("segment: method 'BAP' needs oc (the operation centre's cell)")
-        return bap(free, oc, n, d_oc=d_oc, threshold=bap_threshold)
-    if method in ("PAP", "RAP"):
-        return _alg1(method, free, n, step=step, eta=eta, gamma=gamma, max_iter=max_iter)
-    raise ValueError(f"segment: method must be one of {PARTITIONS}, got {method!r}")
+        return bap(free, oc, n, options, d_oc)
+    return _alg1(method, free, n, options.segment_steps)
