@@ -19,12 +19,14 @@ from gatherzoo.planner.collectors import (
     tx_split,
 )
 from gatherzoo.planner.estimate import apportion, estimate_work
+from gatherzoo.planner.options import PlannerOptions
 from gatherzoo.planner.periods import mission_deliveries
 from gatherzoo.planner.regions import graph_levels
 from gatherzoo.planner.segmentation import segment
 from gatherzoo.planner.steady_state import (
     CYCLES_IN_SYSTEM,
     REACH_QUANTILES,
+    Streams,
     nearest_reach,
     reach_quantiles,
     steady_deliveries,
@@ -39,24 +41,22 @@ def _setup(name: str, method: str, n_c: int, model: str = "steady", **over):
     sc = load_scenario(name, n_collectors=None, **over)
     free = sc.mission[0]
     d_oc = fmm.travel_time(free, [sc.oc])
-    seg = segment(method, free, sc.n_agents - n_c, oc=sc.oc, d_oc=d_oc)
-    work = estimate_work(sc, seg)
-    col = plan_collectors(
-        free,
-        sc.oc,
-        d_oc,
-        seg,
-        work,
-        n_c,
-        speed=sc.speed,
-        d_com=sc.d_com,
-        t_tx=sc.t_tx,
-        t_mission=sc.t_mission,
-        tx_mode=sc.tx_mode,
-        model=model,
-        refresh=model,
-    )
+    options = PlannerOptions(delivery_model=model, refresh=model)  # type: ignore[arg-type]
+    seg = segment(method, free, sc.n_agents - n_c, options, oc=sc.oc, d_oc=d_oc)
+    work = estimate_work(sc, seg, options)
+    col = plan_collectors(sc, options, d_oc, seg, work, n_c)
     return sc, free, d_oc, seg, work, col
+
+
+def _corridor(tmp_path, d_com: float = 5.0):
+    """The corridor's scenario, ``D_OC``, its BAP halves and their work estimate."""
+    sc = ascii_scenario(
+        tmp_path, CORRIDOR, (1, 1), n_goals=4, speed=2.0, d_com=d_com, t_mission=1000.0
+    )
+    free = sc.mission[0]
+    d_oc = fmm.travel_time(free, [sc.oc])
+    seg = segment("BAP", free, 2, oc=sc.oc, d_oc=d_oc)
+    return sc, d_oc, seg, estimate_work(sc, seg)
 
 
 def test_apportion_sums_and_stays_within_one_of_the_quota() -> None:
@@ -95,13 +95,15 @@ def test_work_estimate_places_goals_inside_segments_and_adds_gather_time(method:
 def test_without_collectors_every_worker_goes_to_the_oc() -> None:
     sc, _, d_oc, seg, work, col = _setup("small-halls", "PAP", 0, model="paper")
     assert col.feasible and (col.delivery == OC).all() and col.collector_paths == []
-    t_i, reach = direct_times(seg, work, d_oc, speed=sc.speed, d_com=sc.d_com, t_tx=sc.t_tx)
+    direct = direct_times(sc, seg, work, d_oc)
+    t_i, reach = direct.period, direct.reach
     d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
     assert np.allclose(reach, np.maximum(0, d - sc.d_com) / sc.speed)
     assert np.allclose(t_i, 2 * reach + work.t_work + sc.t_tx * work.goals)
     assert col.t_refresh == pytest.approx(t_i.mean())
     # M_d: whole cycles after the first upload (deploy from the OC, work, back, transmit).
     first = d / sc.speed + work.t_work + reach + sc.t_tx * work.goals
+    assert np.allclose(direct.lead, first)
     cycles = np.where(first <= sc.t_mission, np.floor((sc.t_mission - first) / t_i) + 1, 0)
     assert col.deliveries == pytest.approx((work.goals * cycles).sum())
     assert col.deliveries < sc.t_mission * (work.goals / t_i).sum()  # below the steady state
@@ -110,9 +112,9 @@ def test_without_collectors_every_worker_goes_to_the_oc() -> None:
     steady = _setup("small-halls", "PAP", 0)[-1]
     assert steady.deliveries < col.deliveries
     quant = reach_quantiles(seg.labels, seg.n, d_oc, speed=sc.speed, d_com=sc.d_com)
-    est = steady_deliveries(work, quant, np.full(seg.n, np.nan), work.goals, first,
-                            n_goals=sc.n_goals, t_tx=sc.t_tx, tx_mode=sc.tx_mode,
-                            t_mission=sc.t_mission)  # fmt: skip
+    est = steady_deliveries(
+        sc, work, Streams(quant, np.full(seg.n, np.nan), t_i, work.goals, first)
+    )
     r = est.rate * work.share / sc.n_goals
     assert np.allclose(est.upload_period, est.period + np.exp(-r * est.period) / r)
     kept = est.upload_period <= sc.t_mission / 2
@@ -122,9 +124,8 @@ def test_without_collectors_every_worker_goes_to_the_oc() -> None:
 
 def test_direct_times_under_batch_transmission_count_t_tx_once() -> None:
     sc, _, d_oc, seg, work, _ = _setup("small-halls", "PAP", 0, tx_mode="batch")
-    t_i, reach = direct_times(
-        seg, work, d_oc, speed=sc.speed, d_com=sc.d_com, t_tx=sc.t_tx, tx_mode="batch"
-    )
+    direct = direct_times(sc, seg, work, d_oc)
+    t_i, reach = direct.period, direct.reach
     assert np.allclose(t_i, 2 * reach + work.t_work + sc.t_tx * (work.goals > 0))
     per_goal, once = tx_split(work.goals, sc.t_tx, "batch")
     assert (per_goal == 0).all() and np.array_equal(once, sc.t_tx * (work.goals > 0))
@@ -132,27 +133,21 @@ def test_direct_times_under_batch_transmission_count_t_tx_once() -> None:
 
 
 def test_package_upload_at_the_oc_lengthens_the_collector_period_by_hand() -> None:
-    kw = {"speed": 2.0, "t_tx": 1.0}
+    sc = load_scenario("tiny", speed=2.0, t_tx=1.0, d_com=10.0, tx_mode="package")
+    near = sc.replace(d_com=2.0)
     goals, reach, once = np.array([5.0, 5.0]), np.array([10.0, 10.0]), np.zeros(2)
     # Everything fits (m = k = 10 packages); 2 d_com / v = 10 s in range: no dwell.
-    period, m = collector_upload(
-        100.0, goals, reach, np.full(2, 60.0), once, d_com=10.0, tx_mode="package", **kw
-    )
+    period, m = collector_upload(sc, 100.0, goals, reach, np.full(2, 60.0), once)
     assert period == 100.0 and m.tolist() == [5.0, 5.0]
     # 2 s in range: 8 s more at the OC.
-    period, _ = collector_upload(
-        100.0, goals, reach, np.full(2, 60.0), once, d_com=2.0, tx_mode="package", **kw
-    )
+    period, _ = collector_upload(near, 100.0, goals, reach, np.full(2, 60.0), once)
     assert period == 108.0
     # Part of the goals fits, more as the period grows: the fixed point T = 98 + (T - 20) / 9.
-    period, m = collector_upload(
-        100.0, goals, reach, np.full(2, 90.0), once, d_com=2.0, tx_mode="package", **kw
-    )
+    period, m = collector_upload(near, 100.0, goals, reach, np.full(2, 90.0), once)
     assert period == pytest.approx(107.75) and m.sum() == pytest.approx(9.75)
     # batch: the never-stopping T_c
-    period, m = collector_upload(
-        100.0, goals, reach, np.full(2, 90.0), once, d_com=2.0, tx_mode="batch", **kw
-    )
+    batch = near.replace(tx_mode="batch")
+    period, m = collector_upload(batch, 100.0, goals, reach, np.full(2, 90.0), once)
     assert period == 100.0 and m.sum() == pytest.approx(10 * 80 / 90)
 
 
@@ -247,17 +242,8 @@ def test_steady_state_estimate_keeps_littles_law(tx_mode: str) -> None:
     t_col = np.where(via, paper.t_c[np.maximum(paper.delivery, 0)], np.nan)
     lead = np.zeros(seg.n)  # every stream starts at 0 here: only the steady part is tested
     quant = reach_quantiles(seg.labels, seg.n, d_oc, speed=sc.speed, d_com=sc.d_com)
-    est = steady_deliveries(
-        work,
-        quant,
-        t_col,
-        paper.delivered,
-        lead,
-        n_goals=sc.n_goals,
-        t_tx=sc.t_tx,
-        tx_mode=sc.tx_mode,
-        t_mission=sc.t_mission,
-    )
+    periods = np.where(via, t_col, paper.t_cycle)
+    est = steady_deliveries(sc, work, Streams(quant, t_col, periods, paper.delivered, lead))
     a = work.share / sc.n_goals
     # M requests outstanding: c * lambda * sum a_i T_i = M
     assert CYCLES_IN_SYSTEM * est.rate * (a * est.period).sum() == pytest.approx(sc.n_goals)
@@ -288,19 +274,11 @@ def test_steady_state_estimate_keeps_littles_law(tx_mode: str) -> None:
 
 
 def test_contraction_on_a_corridor_matches_eq3_by_hand(tmp_path) -> None:
-    # A 1-cell corridor of 200 cells, the OC at its west end; BAP gives the OC's half and
-    # the far half, served by one collector running along the corridor.
-    free = np.zeros((3, 202), dtype=bool)
-    free[1, 1:201] = True
-    oc = (1, 1)
-    speed, d_com, t_tx = 2.0, 5.0, 1.0
-    d_oc = fmm.travel_time(free, [oc])
-    seg = segment("BAP", free, 2, oc=oc, d_oc=d_oc)
-    sc = ascii_scenario(tmp_path, CORRIDOR, oc, n_goals=4, speed=speed, t_mission=1000.0)
-    work = estimate_work(sc, seg)
-    col = plan_collectors(
-        free, oc, d_oc, seg, work, 1, speed=speed, d_com=d_com, t_tx=t_tx, t_mission=1000.0
-    )
+    # The corridor: BAP gives the OC's half and the far half, served by one collector
+    # running along the corridor.
+    sc, d_oc, seg, work = _corridor(tmp_path)
+    oc, speed, d_com, t_tx = sc.oc, sc.speed, sc.d_com, sc.t_tx
+    col = plan_collectors(sc, PlannerOptions(), d_oc, seg, work, 1)
     assert col.feasible and col.direct_level == 0  # level 1 would leave nobody to serve
     far = seg.segment_of(oc) ^ 1
     assert col.delivery[far] == 0 and col.delivery[1 - far] == OC
@@ -329,20 +307,14 @@ def test_a_worker_meeting_its_collector_in_the_ocs_link_area_is_paired_with_the_
     # The corridor of the test above with d_com = 150 cells: the far segment's delivery cell
     # (where the contracted path ends) lies within d_com of the OC, in line of sight; in the
     # env that worker talks to the OC there, so the plan pairs it with the OC.
-    free = np.zeros((3, 202), dtype=bool)
-    free[1, 1:201] = True
-    oc = (1, 1)
-    d_oc = fmm.travel_time(free, [oc])
-    seg = segment("BAP", free, 2, oc=oc, d_oc=d_oc)
-    sc = ascii_scenario(tmp_path, CORRIDOR, oc, n_goals=4, speed=2.0, t_mission=1000.0)
-    work = estimate_work(sc, seg)
-    kw = dict(speed=2.0, t_tx=1.0, t_mission=1000.0, refresh="paper")
-    col = plan_collectors(free, oc, d_oc, seg, work, 1, d_com=150.0, **kw)
-    t_i, _ = direct_times(seg, work, d_oc, speed=2.0, d_com=150.0, t_tx=1.0)
+    sc, d_oc, seg, work = _corridor(tmp_path, d_com=150.0)
+    paper = PlannerOptions(refresh="paper")
+    col = plan_collectors(sc, paper, d_oc, seg, work, 1)
+    t_i = direct_times(sc, seg, work, d_oc).period
     assert col.feasible and (col.delivery == OC).all()
-    assert (col.delivery_cell == oc).all() and np.allclose(col.t_cycle, t_i)
+    assert (col.delivery_cell == sc.oc).all() and np.allclose(col.t_cycle, t_i)
     assert col.t_refresh == pytest.approx(t_i.mean())  # no collector uploads
-    near = plan_collectors(free, oc, d_oc, seg, work, 1, d_com=5.0, **kw)
+    near = plan_collectors(sc.replace(d_com=5.0), paper, d_oc, seg, work, 1)
     assert (near.delivery >= 0).sum() == 1  # with d_com = 5 the far worker keeps its collector
 
 
@@ -356,7 +328,7 @@ def test_a_mission_too_short_for_two_uploads_counts_every_direct_worker() -> Non
 def test_too_many_collectors_is_infeasible() -> None:
     *_, col = _setup("small-rooms", "BAP", 3)  # N_w = 3: at most 2 beyond the OC
     assert not col.feasible and np.isnan(col.t_refresh) and "N_c" in col.reason
-    with pytest.raises(ValueError, match="n_c"):
+    with pytest.raises(ValueError, match=r"^plan_collectors n_collectors -1: expected an integer"):
         _setup("small-rooms", "BAP", -1)
 
 

@@ -48,16 +48,11 @@ import numpy as np
 
 from gatherzoo.grid import fmm, links
 from gatherzoo.planner.estimate import WorkEstimate
-from gatherzoo.planner.iterative_partition import Steps, it_part
-from gatherzoo.planner.options import DEFAULT_OPTIONS
+from gatherzoo.planner.iterative_partition import it_part
+from gatherzoo.planner.options import PlannerOptions
 from gatherzoo.planner.periods import (
-    DELIVERY_MODELS,
-    REFRESH_MODELS,
-    DeliveryModel,
-    RefreshModel,
-    Streams,
+    DirectTimes,
     collector_upload,
-    direct_leads,
     direct_times,
     estimate_uploads,
     first_handover,
@@ -66,21 +61,16 @@ from gatherzoo.planner.periods import (
 from gatherzoo.planner.plan import Uploads
 from gatherzoo.planner.regions import frontier, graph_levels
 from gatherzoo.planner.segmentation import Segmentation
-from gatherzoo.planner.steady_state import reach_quantiles
-from gatherzoo.scenario.config import TX_MODES, TxMode
-from gatherzoo.scenario.utility import WEIGHTINGS, Weighting
+from gatherzoo.planner.steady_state import Streams, reach_quantiles
+from gatherzoo.scenario.config import Scenario
+from gatherzoo.utils.checks import integer
 
 __all__ = [
-    "DELIVERY_MODELS",
-    "REFRESH_MODELS",
-    "WEIGHTINGS",
     "CollectorPlan",
-    "DeliveryModel",
-    "RefreshModel",
     "Uploads",
-    "Weighting",
     "collector_upload",
     "direct_times",
+    "first_handover",
     "infeasible_plan",
     "plan_collectors",
     "tx_split",
@@ -161,24 +151,91 @@ def _path_distances(
     return dist, near
 
 
-def _collector_segments(
-    free: np.ndarray,
-    seg: Segmentation,
-    d_oc: np.ndarray,
-    n_c: int,
-    rest: np.ndarray,
-    steps: Steps,
-) -> tuple[np.ndarray, np.ndarray, int]:
+@dataclass(frozen=True, eq=False)
+class _Context:
+    """What every direct level of one configuration shares: Alg. 3 l.8's inputs and the
+    times of its workers as direct uploaders."""
+
+    scenario: Scenario
+    options: PlannerOptions
+    d_oc: np.ndarray
+    seg: Segmentation
+    work: WorkEstimate
+    n_collectors: int
+    direct: DirectTimes
+    quantiles: np.ndarray
+    """Each segment's reach quantiles (:func:`~gatherzoo.planner.steady_state.reach_quantiles`)."""
+
+
+@dataclass(eq=False)
+class _Workers:
+    """Per worker, what one direct level gives it (arrays indexed by worker, filled in place)."""
+
+    delivery: np.ndarray
+    meet: np.ndarray
+    """The delivery cell (``Uploads.delivery_cell``)."""
+    t_reach: np.ndarray
+    t_cycle: np.ndarray
+    delivered: np.ndarray
+    period: np.ndarray
+    """Its uploader's period (``T_i`` direct, ``T_c`` via a collector)."""
+    lead: np.ndarray
+    """The first delivery of its stream at the OC (``M_d``)."""
+    collector_period: np.ndarray
+    """``T_c`` of its collector, NaN for a direct worker."""
+
+    @classmethod
+    def direct(cls, ctx: _Context, delivery: np.ndarray) -> _Workers:
+        """Every worker with its direct times; ``delivery`` is its target (kept, not copied)."""
+        n_w, d = ctx.seg.n, ctx.direct
+        return cls(
+            delivery=delivery,
+            meet=np.tile(np.asarray(ctx.scenario.oc, dtype=np.int64), (n_w, 1)),
+            t_reach=d.reach.copy(),
+            t_cycle=d.period.copy(),
+            delivered=ctx.work.goals.astype(np.float64).copy(),
+            period=d.period.copy(),
+            lead=d.lead.copy(),
+            collector_period=np.full(n_w, np.nan),
+        )
+
+    def to_oc(self, ctx: _Context, i: int) -> None:
+        """Worker ``i`` uploads to the OC: its direct times."""
+        d = ctx.direct
+        self.delivery[i], self.meet[i] = OC, ctx.scenario.oc
+        self.t_reach[i], self.t_cycle[i] = d.reach[i], d.period[i]
+        self.delivered[i] = ctx.work.goals[i]
+        self.period[i], self.collector_period[i], self.lead[i] = d.period[i], np.nan, d.lead[i]
+
+
+@dataclass(frozen=True, eq=False)
+class _Collectors:
+    """The collectors of one direct level: ``S_col``, the turning points and the paths."""
+
+    x_far: np.ndarray | None
+    col_labels: np.ndarray | None
+    iterations: int
+    paths: list[np.ndarray]
+    x_col: np.ndarray
+    t_c: np.ndarray
+
+    @classmethod
+    def none(cls) -> _Collectors:
+        return cls(None, None, 0, [], np.zeros((0, 2), np.int64), np.zeros(0))
+
+
+def _collector_segments(ctx: _Context, rest: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
     """``[S_col, x_col] <- it_part(x_col, grad D_front)`` over the non-direct segments ``rest``.
 
     Returns the turning points before contraction, ``S_col`` and the FMM passes run.
     """
+    seg, d_oc = ctx.seg, ctx.d_oc
     sub_adj = seg.adjacency[np.ix_(rest, rest)]
     degree = sub_adj.sum(axis=1)
     d_cent = d_oc[seg.centroids[rest, 0], seg.centroids[rest, 1]]
     order = np.lexsort((rest, -d_cent, -degree))
-    x0 = seg.centroids[rest[order[:n_c]]]
-    domain = free & np.isin(seg.labels, rest)
+    x0 = seg.centroids[rest[order[: ctx.n_collectors]]]
+    domain = ctx.scenario.mission[0] & np.isin(seg.labels, rest)
     front = frontier(seg.labels) & domain
     try:
         d_front = fmm.travel_time(domain, np.argwhere(front)) if front.any() else None
@@ -190,39 +247,16 @@ def _collector_segments(
     top = float(d_front[finite].max()) if finite.any() else 0.0
     d_front = np.where(domain & ~np.isfinite(d_front), top, d_front)
     speed_map = np.where(domain, (d_front + 1.0) / (top + 1.0), 0.0)
-    res = it_part(domain, x0, speed_map, steps)
+    res = it_part(domain, x0, speed_map, ctx.options.collector_steps)
     return res.centroids, res.labels, res.iterations
 
 
-def _level(
-    free: np.ndarray,
-    oc: tuple[int, int],
-    d_oc: np.ndarray,
-    seg: Segmentation,
-    work: WorkEstimate,
-    n_c: int,
-    direct: np.ndarray,
-    *,
-    speed: float,
-    d_com: float,
-    t_tx: float,
-    tx_mode: TxMode,
-    t_mission: float,
-    weighting: Weighting,
-    model: DeliveryModel,
-    refresh: RefreshModel,
-    steps: Steps,
-    level: int,
-    quantiles: np.ndarray,
-    previous: CollectorPlan | None = None,
-) -> CollectorPlan:
-    """Steps 2-5 with the segments ``direct`` uploading to the OC (direct level ``level``)."""
-    n_w = seg.n
-    t_direct, reach_direct = direct_times(
-        seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx, tx_mode=tx_mode
-    )
+def _associate(
+    ctx: _Context, direct: np.ndarray, previous: CollectorPlan | None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Steps 2-3: ``(x_far, S_col, P_cw, FMM passes)`` with the segments ``direct`` direct."""
+    seg, n_c = ctx.seg, ctx.n_collectors
     rest = np.flatnonzero(~direct)
-    iterations = 0
     kept = previous.x_far if previous is not None else None
     if (
         previous is not None
@@ -232,123 +266,126 @@ def _level(
     ):
         # The direct set grew but every turning point stays beyond it: keep S_col and P_cw
         # of the previous level minus the segments that became direct.
-        x_far = kept
         col_labels = np.where(np.isin(seg.labels, rest), previous.col_labels, -1)
-        delivery = np.where(direct, OC, previous.delivery)
-    else:
-        x_far, col_labels, iterations = _collector_segments(free, seg, d_oc, n_c, rest, steps)
-        delivery = np.full(n_w, OC, dtype=np.int64)
-        for s in rest:
-            lab = col_labels[seg.labels == s]
-            lab = lab[lab >= 0]
-            if lab.size:
-                delivery[s] = int(np.argmax(np.bincount(lab, minlength=n_c)))
-        for j in range(n_c):
-            delivery[seg.labels[x_far[j][0], x_far[j][1]]] = j
-    meet = np.tile(np.asarray(oc, dtype=np.int64), (n_w, 1))
-    t_reach = reach_direct.copy()
-    t_cycle = t_direct.copy()
-    delivered = work.goals.astype(np.float64).copy()
+        return kept, col_labels, np.where(direct, OC, previous.delivery), 0
+    x_far, col_labels, iterations = _collector_segments(ctx, rest)
+    delivery = np.full(seg.n, OC, dtype=np.int64)
+    for s in rest:
+        lab = col_labels[seg.labels == s]
+        lab = lab[lab >= 0]
+        if lab.size:
+            delivery[s] = int(np.argmax(np.bincount(lab, minlength=n_c)))
+    for j in range(n_c):
+        delivery[seg.labels[x_far[j][0], x_far[j][1]]] = j
+    return x_far, col_labels, delivery, iterations
+
+
+def _contract(
+    ctx: _Context, x_far: np.ndarray, workers: _Workers
+) -> tuple[list[np.ndarray], np.ndarray, np.ndarray]:
+    """Steps 4-5: ``(paths, x_col, T_c)``, each path the shortest prefix of the ``D_OC``
+    descent from ``x_far`` that meets eq. (3) for its workers (whose entries it fills)."""
+    sc, seg, work, d_oc, n_c = ctx.scenario, ctx.seg, ctx.work, ctx.d_oc, ctx.n_collectors
+    w = workers
     paths: list[np.ndarray] = []
     t_c = np.zeros(n_c)
     x_col = np.zeros((n_c, 2), dtype=np.int64)
-    # Per worker: its uploader's period, the first delivery of its stream (M_d).
-    w_period = t_direct.copy()
-    lead_direct = direct_leads(
-        seg, work, d_oc, reach_direct, speed=speed, t_tx=t_tx, tx_mode=tx_mode
-    )
-    w_lead = lead_direct.copy()
-    w_collector = np.full(n_w, np.nan)
-    per_goal, once = tx_split(work.goals, t_tx, tx_mode)
+    per_goal, once = tx_split(work.goals, sc.t_tx, sc.tx_mode)
     scalable_all = work.t_work + per_goal * work.goals
     fulls = [fmm.descend(d_oc, tuple(x_far[j]))[::-1].copy() for j in range(n_c)]
-    dist_all, near_all = _path_distances(free, fulls, delivery, seg.centroids)
+    dist_all, near_all = _path_distances(sc.mission[0], fulls, w.delivery, seg.centroids)
     for j in range(n_c):
         full = fulls[j]
         arc = _arc(full)
-        members = np.flatnonzero(delivery == j)
+        members = np.flatnonzero(w.delivery == j)
         if members.size == 0:
             paths.append(full)
             x_col[j] = full[-1]
-            t_c[j] = 2 * arc[-1] / speed
+            t_c[j] = 2 * arc[-1] / sc.speed
             continue
         dist, near = dist_all[members], near_all[members]
         fixed = scalable_all[members] + once[members]
         # reach[m, e] for every prefix end e (closed-form contraction, one path cell a step)
         back = np.maximum(0.0, arc[near][:, None] - arc[None, :])
-        reach = np.maximum(0.0, dist[:, None] + back - d_com) / speed
+        reach = np.maximum(0.0, dist[:, None] + back - sc.d_com) / sc.speed
         need = 2 * reach + fixed[:, None]
-        tc_all = 2 * arc / speed
+        tc_all = 2 * arc / sc.speed
         ok = tc_all >= need.max(axis=0)
         ok[0] = ok[0] and len(full) == 1
         e = int(np.argmax(ok)) if ok.any() else len(full) - 1
         paths.append(full[: e + 1])
         x_col[j] = full[e]
-        t_c[j], delivered[members] = collector_upload(
+        t_c[j], w.delivered[members] = collector_upload(
+            sc,
             float(tc_all[e]),
             work.goals[members],
             reach[:, e],
             scalable_all[members],
             once[members],
-            speed=speed,
-            d_com=d_com,
-            t_tx=t_tx,
-            tx_mode=tx_mode,
         )
-        meet[members] = full[np.minimum(near, e)]
-        t_reach[members] = reach[:, e]
-        t_cycle[members] = need[:, e]
+        w.meet[members] = full[np.minimum(near, e)]
+        w.t_reach[members] = reach[:, e]
+        w.t_cycle[members] = need[:, e]
         c = seg.centroids[members]
-        ready = d_oc[c[:, 0], c[:, 1]] / speed + fixed + reach[:, e]
+        ready = d_oc[c[:, 0], c[:, 1]] / sc.speed + fixed + reach[:, e]
         s_meet = arc[np.minimum(near, e)]
-        w_lead[members] = first_handover(ready, s_meet, float(t_c[j]), speed)
-        w_period[members] = t_c[j]
-        w_collector[members] = t_c[j]
-    # A collector's worker whose delivery cell lies in the OC's link area talks to the OC
-    # there (the env's receiver rule prefers the OC): the plan pairs it with the OC.
-    for i in np.flatnonzero(delivery >= 0):
-        if links.linked(free, (int(meet[i, 0]), int(meet[i, 1])), oc, d_com):
-            delivery[i], meet[i] = OC, oc
-            t_reach[i], t_cycle[i], delivered[i] = reach_direct[i], t_direct[i], work.goals[i]
-            w_period[i], w_collector[i], w_lead[i] = t_direct[i], np.nan, lead_direct[i]
+        w.lead[members] = first_handover(ready, s_meet, float(t_c[j]), sc.speed)
+        w.period[members] = t_c[j]
+        w.collector_period[members] = t_c[j]
+    return paths, x_col, t_c
+
+
+def _plan(ctx: _Context, workers: _Workers, col: _Collectors, level: int) -> CollectorPlan:
+    """The :class:`CollectorPlan` of one direct level, with its ``T_refresh`` and ``M_d``."""
+    work, w = ctx.work, workers
     total = float(work.share.sum())
     share = work.share / total if total > 0 else np.zeros_like(work.share)
+    t_c, delivery = col.t_c, w.delivery
     uploaders = [
-        (float(t_c[j]), float(delivered[delivery == j].sum()), float(share[delivery == j].sum()))
-        for j in range(n_c)
+        (float(t_c[j]), float(w.delivered[delivery == j].sum()), float(share[delivery == j].sum()))
+        for j in range(len(t_c))
         if (delivery == j).any()
     ]
-    t_refresh, deliveries = estimate_uploads(
-        work,
-        Streams(quantiles, w_collector, w_period, delivered, w_lead),
-        uploaders,
-        deliveries=model,
-        refresh=refresh,
-        weighting=weighting,
-        t_tx=t_tx,
-        tx_mode=tx_mode,
-        t_mission=t_mission,
-    )
+    streams = Streams(ctx.quantiles, w.collector_period, w.period, w.delivered, w.lead)
+    t_refresh, deliveries = estimate_uploads(ctx.scenario, ctx.options, work, streams, uploaders)
     return CollectorPlan(
-        n_collectors=n_c,
+        n_collectors=ctx.n_collectors,
         delivery=delivery,
-        delivery_cell=meet,
-        t_reach=t_reach,
-        t_cycle=t_cycle,
-        delivered=delivered,
-        collector_paths=paths,
-        x_col=x_col,
+        delivery_cell=w.meet,
+        t_reach=w.t_reach,
+        t_cycle=w.t_cycle,
+        delivered=w.delivered,
+        collector_paths=col.paths,
+        x_col=col.x_col,
         t_c=t_c,
         direct_level=level,
         t_refresh=t_refresh,
         deliveries=deliveries,
         feasible=True,
         reason="",
-        oc_segment=seg.segment_of(oc),
-        col_labels=col_labels,
-        iterations=iterations,
-        x_far=x_far,
+        oc_segment=ctx.seg.segment_of(ctx.scenario.oc),
+        col_labels=col.col_labels,
+        iterations=col.iterations,
+        x_far=col.x_far,
     )
+
+
+def _level(
+    ctx: _Context, direct: np.ndarray, level: int, previous: CollectorPlan | None
+) -> CollectorPlan:
+    """Steps 2-5 with the segments ``direct`` uploading to the OC (direct level ``level``)."""
+    sc = ctx.scenario
+    x_far, col_labels, delivery, iterations = _associate(ctx, direct, previous)
+    workers = _Workers.direct(ctx, delivery)
+    paths, x_col, t_c = _contract(ctx, x_far, workers)
+    # A collector's worker whose delivery cell lies in the OC's link area talks to the OC
+    # there (the env's receiver rule prefers the OC): the plan pairs it with the OC.
+    free, meet = sc.mission[0], workers.meet
+    for i in np.flatnonzero(delivery >= 0):
+        if links.linked(free, (int(meet[i, 0]), int(meet[i, 1])), sc.oc, sc.d_com):
+            workers.to_oc(ctx, int(i))
+    col = _Collectors(x_far, col_labels, iterations, paths, x_col, t_c)
+    return _plan(ctx, workers, col, level)
 
 
 def infeasible_plan(n_w: int, oc: tuple[int, int], n_c: int, oc_segment: int = -1) -> CollectorPlan:
@@ -375,85 +412,36 @@ def infeasible_plan(n_w: int, oc: tuple[int, int], n_c: int, oc_segment: int = -
 
 
 def plan_collectors(
-    free: np.ndarray,
-    oc: tuple[int, int],
+    scenario: Scenario,
+    options: PlannerOptions,
     d_oc: np.ndarray,
     seg: Segmentation,
     work: WorkEstimate,
-    n_c: int,
-    *,
-    speed: float,
-    d_com: float,
-    t_tx: float,
-    t_mission: float,
-    tx_mode: TxMode = "package",
-    weighting: Weighting = "uploaders",
-    model: DeliveryModel = "steady",
-    refresh: RefreshModel = "steady",
-    steps: Steps = DEFAULT_OPTIONS.collector_steps,
-    start_level: int = 1,
+    n_collectors: int,
 ) -> CollectorPlan:
     """Alg. 3 l.8 (the paper's ``coll_paths``): collector paths, ``P_cw``, ``T_c``,
-    ``T_refresh`` and ``M_d`` (Sect. 5.3)."""
-    if isinstance(n_c, bool) or not isinstance(n_c, int | np.integer) or n_c < 0:
-        raise ValueError(f"plan_collectors: n_c must be an integer >= 0, got {n_c!r}")
-    if weighting not in WEIGHTINGS:
-        raise ValueError(
-            f"plan_collectors: weighting must be one of {WEIGHTINGS}, got {weighting!r}"
-        )
-    if model not in DELIVERY_MODELS:
-        raise ValueError(f"plan_collectors: model must be one of {DELIVERY_MODELS}, got {model!r}")
-    if refresh not in REFRESH_MODELS:
-        raise ValueError(
-            f"plan_collectors: refresh must be one of {REFRESH_MODELS}, got {refresh!r}"
-        )
-    if tx_mode not in TX_MODES:
-        raise ValueError(f"plan_collectors: tx_mode must be one of {TX_MODES}, got {tx_mode!r}")
-    if isinstance(start_level, bool) or not isinstance(start_level, int) or start_level < 0:
-        raise ValueError(
-            f"plan_collectors: start_level must be an integer >= 0, got {start_level!r}"
-        )
-    n_w = seg.n
+    ``T_refresh`` and ``M_d`` (Sect. 5.3) of ``n_collectors`` collectors for the workers of
+    ``seg`` in the scenario's mission space; ``d_oc`` is the FMM field from its OC."""
+    n_c = integer("plan_collectors n_collectors", n_collectors, low=0)
+    oc = scenario.oc
     oc_seg = seg.segment_of(oc)
     if oc_seg < 0:
         raise ValueError(f"plan_collectors: the OC {oc} is not in any segment")
-    t_direct, reach = direct_times(
-        seg, work, d_oc, speed=speed, d_com=d_com, t_tx=t_tx, tx_mode=tx_mode
+    ctx = _Context(
+        scenario,
+        options,
+        d_oc,
+        seg,
+        work,
+        n_c,
+        direct_times(scenario, seg, work, d_oc),
+        reach_quantiles(seg.labels, seg.n, d_oc, speed=scenario.speed, d_com=scenario.d_com),
     )
-    goals = work.goals.astype(np.float64)
-    quantiles = reach_quantiles(seg.labels, n_w, d_oc, speed=speed, d_com=d_com)
-    if n_c == 0:
-        first = direct_leads(seg, work, d_oc, reach, speed=speed, t_tx=t_tx, tx_mode=tx_mode)
-        t_refresh, deliveries = estimate_uploads(
-            work,
-            Streams(quantiles, np.full(n_w, np.nan), t_direct, goals, first),
-            [],
-            deliveries=model,
-            refresh=refresh,
-            weighting=weighting,
-            t_tx=t_tx,
-            tx_mode=tx_mode,
-            t_mission=t_mission,
-        )
-        return CollectorPlan(
-            n_collectors=0,
-            delivery=np.full(n_w, OC, dtype=np.int64),
-            delivery_cell=np.tile(np.asarray(oc, np.int64), (n_w, 1)),
-            t_reach=reach,
-            t_cycle=t_direct,
-            delivered=goals,
-            collector_paths=[],
-            x_col=np.zeros((0, 2), np.int64),
-            t_c=np.zeros(0),
-            direct_level=int(graph_levels(seg.adjacency, oc_seg).max()),
-            t_refresh=t_refresh,
-            deliveries=deliveries,
-            feasible=True,
-            reason="",
-            oc_segment=oc_seg,
-        )
     levels = graph_levels(seg.adjacency, oc_seg)
-    level = start_level
+    if n_c == 0:
+        workers = _Workers.direct(ctx, np.full(seg.n, OC, dtype=np.int64))
+        return _plan(ctx, workers, _Collectors.none(), int(levels.max()))
+    level = options.start_level
     while level >= 0 and int((levels > level).sum()) < n_c:
         level -= 1
     if level < 0:
@@ -462,28 +450,7 @@ def plan_collectors(
     tried: list[tuple[int, float]] = []
     iterations = 0
     while level <= int(levels.max()) and int((levels > level).sum()) >= n_c:
-        direct = levels <= level
-        cur = _level(
-            free,
-            oc,
-            d_oc,
-            seg,
-            work,
-            n_c,
-            direct,
-            speed=speed,
-            d_com=d_com,
-            t_tx=t_tx,
-            tx_mode=tx_mode,
-            t_mission=t_mission,
-            weighting=weighting,
-            model=model,
-            refresh=refresh,
-            steps=steps,
-            level=level,
-            quantiles=quantiles,
-            previous=best,
-        )
+        cur = _level(ctx, levels <= level, level, best)
         iterations += cur.iterations
         tried.append((level, cur.t_refresh))
         if best is not None and not cur.t_refresh < best.t_refresh:

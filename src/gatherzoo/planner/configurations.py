@@ -187,24 +187,7 @@ def evaluate(
         return done(None, None, infeasible_plan(n_w, scenario.oc, n_collectors))
     seg = segment(partition, free, n_w, opt, oc=scenario.oc, d_oc=d_oc)
     work = estimate_work(scenario, seg, opt)
-    uploads = plan_collectors(
-        free,
-        scenario.oc,
-        d_oc,
-        seg,
-        work,
-        n_collectors,
-        speed=scenario.speed,
-        d_com=scenario.d_com,
-        t_tx=scenario.t_tx,
-        t_mission=scenario.t_mission,
-        tx_mode=scenario.tx_mode,
-        weighting=opt.weighting,
-        model=opt.delivery_model,
-        refresh=opt.refresh,
-        steps=opt.collector_steps,
-        start_level=opt.start_level,
-    )
+    uploads = plan_collectors(scenario, opt, d_oc, seg, work, n_collectors)
     return done(seg, work, uploads)
 
 

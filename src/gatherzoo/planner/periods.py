@@ -40,10 +40,10 @@ worker ``i``, ``T_work,i`` of Sect. 5.1, ``s(l)`` = arc length of the path up to
   the paper's ``T_i`` with the whole share ``k_i`` every cycle, for every direct worker, and
   ``T_c`` for every collector with workers.
 * ``M_d``: the packages the OC receives within ``T_mission``, counting whole cycles and the
-  initial deployment from the OC (every robot starts there). By default (``model="steady"``)
-  the first cycle below is followed by the steady state of
-  :mod:`gatherzoo.planner.steady_state`; ``model="paper"`` repeats it: a stream of ``p``
-  packages whose first delivery comes at ``L`` and then every ``T`` delivers ``p
+  initial deployment from the OC (every robot starts there). By default
+  (``delivery_model="steady"``) the first cycle below is followed by the steady state of
+  :mod:`gatherzoo.planner.steady_state`; ``delivery_model="paper"`` repeats it: a stream of
+  ``p`` packages whose first delivery comes at ``L`` and then every ``T`` delivers ``p
   (floor((T_mission - L) / T) + 1)`` when ``L <= T_mission``. Direct worker ``i``: ``p =
   k_i``, ``T = T_i``, ``L = D_OC(c_i) / v + T_work,i + reach_i + tx(k_i)`` (deploy, work,
   come back, transmit). Collector worker ``i`` of ``j``: ``p = m_i``, ``T = T_c,j``; it is
@@ -62,25 +62,15 @@ import numpy as np
 
 from gatherzoo.grid.arrays import EPS
 from gatherzoo.planner.estimate import WorkEstimate
-from gatherzoo.planner.options import (
-    DELIVERY_MODELS,
-    REFRESH_MODELS,
-    DeliveryModel,
-    RefreshModel,
-)
+from gatherzoo.planner.options import PlannerOptions
 from gatherzoo.planner.segmentation import Segmentation
-from gatherzoo.planner.steady_state import collector_upload_periods, steady_deliveries
-from gatherzoo.scenario.config import TxMode
-from gatherzoo.scenario.utility import Weighting, refresh_time
+from gatherzoo.planner.steady_state import Streams, collector_upload_periods, steady_deliveries
+from gatherzoo.scenario.config import Scenario, TxMode
+from gatherzoo.scenario.utility import refresh_time
 
 __all__ = [
-    "DELIVERY_MODELS",
-    "REFRESH_MODELS",
-    "DeliveryModel",
-    "RefreshModel",
-    "Streams",
+    "DirectTimes",
     "collector_upload",
-    "direct_leads",
     "direct_times",
     "estimate_uploads",
     "first_handover",
@@ -104,49 +94,38 @@ def _tx_seconds(goals: np.ndarray, t_tx: float, tx_mode: TxMode) -> np.ndarray:
     return seconds
 
 
+@dataclass(frozen=True)
+class DirectTimes:
+    """Per worker, its times if it uploaded directly to the OC (s)."""
+
+    period: np.ndarray
+    """``T_i = 2 reach_i + T_work,i + tx(k_i)``."""
+    reach: np.ndarray
+    """``reach_i = max(0, D_OC(c_i) - d_com) / v``: from the centroid to the OC's link range."""
+    lead: np.ndarray
+    """The first upload: deploy from the OC, work, come back, transmit."""
+
+
 def direct_times(
-    seg: Segmentation,
-    work: WorkEstimate,
-    d_oc: np.ndarray,
-    *,
-    speed: float,
-    d_com: float,
-    t_tx: float,
-    tx_mode: TxMode = "package",
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(T_i, reach_i)`` of every worker if it uploaded directly to the OC (s)."""
+    scenario: Scenario, seg: Segmentation, work: WorkEstimate, d_oc: np.ndarray
+) -> DirectTimes:
+    """:class:`DirectTimes` of every worker of ``seg`` (the scenario's speed, ``d_com`` and
+    transmission)."""
     d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
-    reach = np.maximum(0.0, d - d_com) / speed
-    return 2 * reach + work.t_work + _tx_seconds(work.goals, t_tx, tx_mode), reach
-
-
-def direct_leads(
-    seg: Segmentation,
-    work: WorkEstimate,
-    d_oc: np.ndarray,
-    reach: np.ndarray,
-    *,
-    speed: float,
-    t_tx: float,
-    tx_mode: TxMode = "package",
-) -> np.ndarray:
-    """First upload of each worker if direct: deploy from the OC, work, come back, transmit."""
-    d = d_oc[seg.centroids[:, 0], seg.centroids[:, 1]]
-    first: np.ndarray = d / speed + work.t_work + reach + _tx_seconds(work.goals, t_tx, tx_mode)
-    return first
+    reach = np.maximum(0.0, d - scenario.d_com) / scenario.speed
+    tx = _tx_seconds(work.goals, scenario.t_tx, scenario.tx_mode)
+    period = 2 * reach + work.t_work + tx
+    lead = d / scenario.speed + work.t_work + reach + tx
+    return DirectTimes(period, reach, lead)
 
 
 def collector_upload(
+    scenario: Scenario,
     t_c: float,
     goals: np.ndarray,
     reach: np.ndarray,
     scalable: np.ndarray,
     once: np.ndarray,
-    *,
-    speed: float,
-    d_com: float,
-    t_tx: float,
-    tx_mode: TxMode,
 ) -> tuple[float, np.ndarray]:
     """``(period, m)``: a collector's period with its OC upload, and its workers' packages.
 
@@ -167,11 +146,11 @@ def collector_upload(
 
     period = float(t_c)
     m = fits(period)
-    if tx_mode == "batch":
+    if scenario.tx_mode == "batch":
         return period, m
-    in_range = 2.0 * float(d_com) / float(speed)
+    in_range = 2.0 * float(scenario.d_com) / float(scenario.speed)
     for _ in range(50):
-        nxt = float(t_c) + max(0.0, float(m.sum()) * float(t_tx) - in_range)
+        nxt = float(t_c) + max(0.0, float(m.sum()) * float(scenario.t_tx) - in_range)
         if abs(nxt - period) <= EPS:
             break
         period = nxt
@@ -192,58 +171,28 @@ def mission_deliveries(
     return float((packages * cycles).sum())
 
 
-@dataclass(frozen=True)
-class Streams:
-    """Per worker, what :func:`estimate_uploads` needs (arrays indexed by worker)."""
-
-    reach_quantiles: np.ndarray
-    """``(n_w, Q)``: each segment's reach quantiles from the OC's link range (s; the steady
-    state's way in and out of a direct worker's cycle,
-    :func:`gatherzoo.planner.steady_state.reach_quantiles`)."""
-    collector_period: np.ndarray
-    """``T_c`` of a collector's worker, NaN for a direct worker."""
-    period: np.ndarray
-    """The paper's period of the worker's uploads (``T_i`` direct, ``T_c`` via a collector)."""
-    first: np.ndarray
-    """Packages of the first cycle (``k_i``, or ``m_i`` for a collector's worker)."""
-    lead: np.ndarray
-    """Time of the first delivery at the OC (s)."""
-
-
 def estimate_uploads(
+    scenario: Scenario,
+    options: PlannerOptions,
     work: WorkEstimate,
     streams: Streams,
     collectors: list[tuple[float, float, float]],
-    *,
-    deliveries: DeliveryModel,
-    refresh: RefreshModel,
-    weighting: Weighting,
-    t_tx: float,
-    tx_mode: TxMode,
-    t_mission: float,
 ) -> tuple[float, float]:
-    """``(T_refresh, M_d)`` of a configuration (see the module docstring).
+    """``(T_refresh, M_d)`` of a configuration (see the module docstring): the options'
+    ``delivery_model``, ``refresh`` and ``weighting``, the scenario's transmission and
+    ``t_mission``.
 
     ``collectors``: ``(T_c, packages per period, area share of its workers' segments)`` of
     every collector with workers. The direct workers are those with a NaN
     ``collector_period``.
     """
+    t_mission = scenario.t_mission
     direct = ~np.isfinite(streams.collector_period)
     state = None
-    if deliveries == "steady" or refresh == "steady":
-        state = steady_deliveries(
-            work,
-            streams.reach_quantiles,
-            streams.collector_period,
-            streams.first,
-            streams.lead,
-            n_goals=int(work.goals.sum()),
-            t_tx=t_tx,
-            tx_mode=tx_mode,
-            t_mission=t_mission,
-        )
+    if options.delivery_model == "steady" or options.refresh == "steady":
+        state = steady_deliveries(scenario, work, streams)
     t_c = np.array([c[0] for c in collectors], dtype=np.float64)
-    if refresh == "steady":
+    if options.refresh == "steady":
         assert state is not None
         share = np.array([c[2] for c in collectors], dtype=np.float64)
         t_up, carried = collector_upload_periods(state.rate, share, t_c)
@@ -257,8 +206,8 @@ def estimate_uploads(
         carried = np.array([c[1] for c in collectors], dtype=np.float64)
         periods = np.concatenate([streams.period[direct], t_c])
         packages = np.concatenate([work.goals[direct].astype(np.float64), carried])
-    t_refresh = refresh_time(periods, packages, weighting)
-    if deliveries == "paper":
+    t_refresh = refresh_time(periods, packages, options.weighting)
+    if options.delivery_model == "paper":
         return t_refresh, mission_deliveries(streams.period, streams.first, streams.lead, t_mission)
     assert state is not None
     return t_refresh, state.deliveries

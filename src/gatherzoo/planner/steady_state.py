@@ -67,12 +67,14 @@ import numpy as np
 
 from gatherzoo.grid.arrays import EPS
 from gatherzoo.planner.estimate import WorkEstimate
-from gatherzoo.scenario.config import TxMode
+from gatherzoo.scenario.config import Scenario
+from gatherzoo.utils.checks import number
 
 __all__ = [
     "CYCLES_IN_SYSTEM",
     "REACH_QUANTILES",
     "SteadyState",
+    "Streams",
     "collector_upload_periods",
     "nearest_reach",
     "reach_quantiles",
@@ -91,6 +93,24 @@ _BISECTIONS = 60
 #: (relative); far below anything the estimate resolves.
 _GOAL_TOL = 1e-9
 _RATE_TOL = 1e-10
+
+
+@dataclass(frozen=True)
+class Streams:
+    """Per worker, what the estimate of a configuration's uploads needs (arrays indexed by
+    worker; :func:`steady_deliveries`, :func:`gatherzoo.planner.periods.estimate_uploads`)."""
+
+    reach_quantiles: np.ndarray
+    """``(n_w, Q)``: each segment's reach quantiles from the OC's link range (s; the steady
+    state's way in and out of a direct worker's cycle, :func:`reach_quantiles`)."""
+    collector_period: np.ndarray
+    """``T_c`` of a collector's worker, NaN for a direct worker."""
+    period: np.ndarray
+    """The paper's period of the worker's uploads (``T_i`` direct, ``T_c`` via a collector)."""
+    first: np.ndarray
+    """Packages of the first cycle (``k_i``, or ``m_i`` for a collector's worker)."""
+    lead: np.ndarray
+    """Time of the first delivery at the OC (s)."""
 
 
 @dataclass(frozen=True)
@@ -237,36 +257,30 @@ def _direct_goals(
 
 
 def steady_deliveries(
+    scenario: Scenario,
     work: WorkEstimate,
-    quantiles: np.ndarray,
-    collector_period: np.ndarray,
-    first: np.ndarray,
-    lead: np.ndarray,
-    *,
-    n_goals: int,
-    t_tx: float,
-    tx_mode: TxMode,
-    t_mission: float,
+    streams: Streams,
     cycles_in_system: float = CYCLES_IN_SYSTEM,
 ) -> SteadyState:
-    """The steady-state ``M_d`` (see the module docstring); arrays are indexed by worker.
+    """The steady-state ``M_d`` (see the module docstring) under the scenario's transmission
+    and ``t_mission``, for the ``M = sum k_i`` pseudo-goals of ``work``.
 
-    ``quantiles``: each segment's reach quantiles (:func:`reach_quantiles`; only the direct
-    workers' are read); ``collector_period``: the collector's ``T_c`` for a collector's
-    worker, NaN for a direct worker; ``first`` and ``lead``: the paper's first-cycle packages
-    and first delivery time.
+    Of ``streams`` it reads the reach quantiles (only the direct workers'), the collector
+    periods (NaN for a direct worker) and the paper's first-cycle packages and first
+    delivery times.
     """
-    if not cycles_in_system > 0:
-        raise ValueError(f"steady_deliveries: cycles_in_system {cycles_in_system!r}: expected > 0")
+    number("steady_deliveries cycles_in_system", cycles_in_system, positive=True)
+    t_tx, t_mission = scenario.t_tx, scenario.t_mission
+    n_goals = int(work.goals.sum())
     k = work.goals.astype(np.float64)
     travel = work.travel.astype(np.float64)
     gather = np.divide(work.t_work - travel, k, out=np.zeros_like(k), where=k > 0)
     share = work.share.astype(np.float64) / float(n_goals)
-    batch = tx_mode == "batch"
+    batch = scenario.tx_mode == "batch"
     per_goal = gather + (0.0 if batch else float(t_tx))
     once = float(t_tx) if batch else 0.0
-    quantiles = np.asarray(quantiles, dtype=np.float64)
-    t_col = np.asarray(collector_period, dtype=np.float64)
+    quantiles = np.asarray(streams.reach_quantiles, dtype=np.float64)
+    t_col = np.asarray(streams.collector_period, dtype=np.float64)
     via = np.isfinite(t_col)
     top = float(n_goals)
 
@@ -296,11 +310,11 @@ def steady_deliveries(
         lo, hi = (mid, hi) if outstanding(mid) < n_goals else (lo, mid)
     rate = 0.5 * (lo + hi)
     n, period = state(rate)
-    lead = np.asarray(lead, dtype=np.float64)
+    lead = np.asarray(streams.lead, dtype=np.float64)
     ok = (lead <= t_mission) & np.isfinite(lead) & (period > 0)
     later = np.zeros_like(k)
     later[ok] = np.floor((t_mission - lead[ok]) / period[ok] + EPS)
-    total = float((np.asarray(first, dtype=np.float64) * ok + n * later).sum())
+    total = float((np.asarray(streams.first, dtype=np.float64) * ok + n * later).sum())
     arrivals = rate * share
     idle = np.divide(
         np.exp(-arrivals * period), arrivals, out=np.full_like(k, np.inf), where=arrivals > 0
