@@ -11,6 +11,7 @@ import pytest
 from gatherzoo.planner import routing as R
 
 INF = math.inf
+TW = R.TimeWindow
 
 
 def euclid(points: np.ndarray) -> np.ndarray:
@@ -248,29 +249,29 @@ def test_tw_line():
     c = LINE
     full = [0, 1, 2, 3, 4]  # arrival 4 + gather 3, tx 3 * 0.5 -> needs T_c >= 8.5
     for method in R.METHODS:
-        assert R.best_route_tw(c, 0, 4, 8.5, 0.5, 1.0, method) == (full, 7.0)
-        order, total = R.best_route_tw(c, 0, 4, 8.4, 0.5, 1.0, method)
+        assert R.best_route_tw(c, 0, 4, TW(8.5, 0.5), 1.0, method) == (full, 7.0)
+        order, total = R.best_route_tw(c, 0, 4, TW(8.4, 0.5), 1.0, method)
         assert len(order) == 4 and total == 6.0 and eq6_ok(c, order, 8.4, 0.5, 1.0)
-        assert R.best_route_tw(c, 0, 4, 5.0, 0.5, 1.0, method) == ([0, 4], 4.0)
-        assert R.best_route_tw(c, 0, 4, 6.5, 0.5, 1.0, method)[0] == [0, 1, 4]
+        assert R.best_route_tw(c, 0, 4, TW(5.0, 0.5), 1.0, method) == ([0, 4], 4.0)
+        assert R.best_route_tw(c, 0, 4, TW(6.5, 0.5), 1.0, method)[0] == [0, 1, 4]
         # already holding 2 packages costs 1 s more of transmission
-        assert R.best_route_tw(c, 0, 4, 8.5, 0.5, 1.0, method, held=2)[0] == [0, 1, 2, 4]
-        assert R.best_route_tw(c, 0, 4, 9.5, 0.5, 1.0, method, t_elapsed=1.0)[0] == full
-    assert R.window_slack(c, full, 8.5, 0.5, 1.0) == [3.0, 1.5, 0.0]
-    assert R.route_tw(c, 0, 4, 8.5, 0.5, 1.0) == (full, 7.0)
+        assert R.best_route_tw(c, 0, 4, TW(8.5, 0.5, held=2), 1.0, method)[0] == [0, 1, 2, 4]
+        assert R.best_route_tw(c, 0, 4, TW(9.5, 0.5, t_elapsed=1.0), 1.0, method)[0] == full
+    assert R.window_slack(c, full, TW(8.5, 0.5), 1.0) == [3.0, 1.5, 0.0]
+    assert R.route_tw(c, 0, 4, TW(8.5, 0.5), 1.0) == (full, 7.0)
 
 
 def test_tw_per_goal_gather():
     c = LINE
     gather = [0.0, 1.0, 9.0, 1.0, 0.0]  # goal 2 is slow to gather: BF-TW skips it
-    order, total = R.best_route_tw(c, 0, 4, 8.0, 0.5, gather)
+    order, total = R.best_route_tw(c, 0, 4, TW(8.0, 0.5), gather)
     assert order == [0, 1, 3, 4] and total == 6.0
 
 
 def test_tw_no_time_limit_equals_best_route():
     rng = np.random.default_rng(30)
     c = random_cost(rng, 9, "asym")
-    order, total = R.best_route_tw(c, 0, 8, INF, 1.0)
+    order, total = R.best_route_tw(c, 0, 8, TW(INF, 1.0))
     assert (order, total) == R.best_route(c, "bf", 0, 8)
 
 
@@ -284,7 +285,7 @@ def test_tw_bf_equals_enumeration():
         gather = rng.uniform(0, 10, size=n) if trial % 2 else float(rng.uniform(0, 10))
         t_tx, held = float(rng.uniform(0, 3)), int(rng.integers(0, 3))
         t_cycle = float(rng.uniform(0, 250))
-        order, total = R.best_route_tw(c, start, col, t_cycle, t_tx, gather, held=held)
+        order, total = R.best_route_tw(c, start, col, TW(t_cycle, t_tx, held), gather)
         assert order[0] == start and order[-1] == col and len(set(order)) == len(order)
         assert eq6_ok(c, order, t_cycle, t_tx, gather, held)
         k, dur = tw_brute(c, start, col, t_cycle, t_tx, gather, held)
@@ -302,18 +303,15 @@ def test_tw_properties(kind):
         gather, t_tx = float(rng.uniform(0, 5)), float(rng.uniform(0, 2))
         t_cycle = float(rng.uniform(0, 40 * n))
         held, t_el = int(rng.integers(0, 4)), float(rng.uniform(0, 20))
-        args = (c, start, col, t_cycle, t_tx, gather)
-        bf, bf_t = R.best_route_tw(*args, "bf", held=held, t_elapsed=t_el)
-        nn, nn_t = R.best_route_tw(*args, "nn2opt", held=held, t_elapsed=t_el)
+        window = TW(t_cycle, t_tx, held, t_el)
+        bf, bf_t = R.best_route_tw(c, start, col, window, gather, "bf")
+        nn, nn_t = R.best_route_tw(c, start, col, window, gather, "nn2opt")
         for order, total in ((bf, bf_t), (nn, nn_t)):
             assert order[0] == start and order[-1] == col
             assert len(set(order)) == len(order)
             assert eq6_ok(c, order, t_cycle, t_tx, gather, held, t_el)
             assert same(total, R.path_cost(c, order) + gather * (len(order) - 2))
-            assert all(
-                s >= 0
-                for s in R.window_slack(c, order, t_cycle, t_tx, gather, held=held, t_elapsed=t_el)
-            )
+            assert all(s >= 0 for s in R.window_slack(c, order, window, gather))
         assert len(bf) >= len(nn)
         if len(bf) == len(nn):
             assert bf_t <= nn_t + 1e-9
@@ -322,9 +320,9 @@ def test_tw_properties(kind):
 def test_tw_large_nn2opt():
     rng = np.random.default_rng(50)
     c = random_cost(rng, 102, "euclid")
-    order, _ = R.route_tw(c, 0, 101, 700.0, 1.0, 5.0)
+    order, _ = R.route_tw(c, 0, 101, TW(700.0, 1.0), 5.0)
     assert 2 < len(order) < 102 and eq6_ok(c, order, 700.0, 1.0, 5.0)
-    assert R.route_tw(c, 0, 101, 1e5, 1.0, 5.0)[0] == R.best_route(c, "nn2opt", 0, 101)[0]
+    assert R.route_tw(c, 0, 101, TW(1e5, 1.0), 5.0)[0] == R.best_route(c, "nn2opt", 0, 101)[0]
 
 
 # ----------------------------------------------------------------- errors
@@ -351,21 +349,21 @@ ERRORS = [
     (lambda: R.route(GOOD, 0, switch=-1), "switch"),
     (lambda: R.nearest_neighbour(GOOD, 0, 0), "end"),
     (lambda: R.two_opt(GOOD, [0, 1, 1, 2]), "order"),
-    (lambda: R.route_tw(GOOD, 0, 0, 10, 1), "collector"),
-    (lambda: R.route_tw(GOOD, 0, 5, 10, 1), "collector"),
-    (lambda: R.route_tw(GOOD, 5, 1, 10, 1), "start"),
-    (lambda: R.route_tw(GOOD, 0, 1, float("nan"), 1), "t_cycle"),
-    (lambda: R.route_tw(GOOD, 0, 1, 10, -1), "t_tx"),
-    (lambda: R.route_tw(GOOD, 0, 1, 10, INF), "t_tx"),
-    (lambda: R.route_tw(GOOD, 0, 1, 10, 1, -2.0), "gather_time"),
-    (lambda: R.route_tw(GOOD, 0, 1, 10, 1, [1.0, 2.0]), "gather_time"),
-    (lambda: R.route_tw(GOOD, 0, 1, 10, 1, held=-1), "held"),
-    (lambda: R.route_tw(GOOD, 0, 1, 10, 1, t_elapsed=-1), "t_elapsed"),
-    (lambda: R.route_tw(GOOD, 0, 1, 10, 1, switch=1.5), "switch"),
-    (lambda: R.route_tw(np.ones((3, 2)), 0, 1, 10, 1), "cost"),
-    (lambda: R.best_route_tw(GOOD, 0, 1, 10, 1, method="x"), "method"),
-    (lambda: R.best_route_tw(np.ones((22, 22)), 0, 1, 10, 1), "max_nodes"),
-    (lambda: R.window_slack(GOOD, [0], 10, 1), "order"),
+    (lambda: R.route_tw(GOOD, 0, 0, TW(10, 1)), r"^collector 0: expected a node other than"),
+    (lambda: R.route_tw(GOOD, 0, 5, TW(10, 1)), r"^collector 5: expected an integer in \[0, 3\]"),
+    (lambda: R.route_tw(GOOD, 5, 1, TW(10, 1)), r"^start 5: expected an integer in \[0, 3\]"),
+    (lambda: TW(float("nan"), 1), r"^TimeWindow\.deadline nan: expected a number"),
+    (lambda: TW(10, -1), r"^TimeWindow\.per_package -1: expected a finite number >= 0"),
+    (lambda: TW(10, INF), r"^TimeWindow\.per_package inf: expected a finite number >= 0"),
+    (lambda: R.route_tw(GOOD, 0, 1, TW(10, 1), -2.0), r"^gather_time -2\.0: expected a finite"),
+    (lambda: R.route_tw(GOOD, 0, 1, TW(10, 1), [1.0, 2.0]), "gather_time"),
+    (lambda: TW(10, 1, held=-1), r"^TimeWindow\.held -1: expected an integer >= 0"),
+    (lambda: TW(10, 1, t_elapsed=-1), r"^TimeWindow\.t_elapsed -1: expected a finite number >= 0"),
+    (lambda: R.route_tw(GOOD, 0, 1, TW(10, 1), switch=1.5), r"^switch 1\.5: expected an integer"),
+    (lambda: R.route_tw(np.ones((3, 2)), 0, 1, TW(10, 1)), "cost"),
+    (lambda: R.best_route_tw(GOOD, 0, 1, TW(10, 1), method="x"), r"^method 'x': expected one of"),
+    (lambda: R.best_route_tw(np.ones((22, 22)), 0, 1, TW(10, 1)), "max_nodes"),
+    (lambda: R.window_slack(GOOD, [0], TW(10, 1)), r"^order \[0\]: expected \[start"),
 ]
 
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from gatherzoo.planner.routing import Method, best_route, best_route_tw
+from gatherzoo.planner.routing import Method, TimeWindow, best_route, best_route_tw
 
 BF_GOALS = (8, 10, 12, 14)
 NN_GOALS = (20, 50, 100)
@@ -70,7 +70,7 @@ def _tw_row(method: Method, goals: int, instances: int, repeats: int) -> dict[st
         tc = 0.5 * (best_route(c, "nn2opt", 0, goals + 1)[1] + 6.0 * goals)
 
         def call(c: np.ndarray = c, tc: float = tc) -> tuple[list[int], float]:
-            return best_route_tw(c, 0, goals + 1, tc, 1.0, 5.0, method)
+            return best_route_tw(c, 0, goals + 1, TimeWindow(tc, 1.0), 5.0, method)
 
         times.append(_median_ms(call, repeats))
         visited.append(len(call()[0]) - 2)

@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
 
-from gatherzoo.planner.routing import route, route_tw
+from gatherzoo.planner.routing import TimeWindow, route, route_tw
 from gatherzoo.policies.navigation import FullField, WorkArea, greedy_step
 from gatherzoo.policies.sync import CollectorTrack, SyncEvent, SyncMode, choose_mode, contact_time
 
@@ -429,12 +429,14 @@ class WorkerCycle:
                 budget, per_package = max(0.0, budget - s.t_tx), 0.0
             else:
                 per_package = s.t_tx
-            order = route_tw(cost, 0, end, budget, per_package, s.t_gather, s.switch, held=held)[0]
+            in_window = TimeWindow(budget, per_package, held)
+            order = route_tw(cost, 0, end, in_window, s.t_gather, s.switch)[0]
             k = len(order) - 2
             mode = choose_mode(contact_time(held + k, s.tx_steps, s.dt, s.batch), span)
             if mode is SyncMode.FOLLOW:  # be there when the area arrives, then follow
                 arrive_by = max(0.0, enter - t)
-                order = route_tw(cost, 0, end, arrive_by, 0.0, s.t_gather, s.switch, held=held)[0]
+                on_arrival = TimeWindow(arrive_by, 0.0, held)
+                order = route_tw(cost, 0, end, on_arrival, s.t_gather, s.switch)[0]
                 k = len(order) - 2
             if k == 0 and held == 0:
                 continue

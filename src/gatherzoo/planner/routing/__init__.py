@@ -10,7 +10,7 @@ Three modules, one idea each:
   movement, under the time window of eq. (6).
 
 Each module's docstring states the choices it makes. The public names are re-exported here,
-so ``from gatherzoo.planner.routing import route, route_tw`` works.
+so ``from gatherzoo.planner.routing import TimeWindow, route, route_tw`` works.
 """
 
 from gatherzoo.planner.routing.routes import (
@@ -25,8 +25,8 @@ from gatherzoo.planner.routing.routes import (
     two_opt,
 )
 from gatherzoo.planner.routing.time_windows import (
+    TimeWindow,
     best_route_tw,
-    eq6_slack,
     route_tw,
     window_slack,
 )
@@ -36,9 +36,9 @@ __all__ = [
     "DEFAULT_SWITCH",
     "METHODS",
     "Method",
+    "TimeWindow",
     "best_route",
     "best_route_tw",
-    "eq6_slack",
     "nearest_neighbour",
     "path_cost",
     "route",

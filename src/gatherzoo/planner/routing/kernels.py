@@ -47,8 +47,8 @@ def held_karp(
     start_goal: FloatArray,
     goal_end: FloatArray,
     time_window: bool,
-    t_cycle: float,
-    t_tx: float,
+    deadline: float,
+    per_package: float,
     held: int,
 ) -> IntArray:
     """Held-Karp over goal subsets; returns the goal sequence (local indices 0..m-1).
@@ -56,7 +56,8 @@ def held_karp(
     Plain (``time_window`` False): the cheapest path start -> all goals -> end, with
     ``start_goal``, ``goal_goal`` and ``goal_end`` costs. Time window: ``start_goal`` and
     ``goal_goal`` include ``t_elapsed`` and the gather times, ``goal_end`` is goal -> delivery;
-    states violating eq. (6) (``t_accum + t_gj + t_gj-c <= T_c - t_tx (held + k)``) are dropped
+    states violating eq. (6) (``t_accum + t_gj + t_gj-c <= deadline - per_package (held +
+    k)``, the :class:`~gatherzoo.planner.routing.time_windows.TimeWindow` terms) are dropped
     and the result is the feasible state with the most goals, then the lowest arrival at the
     delivery node.
     """
@@ -86,8 +87,8 @@ def held_karp(
                 parent[subset, j] = arg
             if time_window:
                 arrival = val + goal_end[j]
-                deadline = t_cycle - t_tx * (held + size[subset])
-                if not (arrival <= deadline and arrival < np.inf):
+                latest = deadline - per_package * (held + size[subset])
+                if not (arrival <= latest and arrival < np.inf):
                     continue
                 if size[subset] > best_size or (
                     size[subset] == best_size and arrival < best_arrival

@@ -51,6 +51,7 @@ from gatherzoo.planner.routing.kernels import (
     nearest_neighbour_order,
     two_opt_in_place,
 )
+from gatherzoo.utils.checks import integer, one_of
 
 Method = Literal["bf", "nn2opt"]
 METHODS: tuple[Method, ...] = ("bf", "nn2opt")
@@ -90,22 +91,8 @@ def as_cost(cost: ArrayLike) -> FloatArray:
 
 
 def as_node(name: str, value: object, n: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer node index in [0, {n}), got {value!r}")
-    if not 0 <= int(value) < n:
-        raise ValueError(f"{name} must be a node index in [0, {n}), got {value}")
-    return int(value)
-
-
-def check_method(method: str) -> None:
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS}, got {method!r}")
-
-
-def check_int(name: str, value: object, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise ValueError(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
+    """``value`` as the index of one of the ``n`` nodes of a matrix."""
+    return integer(name, value, low=0, high=n - 1)
 
 
 def _endpoints(c: FloatArray, start: int, end: int | None, closed: bool) -> tuple[int, int | None]:
@@ -123,7 +110,7 @@ def _endpoints(c: FloatArray, start: int, end: int | None, closed: bool) -> tupl
 
 
 def check_bf_size(n: int, max_nodes: int) -> None:
-    max_nodes = check_int("max_nodes", max_nodes, 1)
+    max_nodes = integer("max_nodes", max_nodes, low=1)
     if n > max_nodes:
         raise ValueError(
             f"cost has {n} nodes but method='bf' is limited to max_nodes={max_nodes} "
@@ -262,7 +249,7 @@ def best_route(
     back to ``start`` (edge counted, ``start`` not repeated). ``method``: ``"bf"`` exact
     Held-Karp (refused above ``max_nodes`` nodes), ``"nn2opt"`` nearest neighbour + 2-opt.
     """
-    check_method(method)
+    one_of("method", method, METHODS)
     c = as_cost(cost)
     start, end = _endpoints(c, start, end, closed)
     order = solve(c, method, start, end, bool(closed), max_nodes)
@@ -278,7 +265,7 @@ def route(
 ) -> tuple[list[int], float]:
     """The paper's rule: BF when #goals (nodes other than start/end) <= ``switch``, else NN+2O."""
     c = as_cost(cost)
-    switch = check_int("switch", switch, 0)
+    switch = integer("switch", switch, low=0)
     start, end = _endpoints(c, start, end, closed)
     m = goal_nodes(c.shape[0], start, end).size
     return best_route(c, "bf" if m <= switch else "nn2opt", start, end, closed)
