@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from gatherzoo.utils.checks import fail, integer, number, one_of
+from gatherzoo.utils.checks import fail, integer, integer_pair, is_integer, number, one_of
 
 
 class OwnError(ValueError):
@@ -78,3 +78,19 @@ def test_the_caller_names_its_error_class():
         integer("x", -1, low=0, error=OwnError)
     with pytest.raises(OwnError):
         one_of("x", 3, (1, 2), error=OwnError)
+
+
+def test_is_integer_counts_numpy_ints_and_never_a_bool():
+    assert is_integer(3) and is_integer(np.int8(-1))
+    assert not any(is_integer(v) for v in (True, np.bool_(True), 3.0, "3", None))
+
+
+def test_integer_pair_gives_two_ints_or_none():
+    assert integer_pair((np.int64(2), 3)) == (2, 3)
+    assert integer_pair(np.array([4, 5])) == (4, 5)
+    assert all(integer_pair(v) is None for v in ((1,), (1, 2, 3), (1, 2.0), (True, 1), 7, "12"))
+
+
+def test_an_empty_field_leaves_the_naming_to_the_caller():
+    with pytest.raises(ValueError, match=r"^'0': expected an integer >= 1$"):
+        fail("", "0", "an integer >= 1")

@@ -7,8 +7,10 @@ subclass, such as ``ScenarioError`` or ``OptionError``) with one message form::
     {field} {value!r}: expected {what}
 
 ``field`` names the thing as the user wrote it (``"episodes"``, ``"--processes"``,
-``"scenario 'tiny' field 'n_agents'"``). A ``bool`` is never an integer or a number here,
-although Python counts it as one.
+``"scenario field 'n_agents' ="``); it is empty where the caller's context names it already
+(an argparse ``type`` function, whose error argparse prefixes with ``argument --flag:``), and
+the message is then ``{value!r}: expected {what}``. A ``bool`` is never an integer or a
+number here, although Python counts it as one.
 """
 
 from __future__ import annotations
@@ -17,14 +19,31 @@ import math
 from collections.abc import Collection
 from typing import Literal, NoReturn, TypeVar, overload
 
-__all__ = ["fail", "integer", "number", "one_of"]
+__all__ = ["fail", "integer", "integer_pair", "is_integer", "number", "one_of"]
 
 T = TypeVar("T")
 
 
 def fail(field: str, value: object, what: str, error: type[Exception] = ValueError) -> NoReturn:
     """Raise ``error`` with the package's message form."""
-    raise error(f"{field} {value!r}: expected {what}")
+    raise error(f"{field} {value!r}: expected {what}" if field else f"{value!r}: expected {what}")
+
+
+def is_integer(value: object) -> bool:
+    """Whether ``value`` is an integer: Python's or numpy's, never a bool."""
+    return (not isinstance(value, bool) and isinstance(value, int)) or _is_numpy_int(value)
+
+
+def integer_pair(value: object) -> tuple[int, int] | None:
+    """``value`` as two Python ints if it holds exactly two integers (:func:`is_integer`),
+    such as a ``(row, col)`` cell; None otherwise, for the caller to say what it expected."""
+    try:
+        items = list(value)  # type: ignore[call-overload]
+    except TypeError:
+        return None
+    if len(items) != 2 or not all(is_integer(x) for x in items):
+        return None
+    return int(items[0]), int(items[1])
 
 
 def _bounds(low: float | None, high: float | None, *, strict_low: bool = False) -> str:
@@ -70,8 +89,7 @@ def integer(
     passes when ``optional``."""
     if value is None and optional:
         return None
-    ok = (not isinstance(value, bool) and isinstance(value, int)) or _is_numpy_int(value)
-    if ok:
+    if is_integer(value):
         v: int = int(value)  # type: ignore[call-overload]
         if (low is None or v >= low) and (high is None or v <= high):
             return v
