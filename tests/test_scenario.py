@@ -85,10 +85,10 @@ def test_downsample_coarsens_the_map():
 
 # Each case: overrides, and pieces the message must contain (field, value, allowed range).
 BAD = [
-    ({"n_agents": 0}, ["'n_agents'", "= 0", "integer in [1, inf]"]),
+    ({"n_agents": 0}, ["'n_agents'", "= 0", "an integer >= 1"]),
     ({"n_agents": 2.5}, ["'n_agents'", "2.5", "an integer >= 1"]),
     ({"n_agents": True}, ["'n_agents'", "True", "an integer"]),
-    ({"n_goals": -1}, ["'n_goals'", "-1", "[1, inf]"]),
+    ({"n_goals": -1}, ["'n_goals'", "-1", "an integer >= 1"]),
     ({"n_collectors": 4}, ["'n_collectors'", "= 4", "[0, 3]"]),
     ({"n_agents": 1, "n_collectors": 1}, ["'n_collectors'", "= 1", "[0, 0]"]),
     ({"d_com": 0}, ["'d_com'", "= 0", "> 0.0"]),
@@ -98,11 +98,11 @@ BAD = [
     ({"t_tx": "1"}, ["'t_tx'", "'1'", "a finite number"]),
     ({"t_mission": 0}, ["'t_mission'", "= 0", "> 0.0"]),
     ({"dt": 0.0}, ["'dt'", "0.0", "> 0.0"]),
-    ({"alpha": 1.5, "beta": -0.5}, ["'alpha'", "1.5", "<= 1.0"]),
+    ({"alpha": 1.5, "beta": -0.5}, ["'alpha'", "1.5", "in [0.0, 1.0]"]),
     ({"alpha": 0.3}, ["'alpha' = 0.3", "'beta' = 0.5", "alpha + beta = 1"]),
-    ({"seed": -1}, ["'seed'", "-1", "[0, inf]"]),
+    ({"seed": -1}, ["'seed'", "-1", "an integer >= 0"]),
     ({"t_ref": 0}, ["'t_ref'", "= 0", "> 0.0"]),
-    ({"obs_radius": 0}, ["'obs_radius'", "= 0", "[1, 64]"]),
+    ({"obs_radius": 0}, ["'obs_radius'", "= 0", "None or an integer in [1, 64]"]),
     ({"k_requests": 65}, ["'k_requests'", "65", "[0, 64]"]),
     ({"tx_mode": "stream"}, ["'tx_mode'", "'stream'", "'package'", "'batch'"]),
     ({"downsample": 0}, ["'downsample'", "= 0", "[1, 64]"]),

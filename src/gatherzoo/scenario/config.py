@@ -45,12 +45,11 @@ import sys
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal, TypedDict, cast, get_args
-
-import numpy as np
+from typing import TYPE_CHECKING, Literal, NoReturn, TypedDict, cast, get_args
 
 from gatherzoo.grid.arrays import BoolArray
 from gatherzoo.grid.maps import GridMap, MapFormatError, load_map, mission_space, resolve_map_path
+from gatherzoo.utils.checks import fail, integer, integer_pair, number, one_of
 from gatherzoo.utils.project_files import project_folder
 
 if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions for 3.10
@@ -101,6 +100,8 @@ MAP_SPEC_PREFIX = "mapgen:"
 
 #: Slack of the checks on sums and products of float fields (alpha + beta, dt * speed).
 _TOLERANCE = 1e-9
+#: The fields that may be None (their meaning then is in the field's docstring).
+_OPTIONAL = frozenset({"n_collectors", "dt", "t_ref", "obs_radius"})
 
 
 class ScenarioError(ValueError):
@@ -169,72 +170,61 @@ class Scenario:
     """The TOML file this scenario came from, if any."""
 
     def __post_init__(self) -> None:
-        def bad(name: str, allowed: str) -> ScenarioError:
-            return ScenarioError(
-                f"scenario field {name!r} = {getattr(self, name)!r}: expected {allowed}"
+        def label(key: str) -> str:
+            return f"scenario field {key!r} ="
+
+        def bad(key: str, allowed: str) -> NoReturn:
+            fail(label(key), getattr(self, key), allowed, ScenarioError)
+
+        def whole(key: str, low: int, high: int | None = None) -> None:
+            value, optional = getattr(self, key), key in _OPTIONAL
+            integer(label(key), value, low=low, high=high, optional=optional, error=ScenarioError)
+
+        def real(key: str, *, positive: bool, high: float | None = None) -> None:
+            value, optional = getattr(self, key), key in _OPTIONAL
+            number(
+                label(key),
+                value,
+                low=0.0,
+                high=high,
+                positive=positive,
+                optional=optional,
+                error=ScenarioError,
             )
 
-        def integer(name: str, lo: int, hi: int | None = None) -> None:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | np.integer):
-                raise bad(name, f"an integer >= {lo}" + (f" and <= {hi}" if hi is not None else ""))
-            if v < lo or (hi is not None and v > hi):
-                raise bad(name, f"an integer in [{lo}, {hi if hi is not None else 'inf'}]")
-
-        def number(name: str, lo: float, strict: bool, hi: float = math.inf) -> None:
-            v = getattr(self, name)
-            ok = isinstance(v, int | float | np.number) and not isinstance(v, bool)
-            ok = ok and math.isfinite(v) and (v > lo if strict else v >= lo) and v <= hi
-            if not ok:
-                op = ">" if strict else ">="
-                raise bad(
-                    name, f"a finite number {op} {lo}" + (f" and <= {hi}" if hi < 9e99 else "")
-                )
-
         if not isinstance(self.map, str | Path) or str(self.map) == "":
-            raise bad("map", "a path to a map file or the name of a map in maps/")
+            bad("map", "a path to a map file or the name of a map in maps/")
         object.__setattr__(self, "map", str(self.map))
         if not isinstance(self.name, str) or self.name == "":
-            raise bad("name", "a non-empty string")
-        try:
-            items = list(self.oc)
-        except TypeError:
-            raise bad("oc", "a (row, col) pair of integers") from None
-        if len(items) != 2 or not all(
-            isinstance(x, int | np.integer) and not isinstance(x, bool) for x in items
-        ):
-            raise bad("oc", "a (row, col) pair of integers")
-        oc = (int(items[0]), int(items[1]))
+            bad("name", "a non-empty string")
+        oc = integer_pair(self.oc)
+        if oc is None:
+            bad("oc", "a (row, col) pair of integers")
         object.__setattr__(self, "oc", oc)
-        integer("n_agents", 1)
-        integer("n_goals", 1)
-        if self.n_collectors is not None:
-            integer("n_collectors", 0, self.n_agents - 1)
-        number("d_com", 0.0, strict=True)
-        number("speed", 0.0, strict=True)
-        number("t_gather", 0.0, strict=False)
-        number("t_tx", 0.0, strict=False)
-        if self.tx_mode not in TX_MODES:
-            raise bad("tx_mode", f"one of {list(TX_MODES)}")
-        number("t_mission", 0.0, strict=True)
-        if self.dt is not None:
-            number("dt", 0.0, strict=True)
-        number("alpha", 0.0, strict=False, hi=1.0)
-        number("beta", 0.0, strict=False, hi=1.0)
+        whole("n_agents", 1)
+        whole("n_goals", 1)
+        whole("n_collectors", 0, self.n_agents - 1)
+        real("d_com", positive=True)
+        real("speed", positive=True)
+        real("t_gather", positive=False)
+        real("t_tx", positive=False)
+        one_of(label("tx_mode"), self.tx_mode, TX_MODES, ScenarioError)
+        real("t_mission", positive=True)
+        real("dt", positive=True)
+        real("alpha", positive=False, high=1.0)
+        real("beta", positive=False, high=1.0)
         if abs(self.alpha + self.beta - 1.0) > _TOLERANCE:
             raise ScenarioError(
                 f"scenario fields 'alpha' = {self.alpha!r} and 'beta' = {self.beta!r}: "
                 "expected alpha + beta = 1 (eq. 5)"
             )
-        integer("seed", 0)
-        if self.t_ref is not None:
-            number("t_ref", 0.0, strict=True)
-        if self.obs_radius is not None:
-            integer("obs_radius", 1, 64)
-        integer("k_requests", 0, 64)
-        integer("downsample", 1, 64)
+        whole("seed", 0)
+        real("t_ref", positive=True)
+        whole("obs_radius", 1, 64)
+        whole("k_requests", 0, 64)
+        whole("downsample", 1, 64)
         if self.dt is not None and self.dt * self.speed > 1.0 + _TOLERANCE:
-            raise bad(
+            bad(
                 "dt",
                 f"at most 1/speed = {1.0 / self.speed:g} s (an agent moves at most one cell "
                 f"per step at speed {self.speed:g} cells/s)",
@@ -247,19 +237,19 @@ class Scenario:
             raise ScenarioError(f"scenario field 'map' = {self.map!r}: {exc}") from None
         r, c = oc
         if not (0 <= r < grid.rows and 0 <= c < grid.cols):
-            raise bad("oc", f"a cell inside the {grid.rows}x{grid.cols} map {self.map!r}")
+            bad("oc", f"a cell inside the {grid.rows}x{grid.cols} map {self.map!r}")
         if not grid.free[r, c]:
-            raise bad("oc", f"a free cell of map {self.map!r} (this one is an obstacle)")
+            bad("oc", f"a free cell of map {self.map!r} (this one is an obstacle)")
         cells = int(self.mission[0].sum())
         if cells < 2:
-            raise bad("oc", "a cell whose 4-connected free region has at least 2 cells")
+            bad("oc", "a cell whose 4-connected free region has at least 2 cells")
         if self.n_goals > cells:
-            raise bad(
+            bad(
                 "n_goals",
                 f"at most the {cells} cells of the mission space (one open request per cell)",
             )
         if self.n_agents > cells:
-            raise bad(
+            bad(
                 "n_agents",
                 f"at most the {cells} cells of the mission space (Alg. 3 always tries "
                 "N_c = 0, and Alg. 1 gives each of the N workers a segment of its own)",

@@ -44,7 +44,7 @@ import functools
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal, cast, get_args
+from typing import TYPE_CHECKING, Literal, NoReturn, cast, get_args
 
 import numpy as np
 
@@ -57,6 +57,7 @@ from gatherzoo.scenario.config import (
     ScenarioValue,
     load_scenario,
 )
+from gatherzoo.utils.checks import fail, integer, integer_pair, one_of
 
 if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions for 3.10
     from typing_extensions import Unpack
@@ -108,18 +109,6 @@ _MIN_SIDE = 16
 _MAX_SIDE = 512
 
 
-def _pair(value: object) -> tuple[int, int] | None:
-    try:
-        items = list(value)  # type: ignore[call-overload]
-    except TypeError:
-        return None
-    if len(items) != 2 or not all(
-        isinstance(x, int | np.integer) and not isinstance(x, bool) for x in items
-    ):
-        return None
-    return int(items[0]), int(items[1])
-
-
 @dataclass(frozen=True, kw_only=True)
 class ScenarioFamily:
     """Missions on generated maps, one per seed (see the module docstring)."""
@@ -140,37 +129,35 @@ class ScenarioFamily:
     """Scenario fields every mission shares (a mapping is accepted and stored sorted)."""
 
     def __post_init__(self) -> None:
-        def bad(name: str, allowed: str) -> ScenarioError:
-            return ScenarioError(
-                f"scenario family field {name!r} = {getattr(self, name)!r}: expected {allowed}"
-            )
+        def label(key: str) -> str:
+            return f"scenario family field {key!r} ="
+
+        def bad(key: str, allowed: str) -> NoReturn:
+            fail(label(key), getattr(self, key), allowed, ScenarioError)
 
         if not isinstance(self.name, str) or not self.name:
-            raise bad("name", "a non-empty string")
+            bad("name", "a non-empty string")
         kinds: object = self.kinds
         if isinstance(kinds, str) or not isinstance(kinds, tuple | list) or not kinds:
-            raise bad("kinds", f"a non-empty tuple of {list(MAP_KINDS)}")
+            bad("kinds", f"a non-empty tuple of {list(MAP_KINDS)}")
         if any(k not in MAP_KINDS for k in kinds) or len(set(kinds)) != len(kinds):
-            raise bad("kinds", f"distinct names among {list(MAP_KINDS)}")
+            bad("kinds", f"distinct names among {list(MAP_KINDS)}")
         object.__setattr__(self, "kinds", tuple(kinds))
-        for name, lo in (("rows", _MIN_SIDE), ("cols", _MIN_SIDE), ("n_halls", 1)):
-            pair = _pair(getattr(self, name))
+        for key, lo in (("rows", _MIN_SIDE), ("cols", _MIN_SIDE), ("n_halls", 1)):
+            pair = integer_pair(getattr(self, key))
             if pair is None or not lo <= pair[0] <= pair[1] <= _MAX_SIDE:
-                raise bad(
-                    name, f"a (low, high) pair of integers, {lo} <= low <= high <= {_MAX_SIDE}"
-                )
-            object.__setattr__(self, name, pair)
-        if self.oc_rule not in OC_RULES:
-            raise bad("oc_rule", f"one of {list(OC_RULES)}")
+                bad(key, f"a (low, high) pair of integers, {lo} <= low <= high <= {_MAX_SIDE}")
+            object.__setattr__(self, key, pair)
+        one_of(label("oc_rule"), self.oc_rule, OC_RULES, ScenarioError)
         raw = self.fields
         items = list(raw.items()) if isinstance(raw, Mapping) else list(raw)
         values = dict(items)
         unknown = sorted(set(values) - set(FIELD_NAMES))
         if unknown:
-            raise bad("fields", f"scenario fields, some of {list(FIELD_NAMES)} (not {unknown})")
+            bad("fields", f"scenario fields, some of {list(FIELD_NAMES)} (not {unknown})")
         drawn = sorted(set(values) & set(_DRAWN))
         if drawn:
-            raise bad("fields", f"no {drawn}: the family sets {list(_DRAWN)} for each draw")
+            bad("fields", f"no {drawn}: the family sets {list(_DRAWN)} for each draw")
         object.__setattr__(self, "fields", tuple(sorted(values.items())))
         self.draw(0)  # the shared fields are checked by the Scenario they build
 
@@ -226,9 +213,7 @@ class ScenarioFamily:
 
 @functools.lru_cache(maxsize=64)
 def _draw(family: ScenarioFamily, seed: int) -> Scenario:
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise ScenarioError(f"scenario family {family.name!r}: seed {seed!r}, expected an int >= 0")
-    seed = int(seed)
+    seed = integer(f"scenario family {family.name!r} seed", seed, low=0, error=ScenarioError)
     rng = np.random.default_rng(seed)
     kind = family.kinds[int(rng.integers(len(family.kinds)))]
     rows = int(rng.integers(family.rows[0], family.rows[1] + 1))

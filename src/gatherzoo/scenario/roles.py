@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from enum import IntEnum
 
+from gatherzoo.utils.checks import fail
+
 __all__ = ["Role"]
 
 
@@ -29,5 +31,4 @@ class Role(IntEnum):
             return value
         if isinstance(value, str) and value.upper() in cls.__members__:
             return cls[value.upper()]
-        labels = [r.label for r in cls]
-        raise ValueError(f"role {value!r}: expected one of {labels}")
+        fail("role", value, f"one of {[r.label for r in cls]}")

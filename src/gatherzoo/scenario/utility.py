@@ -33,11 +33,12 @@ by its packages per period (per upload session in execution). No uploader gives 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
+
+from gatherzoo.utils.checks import number, one_of
 
 __all__ = ["WEIGHTINGS", "Weighting", "eq5_utilities", "refresh_time"]
 
@@ -56,8 +57,7 @@ def refresh_time(
     ``packages[u]`` is uploader ``u``'s packages per period; with ``"packages"`` and no
     package at all the plain mean is returned. No uploader: ``inf``.
     """
-    if weighting not in WEIGHTINGS:
-        raise ValueError(f"refresh_time: weighting {weighting!r}: expected one of {WEIGHTINGS}")
+    one_of("refresh_time: weighting", weighting, WEIGHTINGS)
     p = np.asarray(periods, dtype=np.float64)
     k = np.asarray(packages, dtype=np.float64)
     if p.shape != k.shape:
@@ -96,8 +96,7 @@ def eq5_utilities(
     cases are listed in the module docstring.
     """
     for name, w in (("alpha", alpha), ("beta", beta)):
-        if not isinstance(w, int | float | np.floating) or not math.isfinite(w):
-            raise ValueError(f"eq5_utilities: {name} = {w!r}: expected a finite number")
+        number(f"eq5_utilities: {name} =", w)
     t = _column(t_refresh, "t_refresh")
     m = _column(deliveries, "deliveries")
     if t.shape != m.shape:
