@@ -297,6 +297,7 @@ from gatherzoo.mission.reward import default_t_ref
 from gatherzoo.mission.world import Snapshot, World
 from gatherzoo.scenario.config import Scenario, ScenarioFields, load_scenario
 from gatherzoo.scenario.utility import WEIGHTINGS, Weighting
+from gatherzoo.utils.checks import fail, integer, one_of
 
 if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions for 3.10
     from typing_extensions import Unpack
@@ -331,24 +332,12 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
         mask_in_infos: bool = False,
         **overrides: Unpack[ScenarioFields],
     ) -> None:
-        if render_mode is not None and render_mode not in _RENDER_MODES:
-            raise ValueError(
-                f"render_mode {render_mode!r}: expected None or one of {_RENDER_MODES}"
-            )
-        if masked_action not in get_args(MaskedAction):
-            raise ValueError(
-                f"masked_action {masked_action!r}: expected one of {list(get_args(MaskedAction))}"
-            )
-        if not isinstance(mask_in_infos, bool):
-            raise ValueError(f"mask_in_infos {mask_in_infos!r}: expected True or False")
-        if max_cycles is not None and (
-            isinstance(max_cycles, bool) or not isinstance(max_cycles, int) or max_cycles < 1
-        ):
-            raise ValueError(f"max_cycles {max_cycles!r}: expected None or an integer >= 1")
-        if render_scale is not None and (
-            isinstance(render_scale, bool) or not isinstance(render_scale, int) or render_scale < 1
-        ):
-            raise ValueError(f"render_scale {render_scale!r}: expected None or an integer >= 1")
+        one_of("render_mode", render_mode, (None, *_RENDER_MODES))
+        one_of("masked_action", masked_action, get_args(MaskedAction))
+        if not isinstance(mask_in_infos, bool):  # one_of would let 1 and 0 pass as True, False
+            fail("mask_in_infos", mask_in_infos, "True or False")
+        max_cycles = integer("max_cycles", max_cycles, low=1, optional=True)
+        render_scale = integer("render_scale", render_scale, low=1, optional=True)
         sc = load_scenario(scenario, **overrides)
         self.scenario: Scenario = sc
         self.render_mode: RenderMode | None = render_mode
@@ -388,9 +377,7 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
         return self._act_spaces[self._check_agent(agent)]
 
     def _check_agent(self, agent: str) -> str:
-        if agent not in self._index:
-            raise KeyError(f"unknown agent {agent!r}; expected one of {self.possible_agents}")
-        return agent
+        return one_of("unknown agent", agent, self._index, KeyError)
 
     @property
     def masked_action(self) -> MaskedAction:
@@ -399,11 +386,7 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
 
     @masked_action.setter
     def masked_action(self, mode: MaskedAction) -> None:
-        if mode not in get_args(MaskedAction):
-            raise ValueError(
-                f"masked_action {mode!r}: expected one of {list(get_args(MaskedAction))}"
-            )
-        self._actions.mode = mode
+        self._actions.mode = one_of("masked_action", mode, get_args(MaskedAction))
 
     @property
     def t_ref(self) -> float:
@@ -419,10 +402,7 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
     def reset(  # type: ignore[override]
         self, seed: int | None = None, options: Mapping[str, object] | None = None
     ) -> tuple[Observations, Infos]:
-        if seed is not None and (
-            isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0
-        ):
-            raise OptionError(f"reset seed {seed!r}: expected None or an integer >= 0")
+        seed = integer("reset seed", seed, low=0, optional=True, error=OptionError)
         roles, direct, positions, requests, faults = self._options.parse(options)
         if seed is not None:
             self._root = np.random.SeedSequence(int(seed))
@@ -514,8 +494,7 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
         ``"packages"``, the planner's option)."""
         if not self._started:
             raise EpisodeEndedError("episode_summary() called before reset()")
-        if weighting not in WEIGHTINGS:
-            raise ValueError(f"weighting {weighting!r}: expected one of {list(WEIGHTINGS)}")
+        one_of("weighting", weighting, WEIGHTINGS)
         counts = self._masked_counts
         return {
             "ended": not self.agents,

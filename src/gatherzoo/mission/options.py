@@ -22,6 +22,7 @@ from gatherzoo.mission.errors import OptionError
 from gatherzoo.mission.layout import Layout
 from gatherzoo.mission.world import Role
 from gatherzoo.scenario.config import Scenario
+from gatherzoo.utils.checks import fail, integer, integer_pair, number, one_of
 
 __all__ = ["OPTION_KEYS", "ResetOptionParser"]
 
@@ -61,11 +62,8 @@ class ResetOptionParser:
             roles = self._parse_roles(options["roles"])
         else:
             k = options.get("n_collectors", sc.n_collectors or 0)
-            if isinstance(k, bool) or not isinstance(k, int | np.integer) or not 0 <= k < n:
-                raise OptionError(
-                    f"reset option 'n_collectors' = {k!r}: expected an integer in [0, {n - 1}]"
-                )
-            roles[n - int(k) :] = Role.COLLECTOR
+            k = integer("reset option 'n_collectors' =", k, low=0, high=n - 1, error=OptionError)
+            roles[n - k :] = Role.COLLECTOR
         if not np.any(roles == Role.WORKER):
             raise OptionError("reset option 'roles': expected at least one worker")
         direct = np.zeros(n, dtype=bool)
@@ -108,20 +106,12 @@ class ResetOptionParser:
                 ) from None
             for a, t in pairs:
                 i = self._agent_id("faults", a)
-                ok = isinstance(t, int | float | np.number) and not isinstance(t, bool)
-                if not ok or not np.isfinite(t) or t < 0:
-                    raise OptionError(
-                        f"reset option 'faults' for {a!r}: time {t!r}, expected seconds >= 0"
-                    )
-                faults[i] = float(t)
+                field = f"reset option 'faults' for {a!r}: time (s)"
+                faults[i] = number(field, t, low=0, error=OptionError)
         return roles, direct, positions, requests, faults
 
     def _agent_id(self, option: str, agent: Any) -> int:
-        if agent not in self._index:
-            raise OptionError(
-                f"reset option {option!r}: unknown agent {agent!r}; expected one of "
-                f"{self.possible_agents}"
-            )
+        one_of(f"reset option {option!r}: unknown agent", agent, self._index, OptionError)
         return self._index[agent]
 
     def _per_agent(self, option: str, raw: Any) -> list[tuple[int, Any]]:
@@ -153,16 +143,12 @@ class ResetOptionParser:
         return roles
 
     def _cell(self, option: str, cell: Any) -> tuple[int, int]:
-        try:
-            r, c = cell
-            ok = all(isinstance(x, int | np.integer) and not isinstance(x, bool) for x in (r, c))
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise OptionError(f"reset option {option!r}: cell {cell!r}, expected (row, col) ints")
-        if not self.layout.in_mission((int(r), int(c))):
+        rc = integer_pair(cell)
+        if rc is None:
+            fail(f"reset option {option!r}: cell", cell, "(row, col) ints", OptionError)
+        if not self.layout.in_mission(rc):
             raise OptionError(
-                f"reset option {option!r}: cell {(int(r), int(c))} is not a free cell of the "
+                f"reset option {option!r}: cell {rc} is not a free cell of the "
                 f"mission space of {self.scenario.map!r} ({self.layout.rows}x{self.layout.cols})"
             )
-        return int(r), int(c)
+        return rc

@@ -55,6 +55,7 @@ from gatherzoo.mission.overlay import (
     tint_index,
 )
 from gatherzoo.mission.world import OC, RequestState, Role, World
+from gatherzoo.utils.checks import integer
 
 if TYPE_CHECKING:  # pragma: no cover
     from PIL import Image, ImageDraw, ImageFont
@@ -433,11 +434,8 @@ def rgb_frame(
     from PIL import ImageDraw
 
     lay = world.layout
-    if scale is not None and (
-        isinstance(scale, bool) or not isinstance(scale, int | np.integer) or scale < 1
-    ):
-        raise ValueError(f"scale {scale!r}: expected None or an integer >= 1")
-    s = frame_scale(lay.rows, lay.cols) if scale is None else int(scale)
+    scale = integer("scale", scale, low=1, optional=True)
+    s = frame_scale(lay.rows, lay.cols) if scale is None else scale
     if overlay is not None:
         check_overlay(overlay, lay)
     img = _map_background(lay, s, overlay).copy()
