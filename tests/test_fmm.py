@@ -174,7 +174,7 @@ def test_narrow_band_truncates_the_field():
     assert band[fin].max() <= 12.0
     np.testing.assert_allclose(band[fin], full[fin], atol=1e-9)
     assert np.isfinite(band[full < 11.0]).all()
-    with pytest.raises(ValueError, match="narrow: expected a finite number >= 0"):
+    with pytest.raises(ValueError, match=r"narrow -1\.0: expected a finite number >= 0"):
         fmm.travel_time(free, src, narrow=-1.0)
 
 
@@ -219,9 +219,9 @@ def test_only_free_cell_is_walled_in():
 @pytest.mark.parametrize(
     ("speed", "match"),
     [
-        (0.0, "speed: expected a finite number > 0"),
-        (-2.0, "speed: expected a finite number > 0"),
-        (np.inf, "speed: expected a finite number > 0"),
+        (0.0, "speed 0.0: expected a finite number > 0"),
+        (-2.0, "speed -2.0: expected a finite number > 0"),
+        (np.inf, "speed inf: expected a finite number > 0"),
         (np.ones((3, 3)), r"speed: expected shape \(4, 7\)"),
         (np.zeros((4, 7)), "must be finite and > machine epsilon on every free cell"),
         (np.full((4, 7), np.nan), "must be finite"),

@@ -160,10 +160,10 @@ def test_ros_latin1_comment_is_tolerated(tmp_path):
         ("resolution: 0.1\n", "needs an 'image' field"),
         ("image: missing.pgm\n", "image file .*missing.pgm not found"),
         ("image: ok.pgm\nnegate: maybe\n", "must be numbers"),
-        ("image: ok.pgm\nnegate: 2\n", "negate = 2, expected 0 or 1"),
+        ("image: ok.pgm\nnegate: 2\n", r"negate = 2: expected one of \[0, 1\]"),
         ("image: ok.pgm\nfree_thresh: 0.7\noccupied_thresh: 0.6\n", "free_thresh"),
-        ("image: ok.pgm\nresolution: -1\n", "resolution = -1.0"),
-        ("image: ok.pgm\nmode: raw\n", "mode 'raw' is not supported"),
+        ("image: ok.pgm\nresolution: -1\n", r"resolution \(m/cell\) = -1.0: expected a finite"),
+        ("image: ok.pgm\nmode: raw\n", "mode 'raw': expected one of"),
         ("image: [unclosed\n", "invalid YAML"),
         ("image: bad.pgm\n", "cannot read image"),
     ],
@@ -185,7 +185,7 @@ def test_png_threshold(tmp_path):
     np.testing.assert_array_equal(
         load_map(tmp_path / "t.png", threshold=201).free, [[1, 0, 0], [0, 0, 1]]
     )
-    with pytest.raises(ValueError, match="threshold must be an integer in"):
+    with pytest.raises(ValueError, match=r"threshold 300: expected an integer in \[0, 256\]"):
         load_map(tmp_path / "t.png", threshold=300)
 
 
@@ -299,7 +299,7 @@ def test_downsample_warns_when_it_closes_a_passage():
 
 @pytest.mark.parametrize("factor", [0, -2, 1.5, True, "2"])
 def test_downsample_bad_factor(factor):
-    with pytest.raises(ValueError, match="factor must be an integer >= 1"):
+    with pytest.raises(ValueError, match=r"downsample factor .*: expected an integer >= 1"):
         GridMap(EXPECTED).downsample(factor)
 
 
@@ -463,10 +463,10 @@ def test_rooms_are_homogeneous_and_halls_open_areas_joined_by_corridors():
         (lambda: mapgen.generate("caves", 40, 40), "map kind 'caves'"),
         (lambda: mapgen.rooms(10, 40), "map size 10x40"),
         (lambda: mapgen.halls(40, 8), "map size 40x8"),
-        (lambda: mapgen.rooms(40, 40, wall=0), "wall: expected a number >= 1"),
+        (lambda: mapgen.rooms(40, 40, wall=0), "wall 0: expected a finite number >= 1"),
         (lambda: mapgen.rooms(40, 40, door=20), "door: expected at most min_room"),
-        (lambda: mapgen.halls(40, 40, corridor=0), "corridor: expected a number >= 1"),
-        (lambda: mapgen.rooms(40.0, 40), "rows: expected an integer"),
+        (lambda: mapgen.halls(40, 40, corridor=0), "corridor 0: expected a finite number >= 1"),
+        (lambda: mapgen.rooms(40.0, 40), "rows 40.0: expected an integer"),
     ],
 )
 def test_generator_errors(call, match):

@@ -49,6 +49,7 @@ from scipy import ndimage
 
 from gatherzoo.grid.arrays import BoolArray, Cell, FloatArray, Int8Array, IntArray, as_free
 from gatherzoo.grid.links import string_pull
+from gatherzoo.utils.checks import number
 
 if TYPE_CHECKING:
     from gatherzoo.grid.maps import GridMap
@@ -126,9 +127,7 @@ def _speed_array(free: BoolArray, speed: float | FloatArray | None) -> FloatArra
     if speed is None:
         return None
     if np.isscalar(speed):
-        s = float(speed)  # type: ignore[arg-type]
-        if not (s > 0 and np.isfinite(s)):
-            raise ValueError(f"speed: expected a finite number > 0, got {speed!r}")
+        s = number("speed", float(speed), positive=True)  # type: ignore[arg-type]
         return np.full(free.shape, s)
     arr = np.ascontiguousarray(speed, dtype=np.float64)  # scikit-fmm misreads strided views
     if arr.shape != free.shape:
@@ -156,9 +155,7 @@ def travel_time(
     free = as_free(free)
     src = _as_sources(free, sources)
     spd = _speed_array(free, speed)
-    narrow = float(narrow)
-    if not (narrow >= 0 and np.isfinite(narrow)):
-        raise ValueError(f"narrow: expected a finite number >= 0, got {narrow!r}")
+    narrow = number("narrow", float(narrow), low=0)
     phi = np.ones(free.shape)
     phi[src[:, 0], src[:, 1]] = 0.0
     masked = np.ma.MaskedArray(phi, mask=~free)

@@ -38,6 +38,7 @@ from scipy import ndimage
 from scipy.sparse.csgraph import minimum_spanning_tree
 
 from gatherzoo.grid.maps import GridMap, MapFormatError
+from gatherzoo.utils.checks import integer, number, one_of
 
 __all__ = [
     "MAP_KINDS",
@@ -58,16 +59,10 @@ MAP_KINDS: tuple[MapKind, ...] = get_args(MapKind)
 
 
 def _check(rows: int, cols: int, lo: int) -> None:
-    for name, v in (("rows", rows), ("cols", cols)):
-        if isinstance(v, bool) or not isinstance(v, int | np.integer):
-            raise ValueError(f"{name}: expected an integer, got {v!r}")
+    integer("rows", rows)
+    integer("cols", cols)
     if rows < lo or cols < lo:
         raise ValueError(f"map size {rows}x{cols}: expected at least {lo}x{lo} cells")
-
-
-def _check_param(name: str, value: float, lo: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.number) or value < lo:
-        raise ValueError(f"{name}: expected a number >= {lo}, got {value!r}")
 
 
 def _largest_region(free: np.ndarray) -> np.ndarray:
@@ -105,13 +100,13 @@ def rooms(
     maze); each room gets Poisson(``boxes_per_room``)
     square boxes of side ``box``, kept 3 cells clear of its walls so no door is blocked.
     """
-    _check_param("wall", wall, 1)
-    _check_param("min_room", min_room, 4)
-    _check_param("door", door, 1)
+    number("wall", wall, low=1)
+    number("min_room", min_room, low=4)
+    number("door", door, low=1)
     if door_every is not None:
-        _check_param("door_every", door_every, door + 1)
-    _check_param("box", box, 1)
-    _check_param("boxes_per_room", boxes_per_room, 0)
+        number("door_every", door_every, low=door + 1)
+    number("box", box, low=1)
+    number("boxes_per_room", boxes_per_room, low=0)
     if door > min_room:
         raise ValueError(f"door: expected at most min_room ({min_room}), got {door}")
     _check(rows, cols, min_room + 2 * wall)
@@ -166,9 +161,9 @@ def halls(
     pillars_per_hall: float = 2.0,
 ) -> GridMap:
     """Large open halls joined by narrow corridors along a spanning tree plus one loop."""
-    _check_param("n_halls", n_halls, 1)
-    _check_param("corridor", corridor, 1)
-    _check_param("pillars_per_hall", pillars_per_hall, 0)
+    number("n_halls", n_halls, low=1)
+    number("corridor", corridor, low=1)
+    number("pillars_per_hall", pillars_per_hall, low=0)
     _check(rows, cols, 16)
     rng = np.random.default_rng(seed)
     free = np.zeros((rows, cols), dtype=bool)
@@ -215,11 +210,9 @@ def halls(
 
 def generate(kind: MapKind, rows: int, cols: int, seed: int = 0, **kw: object) -> GridMap:
     """Dispatch on ``kind`` (``"rooms"`` or ``"halls"``)."""
-    if kind == "rooms":
+    if one_of("map kind", kind, MAP_KINDS) == "rooms":
         return rooms(rows, cols, seed, **kw)  # type: ignore[arg-type]
-    if kind == "halls":
-        return halls(rows, cols, seed, **kw)  # type: ignore[arg-type]
-    raise ValueError(f"map kind {kind!r}: expected 'rooms' or 'halls'")
+    return halls(rows, cols, seed, **kw)  # type: ignore[arg-type]
 
 
 #: The prefix that marks a map spec (a generated map named by a string, not a file).
@@ -237,11 +230,9 @@ def is_spec(name: str | Path) -> bool:
 
 def map_spec(kind: MapKind, rows: int, cols: int, seed: int, **params: int | float) -> str:
     """The spec string of ``generate(kind, rows, cols, seed, **params)`` (parameters sorted)."""
-    if kind not in MAP_KINDS:
-        raise ValueError(f"map kind {kind!r}: expected one of {list(MAP_KINDS)}")
+    one_of("map kind", kind, MAP_KINDS)
     for k, v in params.items():
-        if isinstance(v, bool) or not isinstance(v, int | float | np.number):
-            raise ValueError(f"map spec parameter {k}={v!r}: expected a number")
+        number(f"map spec parameter {k} =", v)
     query = urlencode(
         sorted(
             (k, str(int(v)) if isinstance(v, int | np.integer) else repr(float(v)))
@@ -285,8 +276,7 @@ def parse_spec(spec: str) -> tuple[MapKind, int, int, int, SpecParams]:
         seed = int(parts[2])
     except ValueError:
         raise MapFormatError(f"map spec {spec!r}: {form}") from None
-    if seed < 0:
-        raise MapFormatError(f"map spec {spec!r}: seed {seed}, expected an integer >= 0")
+    integer(f"map spec {spec!r}: seed", seed, low=0, error=MapFormatError)
     params = {k: _number(spec, k, v) for k, v in parse_qsl(query, keep_blank_values=True)}
     return kind, rows, cols, seed, params
 
@@ -327,8 +317,7 @@ PROJECT_MAPS: dict[str, tuple[MapKind, int, int, int, dict[str, float]]] = {
 
 def project_map(name: str) -> GridMap:
     """Regenerate the map ``maps/NAME.map`` from its entry in :data:`PROJECT_MAPS`."""
-    if name not in PROJECT_MAPS:
-        raise ValueError(f"project map {name!r}: expected one of {sorted(PROJECT_MAPS)}")
+    one_of("project map", name, sorted(PROJECT_MAPS))
     kind, rows, cols, seed, params = PROJECT_MAPS[name]
     grid = generate(kind, rows, cols, seed, **params)
     return GridMap(grid.free, name=name)

@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+from gatherzoo.utils.checks import integer, number, one_of
 from gatherzoo.utils.project_files import project_folder
 
 __all__ = [
@@ -86,16 +87,7 @@ class GridMap:
         free = np.array(self.free, dtype=bool, copy=True)
         if free.ndim != 2 or free.shape[0] < 1 or free.shape[1] < 1:
             raise ValueError(f"GridMap.free: expected a non-empty 2-D array, got {free.shape}")
-        if self.resolution is not None and not (
-            isinstance(self.resolution, int | float | np.number)
-            and not isinstance(self.resolution, bool)
-            and np.isfinite(self.resolution)
-            and self.resolution > 0
-        ):
-            raise ValueError(
-                f"GridMap.resolution: expected a finite number > 0 (m/cell) or None, "
-                f"got {self.resolution!r}"
-            )
+        number("GridMap.resolution (m/cell)", self.resolution, positive=True, optional=True)
         free.setflags(write=False)
         object.__setattr__(self, "free", free)
         if self.source is not None:
@@ -134,8 +126,7 @@ class GridMap:
         Blocks cut by the right or bottom edge count their missing cells as blocked. Warns
         (``UserWarning``) when the largest 4-connected free region falls into several pieces.
         """
-        if isinstance(factor, bool) or not isinstance(factor, int | np.integer) or factor < 1:
-            raise ValueError(f"downsample: factor must be an integer >= 1, got {factor!r}")
+        factor = integer("downsample factor", factor, low=1)
         if factor == 1:
             return self
         rows = -(-self.rows // factor)
@@ -297,17 +288,15 @@ def _read_ros(path: Path) -> GridMap:
         raise MapFormatError(
             f"{path}: negate, occupied_thresh, free_thresh, resolution must be numbers"
         ) from exc
-    if negate not in (0, 1):
-        raise MapFormatError(f"{path}: negate = {negate}, expected 0 or 1")
+    one_of(f"{path}: negate =", negate, (0, 1), MapFormatError)
     if not 0.0 <= free_t <= occ <= 1.0:
         raise MapFormatError(
             f"{path}: expected 0 <= free_thresh ({free_t}) <= occupied_thresh ({occ}) <= 1"
         )
-    if res is not None and not (np.isfinite(res) and res > 0):
-        raise MapFormatError(f"{path}: resolution = {res}, expected a number > 0 (m/cell)")
+    if res is not None:
+        number(f"{path}: resolution (m/cell) =", res, positive=True, error=MapFormatError)
     mode = str(meta.get("mode", "trinary")).lower()
-    if mode not in ("trinary", "scale"):
-        raise MapFormatError(f"{path}: mode {mode!r} is not supported; expected trinary or scale")
+    one_of(f"{path}: mode", mode, ("trinary", "scale"), MapFormatError)
     image = (path.parent / str(meta["image"])).resolve()
     if not image.exists():
         raise MapFormatError(f"{path}: image file {image} not found")
@@ -325,9 +314,8 @@ def load_map(path: str | Path, *, threshold: int = 128) -> GridMap:
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"map file {p} not found")
-    if isinstance(threshold, bool) or not isinstance(threshold, int) or not 0 <= threshold <= 256:
-        raise ValueError(f"load_map: threshold must be an integer in [0, 256], got {threshold!r}")
-    suffix = p.suffix.lower()
+    integer("load_map threshold", threshold, low=0, high=256)
+    suffix = one_of(f"{p}: unknown map suffix", p.suffix.lower(), _MAP_SUFFIXES, MapFormatError)
     if suffix in (".yaml", ".yml"):
         return _read_ros(p)
     if suffix == ".map":
@@ -335,10 +323,8 @@ def load_map(path: str | Path, *, threshold: int = 128) -> GridMap:
     if suffix in (".png", ".pgm", ".bmp"):
         arr = _read_image(p)
         return GridMap(arr >= threshold, name=p.stem, source=p)
-    if suffix == ".txt":
-        gm = from_ascii(_read_text(p), name=f"{p}")
-        return GridMap(gm.free, name=p.stem, source=p)
-    raise MapFormatError(f"{p}: unknown map suffix {suffix!r}; expected one of {_MAP_SUFFIXES}")
+    gm = from_ascii(_read_text(p), name=f"{p}")  # the one suffix left: .txt
+    return GridMap(gm.free, name=p.stem, source=p)
 
 
 def resolve_map_path(name: str | Path, base: Path | None = None) -> Path:
