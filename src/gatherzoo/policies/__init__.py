@@ -20,6 +20,7 @@ from gatherzoo.policies.registry import (
     register_policy,
     saved_format,
 )
+from gatherzoo.utils.checks import one_of
 
 __all__ = [
     "POLICIES",
@@ -69,6 +70,5 @@ def make_policy(name: str, *, trust: bool = False, **kwargs: Any) -> Policy:
             )
         policy: Policy = load_entry(SAVED_FORMATS[kind].load)(name, trust=trust)
         return policy
-    if name not in POLICIES:
-        raise ValueError(f"policy {name!r}: expected one of {policy_names()}")
+    one_of("policy", name, policy_names())
     return factory(name)(**kwargs)

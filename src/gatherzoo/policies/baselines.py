@@ -26,6 +26,7 @@ import numpy as np
 from gatherzoo.grid.fmm import descent_actions, travel_time
 from gatherzoo.policies.base import Observations, Policy
 from gatherzoo.scenario.roles import Role
+from gatherzoo.utils.checks import integer
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -62,9 +63,7 @@ class GreedyPolicy(Policy):
     name = "greedy"
 
     def __init__(self, batch: int = 1, use_collectors: bool = False, cache: int = 512) -> None:
-        if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
-            raise ValueError(f"GreedyPolicy batch {batch!r}: expected an integer >= 1")
-        self.batch = batch
+        self.batch = integer("GreedyPolicy batch", batch, low=1)
         self.use_collectors = bool(use_collectors)
         self._cache_size = int(cache)
         self._fields: OrderedDict[tuple[int, int], np.ndarray] = OrderedDict()

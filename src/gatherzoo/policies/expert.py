@@ -121,6 +121,7 @@ from gatherzoo.policies.worker_cycle import (
     new_stats,
 )
 from gatherzoo.scenario.roles import Role
+from gatherzoo.utils.checks import integer, number
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -214,12 +215,9 @@ class ExpertPolicy(PlanPolicy):
             raise ValueError(
                 f"ExpertPolicy(direct=True): the plan has N_c = {plan.n_collectors}, expected 0"
             )
-        if isinstance(switch, bool) or not isinstance(switch, int) or switch < 0:
-            raise ValueError(f"ExpertPolicy switch {switch!r}: expected an integer >= 0")
-        if not lost_after > 0:
-            raise ValueError(f"ExpertPolicy lost_after {lost_after!r}: expected seconds > 0")
-        if isinstance(strikes, bool) or not isinstance(strikes, int) or strikes < 1:
-            raise ValueError(f"ExpertPolicy strikes {strikes!r}: expected an integer >= 1")
+        switch = integer("ExpertPolicy switch", switch, low=0)
+        lost_after = number("ExpertPolicy lost_after (s)", lost_after, positive=True, finite=False)
+        strikes = integer("ExpertPolicy strikes", strikes, low=1)
         self._given = plan
         self.direct = bool(direct)
         self.switch = switch

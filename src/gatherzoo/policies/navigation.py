@@ -36,6 +36,7 @@ from collections import OrderedDict
 import numpy as np
 
 from gatherzoo.grid.fmm import MOVES, descent_actions, descent_lengths, travel_time
+from gatherzoo.utils.checks import integer
 
 __all__ = ["FullField", "WorkArea", "greedy_step"]
 
@@ -75,8 +76,7 @@ class WorkArea:
         rr, cc = np.nonzero(mask)
         if rr.size == 0:
             raise ValueError("WorkArea: mask is empty (a worker segment without cells)")
-        if isinstance(pad, bool) or not isinstance(pad, int) or pad < 0:
-            raise ValueError(f"WorkArea: pad {pad!r}, expected an integer >= 0")
+        pad = integer("WorkArea pad", pad, low=0)
         self.r0 = max(0, int(rr.min()) - pad)
         self.c0 = max(0, int(cc.min()) - pad)
         self.r1 = min(free.shape[0], int(rr.max()) + pad + 1)

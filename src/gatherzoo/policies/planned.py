@@ -27,6 +27,7 @@ from gatherzoo.policies import make_policy, policy_names
 from gatherzoo.policies.base import Policy
 from gatherzoo.policies.registry import factory as registered_factory
 from gatherzoo.utils.caching import LRUCache
+from gatherzoo.utils.checks import one_of
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.planner.plan import Plan
@@ -49,8 +50,7 @@ class PlanPolicy(Policy):
 
 def planned_policy(name: str) -> type[PlanPolicy] | None:
     """The class of the registered policy ``name`` if it executes a plan, else None."""
-    if name not in policy_names():
-        raise ValueError(f"policy {name!r}: expected one of {policy_names()}")
+    one_of("policy", name, policy_names())
     factory = registered_factory(name)
     if isinstance(factory, type) and issubclass(factory, PlanPolicy):
         return factory
