@@ -40,6 +40,7 @@ from pettingzoo import ParallelEnv
 from gatherzoo.mission.errors import OptionError
 from gatherzoo.scenario.config import Scenario
 from gatherzoo.scenario.generated import TRAIN_SEED_LIMIT, ScenarioFamily
+from gatherzoo.utils.checks import integer
 
 __all__ = ["RedrawnEnv"]
 
@@ -105,13 +106,11 @@ class RedrawnEnv(ParallelEnv[str, Any, Any]):
     def reset(
         self, seed: int | None = None, options: Mapping[str, object] | None = None
     ) -> tuple[dict[str, Any], dict[str, Any]]:
+        seed = integer("reset seed", seed, low=0, optional=True, error=OptionError)
         if seed is None:
             seed = int(self._stream.integers(TRAIN_SEED_LIMIT))
-        elif isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-            raise OptionError(f"reset seed {seed!r}: expected None or an integer >= 0")
         else:
-            self._stream = np.random.default_rng(int(seed))
-        seed = int(seed)
+            self._stream = np.random.default_rng(seed)
         env = self.build(self.family.draw(seed))
         for a in self.possible_agents:
             if not (

@@ -49,6 +49,7 @@ from pettingzoo.utils.wrappers import BaseParallelWrapper
 
 from gatherzoo.scenario.config import Scenario, load_scenario
 from gatherzoo.scenario.roles import Role
+from gatherzoo.utils.checks import number, one_of
 
 __all__ = [
     "ACTION_MODES",
@@ -90,9 +91,9 @@ class RLlibObservations(BaseParallelWrapper):
 
     def __init__(self, env: Any, reward_scale: float = 1.0) -> None:
         super().__init__(env)
-        if not isinstance(reward_scale, int | float) or not reward_scale > 0:
-            raise ValueError(f"RLlibObservations reward_scale {reward_scale!r}: expected > 0")
-        self.reward_scale = float(reward_scale)
+        self.reward_scale = number(
+            "RLlibObservations reward_scale", reward_scale, positive=True, finite=False
+        )
         self._spaces: dict[str, spaces.Dict] = {}
         for agent in env.possible_agents:
             space = env.observation_space(agent)
@@ -149,8 +150,7 @@ def policy_map(
     scenario: Scenario | str | Path, policies: PolicyMapping = "roles"
 ) -> dict[str, str]:
     """Agent id -> policy id: by role (``worker``, ``collector``) or one ``shared`` policy."""
-    if policies not in POLICY_MAPPINGS:
-        raise ValueError(f"policies {policies!r}: expected one of {list(POLICY_MAPPINGS)}")
+    one_of("policies", policies, POLICY_MAPPINGS)
     roles = agent_roles(scenario)
     if policies == "shared":
         return dict.fromkeys(roles, SHARED_POLICY)
@@ -166,9 +166,7 @@ def _scenario_of(env_kwargs: Mapping[str, Any]) -> Scenario:
 
 def _split_config(config: Mapping[str, Any]) -> tuple[ActionMode, dict[str, Any], float, dict]:
     kw = dict(config)
-    mode = kw.pop("action_mode", "primitive")
-    if mode not in ACTION_MODES:
-        raise ValueError(f"env_config action_mode {mode!r}: expected one of {list(ACTION_MODES)}")
+    mode = one_of("env_config action_mode", kw.pop("action_mode", "primitive"), ACTION_MODES)
     macro = dict(kw.pop("macro", None) or {})
     scale = kw.pop("reward_scale", 1.0)
     return mode, macro, scale, kw

@@ -43,6 +43,7 @@ from gatherzoo.learning.rllib import (
 from gatherzoo.policies.base import Observations, Policy
 from gatherzoo.policies.cards import UntrustedPolicyError, card_path, read_card, sha256_of
 from gatherzoo.scenario.config import Scenario
+from gatherzoo.utils.checks import one_of
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -99,11 +100,7 @@ class RLlibSettings:
         )
 
     def __post_init__(self) -> None:
-        if self.action_mode not in ACTION_MODES:
-            raise ValueError(
-                f"{SETTINGS_FILE} action_mode {self.action_mode!r}: expected one of "
-                f"{list(ACTION_MODES)}"
-            )
+        one_of(f"{SETTINGS_FILE} action_mode", self.action_mode, ACTION_MODES)
         if len(self.roles) != len(self.policies):
             raise ValueError(
                 f"{SETTINGS_FILE}: {len(self.roles)} roles for {len(self.policies)} agents"

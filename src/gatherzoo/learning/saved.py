@@ -26,6 +26,7 @@ import numpy as np
 from gatherzoo.learning.macro.controller import MacroConfig
 from gatherzoo.policies.base import Observations, Policy
 from gatherzoo.policies.cards import UntrustedPolicyError, card_path, read_card, sha256_of
+from gatherzoo.utils.checks import one_of
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.learning.geodesic import GeodesicFeatures
@@ -64,14 +65,8 @@ class PolicySettings:
     """Primitive mode: observations carry :mod:`gatherzoo.learning.geodesic` request features."""
 
     def __post_init__(self) -> None:
-        if self.action_mode not in ("macro", "primitive"):
-            raise ValueError(
-                f"policy settings action_mode {self.action_mode!r}: expected 'macro' or 'primitive'"
-            )
-        if self.roles not in ("scenario", "workers"):
-            raise ValueError(
-                f"policy settings roles {self.roles!r}: expected 'scenario' or 'workers'"
-            )
+        one_of("policy settings action_mode", self.action_mode, ("macro", "primitive"))
+        one_of("policy settings roles", self.roles, ("scenario", "workers"))
 
     def macro_config(self) -> MacroConfig:
         return MacroConfig(**self.macro)

@@ -35,6 +35,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 
 from gatherzoo.policies.base import Observations, Policy
+from gatherzoo.utils.checks import integer
 
 __all__ = ["ModelPolicy", "ParallelVecEnv"]
 
@@ -43,8 +44,7 @@ class ParallelVecEnv(VecEnv):
     """``n_copies`` copies of a ParallelEnv as ``n_copies * n_agents`` SB3 sub-envs."""
 
     def __init__(self, env_fn: Callable[[], Any], n_copies: int = 1, base_seed: int = 0) -> None:
-        if isinstance(n_copies, bool) or not isinstance(n_copies, int) or n_copies < 1:
-            raise ValueError(f"n_copies {n_copies!r}: expected an integer >= 1")
+        n_copies = integer("n_copies", n_copies, low=1)
         self.envs = [env_fn() for _ in range(n_copies)]
         if len({id(e) for e in self.envs}) != n_copies:
             raise ValueError("env_fn returned the same env twice: it must build a new one")

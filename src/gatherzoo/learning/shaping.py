@@ -24,6 +24,7 @@ from gatherzoo.learning.macro.env import MacroEnv
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.records import AgentObservation
 from gatherzoo.mission.world import RequestState, Role
+from gatherzoo.utils.checks import number
 
 __all__ = ["PotentialShaping"]
 
@@ -46,12 +47,8 @@ class PotentialShaping(BaseParallelWrapper[str, AgentObservation, np.int64]):
             )
         self.mission = mission
         """The env whose world and layout the potential reads."""
-        if not 0.0 < gamma <= 1.0:
-            raise ValueError(f"PotentialShaping gamma {gamma!r}: expected a number in (0, 1]")
-        if not scale > 0.0:
-            raise ValueError(f"PotentialShaping scale {scale!r}: expected a number > 0")
-        self.gamma = float(gamma)
-        self.scale = float(scale)
+        self.gamma = number("PotentialShaping gamma", gamma, low=0, high=1, positive=True)
+        self.scale = number("PotentialShaping scale", scale, positive=True, finite=False)
         self._phi = np.zeros(len(env.possible_agents))
 
     def potential(self) -> FloatArray:

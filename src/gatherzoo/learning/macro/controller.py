@@ -63,6 +63,7 @@ from gatherzoo.grid.arrays import BoolArray, Cell, Float32Array, FloatArray, Int
 from gatherzoo.grid.fmm import descent_actions, travel_time
 from gatherzoo.grid.links import line_of_sight_many
 from gatherzoo.mission.world import RequestState, Role
+from gatherzoo.utils.checks import integer, number
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -126,18 +127,12 @@ class MacroConfig:
     """FMM fields kept per env (LRU)."""
 
     def __post_init__(self) -> None:
-        if isinstance(self.k, bool) or not isinstance(self.k, int) or not 1 <= self.k <= 32:
-            raise ValueError(f"MacroConfig k {self.k!r}: expected an integer in [1, 32]")
-        if not (isinstance(self.wait_s, int | float) and self.wait_s > 0):
-            raise ValueError(f"MacroConfig wait_s {self.wait_s!r}: expected seconds > 0")
-        if self.max_macro_s is not None and not (
-            isinstance(self.max_macro_s, int | float) and self.max_macro_s > 0
-        ):
-            raise ValueError(
-                f"MacroConfig max_macro_s {self.max_macro_s!r}: expected None or seconds > 0"
-            )
-        if isinstance(self.cache, bool) or not isinstance(self.cache, int) or self.cache < 8:
-            raise ValueError(f"MacroConfig cache {self.cache!r}: expected an integer >= 8")
+        integer("MacroConfig k", self.k, low=1, high=32)
+        number("MacroConfig wait_s", self.wait_s, positive=True, finite=False)
+        number(
+            "MacroConfig max_macro_s", self.max_macro_s, positive=True, finite=False, optional=True
+        )
+        integer("MacroConfig cache", self.cache, low=8)
 
     @property
     def n_actions(self) -> int:

@@ -49,6 +49,7 @@ from gatherzoo.mission.records import (
 )
 from gatherzoo.mission.world import Snapshot, World
 from gatherzoo.scenario.config import Scenario
+from gatherzoo.utils.checks import integer
 
 if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions for 3.10
     from typing_extensions import Unpack
@@ -164,11 +165,10 @@ class MacroEnv(ParallelEnv[str, AgentObservation, np.int64]):
             v = actions[a]
             if isinstance(v, np.ndarray) and v.shape == ():
                 v = v.item()
-            if isinstance(v, bool) or not isinstance(v, int | np.integer) or not 0 <= v < n_act:
-                raise ActionError(f"actions[{a!r}] = {v!r}: expected an integer in [0, {n_act})")
-            if not self._masks[i, int(v)]:
+            v = integer(f"actions[{a!r}] =", v, low=0, high=n_act - 1, error=ActionError)
+            if not self._masks[i, v]:
                 raise ActionError(
-                    f"actions[{a!r}] = {int(v)} ({self._name(int(v))}) is masked: allowed "
+                    f"actions[{a!r}] = {v} ({self._name(v)}) is masked: allowed "
                     f"{np.flatnonzero(self._masks[i]).tolist()}"
                     + ("" if self._masks[i, 0] == 0 else " (not at a decision point)")
                 )

@@ -24,6 +24,7 @@ import numpy as np
 from gatherzoo.learning.macro.controller import Macro, MacroConfig, MacroController
 from gatherzoo.mission.world import Role
 from gatherzoo.policies.base import Observations, Policy
+from gatherzoo.utils.checks import integer
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -111,7 +112,6 @@ class NearestMacro(MacroPolicy):
     name = "macro-nearest"
 
     def __init__(self, batch: int = 2, config: MacroConfig | None = None) -> None:
-        if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
-            raise ValueError(f"NearestMacro batch {batch!r}: expected an integer >= 1")
+        batch = integer("NearestMacro batch", batch, low=1)
         super().__init__(lambda o, m, i: np.zeros(len(i), dtype=np.int64), config)
         self.chooser = nearest_choice(self.controller, batch)
