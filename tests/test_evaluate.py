@@ -148,5 +148,7 @@ def test_collectors_override_the_roles_of_a_policy_without_a_plan(tmp_path):
         assert [r["n_collectors"] for r in csv.DictReader(f)] == ["2"]
     with pytest.raises(ValueError, match="takes its roles from its plan"):
         evaluate(sc, "expert", episodes=1, processes=1, progress=False, collectors=1)
-    with pytest.raises(ValueError, match="expected 0 to 3 of 4 agents"):
+    with pytest.raises(
+        ValueError, match=r"collectors \(of 4 agents\) 4: expected an integer in \[0, 3"
+    ):
         evaluate(sc, "greedy", episodes=1, processes=1, progress=False, collectors=4)

@@ -40,6 +40,7 @@ from gatherzoo.grid.mapinfo import map_summary
 from gatherzoo.planner.plan import Plan
 from gatherzoo.policies.base import RunSummary
 from gatherzoo.scenario.config import Scenario
+from gatherzoo.utils.checks import integer
 from gatherzoo.utils.io import fmt
 
 __all__ = ["DemoResult", "default_learned_policy", "run_demo", "scenario_summary"]
@@ -128,8 +129,7 @@ def run_demo(
     from gatherzoo.planner.configurations import search_configurations
     from gatherzoo.policies.expert import ExpertPolicy
 
-    if every is not None and (isinstance(every, bool) or not isinstance(every, int) or every < 1):
-        raise ValueError(f"every {every!r}: expected None or an integer >= 1")
+    every = integer("every", every, low=1, optional=True)
     lp, why = _learned_path(scenario, learned)  # a missing file fails before any work
     say = log or (lambda _line: None)
     out = Path(out)

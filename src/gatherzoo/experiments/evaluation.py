@@ -53,6 +53,7 @@ import numpy as np
 from gatherzoo.scenario.config import Scenario
 from gatherzoo.scenario.generated import EpisodeSource, ScenarioFamily, scenario_for
 from gatherzoo.utils.caching import LRUCache
+from gatherzoo.utils.checks import integer
 from gatherzoo.utils.parallel import Backend, parallel_map
 
 __all__ = [
@@ -268,17 +269,12 @@ def evaluate(
         planned = None
     else:
         planned = planned_policy(policy)  # an unknown name is an error that lists the names
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"episodes {episodes!r}: expected an integer >= 1")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"seed {seed!r}: expected an integer >= 0")
+    episodes = integer("episodes", episodes, low=1)
+    seed = integer("seed", seed, low=0)
     options = None
     if collectors is not None:
         n = scenario_for(scenario, seed).n_agents
-        if isinstance(collectors, bool) or not isinstance(collectors, int):
-            raise ValueError(f"collectors {collectors!r}: expected an integer")
-        if not 0 <= collectors < n:
-            raise ValueError(f"collectors {collectors}: expected 0 to {n - 1} of {n} agents")
+        collectors = integer(f"collectors (of {n} agents)", collectors, low=0, high=n - 1)
         if planned is not None:
             raise ValueError(f"collectors: {policy!r} takes its roles from its plan")
         options = {"roles": ["worker"] * (n - collectors) + ["collector"] * collectors}

@@ -24,6 +24,7 @@ import numpy as np
 from gatherzoo.mission.overlay import overlay_from_plan
 from gatherzoo.planner.plan import Plan
 from gatherzoo.policies.base import Policy, RunSummary, run_episode
+from gatherzoo.utils.checks import integer
 
 if TYPE_CHECKING:  # pragma: no cover
     from PIL import Image
@@ -65,8 +66,7 @@ def record_episode(
         raise ValueError(
             f"record_episode: env render_mode {env.render_mode!r}, expected 'rgb_array'"
         )
-    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
-        raise ValueError(f"every {every!r}: expected an integer >= 1")
+    every = integer("every", every, low=1)
     frames: list[np.ndarray] = []
     calls = 0
     shown = False

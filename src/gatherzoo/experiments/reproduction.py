@@ -39,6 +39,7 @@ import numpy as np
 from gatherzoo.experiments.evaluation import EpisodeTask, run_task, write_episodes
 from gatherzoo.scenario.config import Scenario
 from gatherzoo.scenario.utility import eq5_utilities
+from gatherzoo.utils.checks import integer
 from gatherzoo.utils.parallel import Backend, parallel_map
 
 __all__ = ["PAPER_FINDINGS", "reproduce", "table_markdown", "write_outputs"]
@@ -67,8 +68,7 @@ def reproduce(
     """Run the experiment grid; returns the ``results.json`` dictionary."""
     from gatherzoo.planner.configurations import build_plan, search_configurations
 
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise ValueError(f"trials {trials!r}: expected an integer >= 1")
+    trials = integer("trials", trials, low=1)
     t0 = time.perf_counter()
     sc = scenario.replace(n_collectors=None)
     res = search_configurations(sc, processes=processes, backend=backend, progress=progress)

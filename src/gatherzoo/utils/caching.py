@@ -10,6 +10,8 @@ from collections import OrderedDict
 from collections.abc import Callable, Hashable
 from typing import Generic, TypeVar
 
+from gatherzoo.utils.checks import integer
+
 __all__ = ["LRUCache"]
 
 K = TypeVar("K", bound=Hashable)
@@ -24,9 +26,7 @@ class LRUCache(Generic[K, V]):
     """
 
     def __init__(self, maxsize: int, name: str) -> None:
-        if isinstance(maxsize, bool) or not isinstance(maxsize, int) or maxsize < 1:
-            raise ValueError(f"LRUCache {name!r} maxsize {maxsize!r}: expected an integer >= 1")
-        self.maxsize = maxsize
+        self.maxsize = integer(f"LRUCache {name!r} maxsize", maxsize, low=1)
         self.name = name
         self._entries: OrderedDict[K, V] = OrderedDict()
 

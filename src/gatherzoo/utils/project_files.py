@@ -26,6 +26,8 @@ import sys
 from pathlib import Path
 from typing import Literal
 
+from gatherzoo.utils.checks import one_of
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
@@ -55,8 +57,7 @@ def checkout_root() -> Path | None:
 
 def project_folder(kind: ProjectFolder) -> Path:
     """The folder holding the project's ``envs/`` or ``maps/`` files (see the module doc)."""
-    if kind not in PACKAGED:
-        raise ValueError(f"project folder {kind!r}: expected one of {sorted(PACKAGED)}")
+    one_of("project folder", kind, sorted(PACKAGED))
     root = checkout_root()
     if root is not None:
         return root / kind
