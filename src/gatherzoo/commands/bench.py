@@ -7,37 +7,16 @@ imported when it is asked for (``train`` and ``rllib`` need the optional extras)
 from __future__ import annotations
 
 import argparse
+import importlib
 from types import ModuleType
+
+from gatherzoo.utils.checks import one_of
 
 BENCHES = ("fmm", "env", "plan", "expert", "train", "rllib")
 
 
 def _module(name: str) -> ModuleType:
-    if name == "fmm":
-        from gatherzoo.bench import fmm
-
-        return fmm
-    if name == "env":
-        from gatherzoo.bench import env
-
-        return env
-    if name == "plan":
-        from gatherzoo.bench import plan
-
-        return plan
-    if name == "expert":
-        from gatherzoo.bench import expert
-
-        return expert
-    if name == "train":
-        from gatherzoo.bench import train
-
-        return train
-    if name == "rllib":
-        from gatherzoo.bench import rllib
-
-        return rllib
-    raise ValueError(f"benchmark {name!r}: expected one of {list(BENCHES)}")
+    return importlib.import_module(f"gatherzoo.bench.{one_of('benchmark', name, BENCHES)}")
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

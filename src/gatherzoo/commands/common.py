@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from gatherzoo.scenario.config import Scenario, load_scenario, parse_overrides
+from gatherzoo.utils.checks import integer
 from gatherzoo.utils.io import fmt as fmt  # the commands' table formatter lives in io
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -51,17 +53,15 @@ def parse_cell(text: str, what: str = "--oc") -> tuple[int, int]:
     return r, c
 
 
-def int_at_least(lo: int) -> Any:
+def int_at_least(lo: int) -> Callable[[str], int]:
     """An argparse ``type`` accepting integers >= ``lo`` (the error names what was expected)."""
 
     def parse(text: str) -> int:
         try:
-            v = int(text)
+            value: object = int(text)
         except ValueError:
-            v = lo - 1
-        if v < lo:
-            raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= {lo}")
-        return v
+            value = text
+        return integer("", value, low=lo, error=argparse.ArgumentTypeError)
 
     return parse
 

@@ -15,6 +15,7 @@ import argparse
 from pathlib import Path
 
 from gatherzoo.commands.common import add_scenario_args, scenario_from_args
+from gatherzoo.utils.checks import integer
 
 __all__ = ["configure", "run"]
 
@@ -41,8 +42,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from gatherzoo.experiments.demo import run_demo
 
-    if args.every is not None and args.every < 1:
-        raise ValueError(f"--every {args.every}: expected an integer >= 1")
+    if args.every is not None:
+        integer("--every", args.every, low=1)
     run_demo(
         scenario_from_args(args),
         Path(args.out),

@@ -23,6 +23,7 @@ from gatherzoo.commands.common import (
     positive_int,
     source_from_args,
 )
+from gatherzoo.utils.checks import fail
 from gatherzoo.utils.io import print_json
 from gatherzoo.utils.parallel import BACKENDS
 
@@ -35,9 +36,8 @@ def policy_arg(text: str) -> str:
 
     if is_saved_policy(text) or text in policy_names():
         return text
-    raise argparse.ArgumentTypeError(
-        f"{text!r}: expected one of {policy_names()}, a policy file FILE.zip or rllib:DIR"
-    )
+    what = f"one of {policy_names()}, a policy file FILE.zip or rllib:DIR"
+    fail("", text, what, argparse.ArgumentTypeError)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from gatherzoo.commands.common import add_scenario_args, scenario_from_args
+from gatherzoo.utils.checks import integer
 from gatherzoo.utils.io import print_json
 
 FIGURES = {
@@ -78,8 +79,8 @@ def run(args: argparse.Namespace) -> int:
     from gatherzoo.planner.configurations import search_configurations
     from gatherzoo.planner.plan import PLAN_FILE
 
-    if args.processes is not None and args.processes < 1:
-        raise ValueError(f"--processes {args.processes}: expected a positive integer")
+    if args.processes is not None:
+        integer("--processes", args.processes, low=1)
     sc = scenario_from_args(args)
     result = search_configurations(
         sc, processes=args.processes, backend=args.backend, progress=not args.no_progress

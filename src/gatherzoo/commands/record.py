@@ -18,6 +18,7 @@ from pathlib import Path
 
 from gatherzoo.commands.common import add_scenario_args, scenario_from_args
 from gatherzoo.experiments.recording import VIDEO_FORMATS, write_video
+from gatherzoo.utils.checks import integer, number
 from gatherzoo.utils.io import print_json
 
 
@@ -52,13 +53,14 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(
             f"--out {args.out!r}: expected a file ending in {' or '.join(VIDEO_FORMATS)}"
         )
-    if args.fps <= 0:
-        raise ValueError(f"--fps {args.fps}: expected a number > 0")
-    for flag, value in (("--every", args.every), ("--max-steps", args.max_steps)):
-        if value is not None and value < 1:
-            raise ValueError(f"{flag} {value}: expected an integer >= 1")
-    if args.scale is not None and args.scale < 1:
-        raise ValueError(f"--scale {args.scale}: expected an integer >= 1")
+    number("--fps", args.fps, positive=True)
+    for flag, value in (
+        ("--every", args.every),
+        ("--max-steps", args.max_steps),
+        ("--scale", args.scale),
+    ):
+        if value is not None:
+            integer(flag, value, low=1)
     env = DataGatheringEnv(
         scenario_from_args(args), render_mode="rgb_array", render_scale=args.scale
     )
