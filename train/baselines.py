@@ -23,6 +23,7 @@ from gatherzoo.experiments.evaluation import card_figures, evaluate
 from gatherzoo.learning.training import COMPARISON_COLUMNS, SCRIPTED, parse_args
 from gatherzoo.scenario.config import parse_override
 from gatherzoo.scenario.generated import load_source
+from gatherzoo.utils.checks import fail
 
 SCENARIOS = tuple(COMPARISON_COLUMNS.values())
 
@@ -52,7 +53,7 @@ def main(argv: list[str] | None = None) -> Path:
     results: dict[str, dict[str, Any]] = saved.get("scenarios", {})
     unknown = sorted(set(args.policy) - set(SCRIPTED))
     if unknown:
-        raise SystemExit(f"--policy {unknown}: expected some of {list(SCRIPTED)}")
+        fail("--policy", unknown, f"some of {list(SCRIPTED)}", SystemExit)
     for name in args.scenario or SCENARIOS:
         source = load_source(name, **dict(parse_override(t) for t in args.set))
         figures: dict[str, Any] = dict(results.get(source.name, {})) if args.policy else {}

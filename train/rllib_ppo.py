@@ -39,6 +39,7 @@ from typing import Any
 from gatherzoo.learning.rllib import ACTION_MODES, init_ray, progress, train_config
 from gatherzoo.learning.rllib_policy import RLlibSettings, export_policy
 from gatherzoo.scenario.config import load_scenario, parse_override
+from gatherzoo.utils.checks import integer
 
 PROGRESS_FIELDS = (
     "iteration",
@@ -103,11 +104,13 @@ def parse_args(argv: list[str] | None) -> Args:
             kind = {"int": int, "float": float, "str": str}[str(f.type)]
             parser.add_argument(flag, type=kind, default=f.default, **meta)
     args = Args(**vars(parser.parse_args(argv)))
-    for name in ("iterations", "train_batch", "minibatch", "epochs", "checkpoint_every"):
-        if getattr(args, name) < 1:
-            parser.error(f"--{name.replace('_', '-')} {getattr(args, name)}: expected >= 1")
-    if args.env_runners < 0 or args.envs_per_runner < 1:
-        parser.error("--env-runners: expected >= 0; --envs-per-runner: expected >= 1")
+    try:
+        for name in ("iterations", "train_batch", "minibatch", "epochs", "checkpoint_every"):
+            integer("--" + name.replace("_", "-"), getattr(args, name), low=1)
+        integer("--env-runners", args.env_runners, low=0)
+        integer("--envs-per-runner", args.envs_per_runner, low=1)
+    except ValueError as exc:
+        parser.error(str(exc))
     return args
 
 

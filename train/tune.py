@@ -29,6 +29,7 @@ from typing import Any
 from gatherzoo.learning.rllib import ACTION_MODES, init_ray, progress, train_config
 from gatherzoo.learning.rllib_policy import RLlibSettings, export_policy
 from gatherzoo.scenario.config import load_scenario, parse_override
+from gatherzoo.utils.checks import integer, number
 
 METRIC = "env_runners/episode_return_mean"
 COLUMNS = (
@@ -70,11 +71,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--num-cpus", type=int, default=0, help="local Ray CPUs (0: the machine's)")
     p.add_argument("--out", default="runs/tune", help="output folder")
     args = p.parse_args(argv)
-    for name in ("iterations", "grace", "seeds", "minibatch", "epochs"):
-        if getattr(args, name) < 1:
-            p.error(f"--{name}: expected an integer >= 1, got {getattr(args, name)}")
-    if min(args.train_batch) < 1 or min(args.lr) <= 0 or min(args.entropy) < 0:
-        p.error("--train-batch >= 1, --lr > 0 and --entropy >= 0 expected")
+    try:
+        for name in ("iterations", "grace", "seeds", "minibatch", "epochs"):
+            integer(f"--{name}", getattr(args, name), low=1)
+        for batch in args.train_batch:
+            integer("--train-batch", batch, low=1)
+        for lr in args.lr:
+            number("--lr", lr, positive=True)
+        for entropy in args.entropy:
+            number("--entropy", entropy, low=0)
+    except ValueError as exc:
+        p.error(str(exc))
     return args
 
 
