@@ -122,7 +122,7 @@ def write_mp4(frames: Sequence[np.ndarray], out: Path, fps: float) -> None:
     pad = ((0, h % 2), (0, w % 2), (0, 0))  # H.264 wants even sizes
     with imageio.get_writer(out, fps=fps, macro_block_size=1) as writer:
         for f in frames:
-            writer.append_data(np.pad(f, pad, mode="edge"))  # type: ignore[attr-defined]
+            writer.append_data(np.pad(f, pad, mode="edge"))  # type: ignore[attr-defined, unused-ignore]
 
 
 def write_video(frames: Sequence[np.ndarray], out: Path, fps: float) -> None:

@@ -127,8 +127,7 @@ class ItPartResult:
 def initialize_centroids(free: np.ndarray, n: int, d_o: np.ndarray | None = None) -> np.ndarray:
     """Alg. 1 l.2: ``n`` centroids at successive maxima of ``D_o`` (see the module docstring)."""
     free = np.asarray(free, dtype=bool)
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-        raise ValueError(f"initialize_centroids: n must be a positive integer, got {n!r}")
+    n = integer("initialize_centroids: n", n, low=1)
     n_free = int(free.sum())
     if n > n_free:
         raise ValueError(f"initialize_centroids: n = {n} exceeds the {n_free} free cells")

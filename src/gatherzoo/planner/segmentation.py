@@ -56,7 +56,7 @@ from gatherzoo.planner.regions import (
     enforce_connectivity,
     snapped_centroids,
 )
-from gatherzoo.utils.checks import one_of
+from gatherzoo.utils.checks import integer, one_of
 
 __all__ = ["PARTITIONS", "Partition", "Segmentation", "bap", "pap", "rap", "segment"]
 
@@ -107,8 +107,7 @@ class Segmentation:
 
 
 def _check_n(free: np.ndarray, n: int) -> int:
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-        raise ValueError(f"segmentation: n (the number of workers N_w) must be >= 1, got {n!r}")
+    n = integer("segmentation: n (the number of workers N_w)", n, low=1)
     cells = int(free.sum())
     if n > cells:
         raise ValueError(f"segmentation: n = {n} segments exceed the {cells} mission cells")
