@@ -3,11 +3,8 @@
 * Alg. 3 on ``paper-a`` and ``paper-d`` (N = 20, M = 100; 3 x 11 configurations) with the
   default processes (one per CPU, the calling one included): wall time of
   :func:`search_configurations` including the pool start, the summed per-configuration wall
-  (``compute``) and CPU (``cpu``) times, and the chosen configuration. Run as ``gatherzoo
-  bench plan``, the command starts Alg. 3's worker first, as every planning command does
-  (:func:`gatherzoo.commands.cli.start_planner_pool`), so the worker starts up while the command
-  does, and paper-d finds it warm. The goal is at
-  most 10 s wall on a 2-core machine (the paper's C++: under a minute).
+  (``compute``) and CPU (``cpu``) times, and the chosen configuration. The goal is at most
+  10 s wall on a 2-core machine (the paper's C++: under a minute).
 * The routing methods of Sect. 6.1 via :func:`gatherzoo.bench.routing.run` (BF at 8, 10, 12,
   14 goals; NN+2O at 20, 50, 100 with its gap to BF where BF runs; the TW variants).
 

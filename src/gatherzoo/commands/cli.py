@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
 import traceback
 from dataclasses import dataclass
@@ -33,18 +32,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "reproduce": ("gatherzoo.commands.reproduce", "run the paper's experiment (Sect. 7)"),
     "bench": ("gatherzoo.commands.bench", "print benchmark figures"),
 }
-
-#: The commands that run Alg. 3 (``bench`` only for ``bench plan``). With local processes
-#: (the default) their worker starts first, :func:`start_planner_pool`.
-PLANNING_COMMANDS: tuple[tuple[str, ...], ...] = (
-    ("plan",),
-    ("demo",),
-    ("evaluate",),
-    ("reproduce",),
-    ("bench", "plan"),
-)
-#: What that worker imports as soon as it is up: all that Alg. 3's tasks need.
-PLANNER_MODULES = ("gatherzoo.planner.configurations",)
 
 #: Exceptions that mean bad input rather than a bug. The project's own input errors
 #: (``ScenarioError``, ``MapFormatError``, the env's ``OptionError`` and ``ActionError``) are
@@ -110,50 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def start_planner_pool(argv: list[str]) -> bool:
-    """Start Alg. 3's worker now if ``argv`` is a planning command on local processes.
-
-    The worker then imports the planner while this process builds the parser, loads the
-    scenario and its own planner modules, so Alg. 3 waits less for it, or not at all
-    (:func:`gatherzoo.utils.parallel.start_pool`). Only the default ``--processes`` (or an
-    explicit count up to the CPU count) and ``--backend local`` qualify, and never
-    ``--help``; a failed guess costs an idle worker, never a result. Returns whether it
-    started one (which the command then closes when it ends).
-    """
-    words = [a for a in argv if not a.startswith("-")]
-    if not any(tuple(words[: len(c)]) == c for c in PLANNING_COMMANDS):
-        return False
-    options: dict[str, str] = {}
-    for i, a in enumerate(argv):
-        if a in ("-h", "--help"):
-            return False
-        key, eq, value = a.partition("=")
-        if key in ("--processes", "--backend"):
-            options[key] = value if eq else (argv[i + 1] if i + 1 < len(argv) else "")
-    if options.get("--backend", "local") != "local":
-        return False
-    processes = options.get("--processes")
-    if processes is not None and not (processes.isdigit() and int(processes) >= 1):
-        return False  # the parser reports it
-    if processes is not None and int(processes) > (os.cpu_count() or 1):
-        return False  # more than the CPUs: Alg. 3's map (at most one per task) would not fit
-    from gatherzoo.utils.parallel import start_pool
-
-    return start_pool(None if processes is None else int(processes), preload=PLANNER_MODULES)
-
-
 def main(argv: list[str] | None = None) -> int:
-    started = start_planner_pool(sys.argv[1:] if argv is None else argv)
-    try:
-        return _main(argv)
-    finally:
-        if started:  # the pool was this command's
-            from gatherzoo.utils.parallel import close_pool
-
-            close_pool()
-
-
-def _main(argv: list[str] | None) -> int:
+    """Run the command in ``argv`` (default: the process's arguments); its exit status."""
     parser = build_parser()
     args, unknown = parser.parse_known_args(argv)
     broken: BrokenCommand | None = getattr(args, "_broken", None)

@@ -16,9 +16,8 @@ configurations of the table, as in the paper. Choices:
   (:func:`gatherzoo.utils.parallel.parallel_map`; scikit-fmm holds the GIL), dearest first
   (:func:`_cost_rank`); the table is always in the order BAP, PAP, RAP x ``N_c``
   ascending. ``processes`` counts the calling process, which evaluates configurations too
-  (``in_parent``: it starts at once while the ``processes - 1`` spawned workers start up;
-  the planning commands start that worker as they start, so it is mostly up by then,
-  :func:`gatherzoo.commands.cli.start_planner_pool`). Each process computes ``D_OC`` once per map
+  (``in_parent``: it starts at once while the ``processes - 1`` spawned workers start up).
+  Each process computes ``D_OC`` once per map
   and OC (a cache of :data:`OC_FIELD_CACHE_SIZE` fields). Worker processes are spawned,
   so a script calling :func:`search_configurations` with more than one process needs the
   ``if __name__ == "__main__":`` guard; ``processes=1`` runs in-process.

@@ -19,15 +19,6 @@ completed items:
   pickling;
   ``fn`` then runs in this process as well, so it must leave no state behind that matters
   (the Ray backend ignores ``in_parent``).
-* A pool started ahead with :func:`start_pool` is used instead of a new one by every later
-  local map that asks for its number of workers and start method (and finds it idle): a
-  command that will plan starts its worker first, so that the worker imports its modules
-  (``preload``) while this process still starts up, and the first map waits less for it
-  (in ``gatherzoo bench plan`` the worker takes its first configuration 0.31 s after Alg. 3
-  starts instead of 0.55-0.63 s; a later map finds it warm, its compiled code and caches
-  loaded). It stays up until :func:`close_pool` or the interpreter's exit, and serves only
-  the process that started it (not a forked child). Any other map starts a new pool of its
-  own, as before.
 * ``backend="ray"``: one ``ray.remote`` task per item (``num_cpus=1`` each) on the cluster
   named by ``RAY_ADDRESS`` when set, else on a local Ray started with ``ray.init()``; an
   already initialised Ray (for example ``ray.init(num_cpus=2)`` in a test) is used as is.
@@ -36,10 +27,8 @@ completed items:
 
 The first exception raised by ``fn`` propagates (remaining local work is cancelled and the
 local workers are stopped). On success the call returns as soon as the last result is in:
-the workers of a pool of its own are told to stop and wind down on their own (their
-interpreter teardown takes about 0.2 s with the planner's modules loaded, which the caller
-need not wait for); a started pool's workers stay, idle. After an error a started pool is
-closed, so the next map starts afresh.
+the workers are told to stop and wind down on their own (their interpreter teardown takes
+about 0.2 s with the planner's modules loaded, which the caller need not wait for).
 
 Local workers end with the parent:
 
@@ -53,7 +42,6 @@ Local workers end with the parent:
 
 from __future__ import annotations
 
-import importlib
 import multiprocessing
 import os
 import signal
@@ -62,20 +50,19 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager
-from dataclasses import dataclass, field
 from types import FrameType
 from typing import Any, Literal, TypeVar
 
 from tqdm import tqdm
+
+from gatherzoo.utils.checks import integer, one_of
 
 __all__ = [
     "BACKENDS",
     "PARENT_POLL_SECONDS",
     "Backend",
     "StartMethod",
-    "close_pool",
     "parallel_map",
-    "start_pool",
 ]
 
 T = TypeVar("T")
@@ -85,16 +72,6 @@ BACKENDS: tuple[Backend, ...] = ("local", "ray")
 StartMethod = Literal["spawn", "forkserver", "fork"]
 #: How often a local worker checks that its parent is alive (seconds).
 PARENT_POLL_SECONDS = 0.5
-#: Items an ``in_parent`` map can share with the workers of a started pool (its claim flags
-#: are made once, with the pool); a longer map starts a pool of its own.
-POOL_CLAIM_SLOTS = 4096
-
-
-def _check_processes(processes: int | None) -> None:
-    if processes is None:
-        return
-    if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
-        raise ValueError(f"processes must be a positive integer or None, got {processes!r}")
 
 
 def parallel_map(
@@ -109,9 +86,8 @@ def parallel_map(
     in_parent: bool = False,
 ) -> list[R]:
     """``[fn(x) for x in items]`` computed in parallel; results in input order."""
-    _check_processes(processes)
-    if backend not in BACKENDS:
-        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    processes = integer("processes", processes, low=1, optional=True)
+    one_of("backend", backend, BACKENDS)
     work = list(items)
     bar = tqdm(total=len(work), desc=desc, disable=not progress, leave=False)
     try:
@@ -141,176 +117,51 @@ def _workers(processes: int | None, in_parent: bool, items: int | None = None) -
     return n - (1 if in_parent else 0)
 
 
-@dataclass(eq=False)
-class _Pool:
-    """A local process pool and, for ``in_parent`` maps, its items' shared claim flags."""
-
-    executor: ProcessPoolExecutor
-    workers: int
-    start_method: str
-    claims: Any
-    """``ctx.Array("q", slots)`` or None: per item, the stamp of the last map that took it."""
-    owner: int = field(default_factory=os.getpid)
-    """The process that made the pool: only its maps use it."""
-    busy: threading.Lock = field(default_factory=threading.Lock)
-    maps: int = 0
-    """Maps run on this pool; the k-th stamps the items it takes with k (flags start at 0)."""
-
-
-#: The pool of :func:`start_pool` (None: none started, or closed).
-_STARTED: _Pool | None = None
-_STARTED_LOCK = threading.Lock()
-
-
-def _new_pool(workers: int, start_method: str, slots: int, preload: tuple[str, ...] = ()) -> _Pool:
-    ctx = multiprocessing.get_context(start_method)
-    claims = ctx.Array("q", slots) if slots else None
-    # A forkserver's workers are the server's children, not ours: they watch whichever
-    # parent they start with.
-    parent = None if start_method == "forkserver" else os.getpid()
-    executor = ProcessPoolExecutor(
-        max_workers=workers,
-        mp_context=ctx,
-        initializer=_init_worker,
-        initargs=(parent, claims, preload),
-    )
-    return _Pool(executor, workers, start_method, claims)
-
-
-def start_pool(
-    processes: int | None = None,
-    *,
-    in_parent: bool = True,
-    start_method: StartMethod = "spawn",
-    preload: Iterable[str] = (),
-) -> bool:
-    """Start now the local workers that later maps with these arguments will use.
-
-    ``processes`` and ``in_parent`` count as in :func:`parallel_map` (with ``in_parent`` this
-    process is one of the ``processes``); each worker imports the modules named in
-    ``preload`` as soon as it is up (an import that fails there is left for the task that
-    needs the module to report). A pool already started with the same workers is kept; one
-    of another size is closed first. Nothing starts when no worker would remain. Returns
-    whether this call started a pool (then the caller owns it and should close it).
-    """
-    global _STARTED
-    _check_processes(processes)
-    workers = _workers(processes, in_parent)
-    with _STARTED_LOCK:
-        current = _STARTED
-    if current is not None and (current.owner, current.workers, current.start_method) == (
-        os.getpid(),
-        workers,
-        start_method,
-    ):
-        return False
-    close_pool()
-    if workers < 1:
-        return False
-    pool = _new_pool(workers, start_method, POOL_CLAIM_SLOTS, tuple(preload))
-    for _ in range(workers):  # the executor spawns a worker per submitted task, on demand
-        pool.executor.submit(int)
-    with _STARTED_LOCK:
-        _STARTED = pool
-    return True
-
-
-def close_pool() -> None:
-    """Stop the workers of :func:`start_pool` (a no-op if none); not while a map runs on them.
-
-    The workers are idle then, so they are terminated (one still starting up would make this
-    process wait for it at exit).
-    """
-    global _STARTED
-    with _STARTED_LOCK:
-        pool, _STARTED = _STARTED, None
-    if pool is not None and pool.owner == os.getpid():  # a forked child only lets it go
-        _stop_workers(pool.executor)
-        _retire(pool)
-
-
-def _retire(pool: _Pool) -> None:
-    """Shut ``pool`` down without waiting for it.
-
-    A thread waits instead: it keeps the executor, and so the claim flags in its initializer
-    arguments, alive until the workers have ended; a worker still starting up would
-    otherwise find their semaphore gone.
-    """
-    pool.executor.shutdown(wait=False, cancel_futures=True)
-    threading.Thread(target=pool.executor.shutdown, name="gatherzoo-pool-end", daemon=True).start()
-
-
-def _forget(pool: _Pool) -> None:
-    """After a failed map on the started pool (now stopped): the next map starts afresh."""
-    global _STARTED
-    with _STARTED_LOCK:
-        if _STARTED is pool:
-            _STARTED = None
-
-
-def _take_started(workers: int, start_method: str, items: int) -> _Pool | None:
-    """The started pool, held for one map, if it fits (and is idle); else None."""
-    with _STARTED_LOCK:
-        pool = _STARTED
-    if (
-        pool is None
-        or pool.owner != os.getpid()  # inherited by a forked child: not its own
-        or (pool.workers, pool.start_method) != (workers, start_method)
-        or items > len(pool.claims)
-        or getattr(pool.executor, "_broken", False)  # a worker died while it was idle
-        or not pool.busy.acquire(blocking=False)
-    ):
-        return None
-    return pool
-
-
 def _local_map(
     fn: Callable[[T], R],
     work: list[T],
     processes: int | None,
     bar: tqdm,
-    start_method: str,
-    in_parent: bool = False,
+    start_method: StartMethod,
+    in_parent: bool,
 ) -> list[R]:
     n = _workers(processes, in_parent, len(work))
     if n < 1:  # in_parent with one process left: this one
         return _in_process(fn, work, bar)
-    slots = len(work) if in_parent else 0
-    pool = _take_started(n, start_method, slots)
-    own = pool is None
-    if pool is None:
-        pool = _new_pool(n, start_method, slots)
+    ctx = multiprocessing.get_context(start_method)
+    claims = ctx.Array("b", len(work)) if in_parent else None
+    # A forkserver's workers are the server's children, not ours: they watch whichever
+    # parent they start with.
+    parent = None if start_method == "forkserver" else os.getpid()
+    executor = ProcessPoolExecutor(
+        max_workers=n, mp_context=ctx, initializer=_init_worker, initargs=(parent, claims)
+    )
     try:
-        pool.maps += 1
-        results = _run(pool, fn, work, bar, pool.maps if in_parent else 0)
+        results = _run(executor, fn, work, bar, claims)
     except BaseException:
-        _stop_workers(pool.executor)
-        pool.executor.shutdown(wait=True, cancel_futures=True)
-        if not own:
-            _forget(pool)
+        _stop_workers(executor)
+        executor.shutdown(wait=True, cancel_futures=True)
         raise
-    finally:
-        if not own:
-            pool.busy.release()
-    if own:
-        _retire(pool)  # the workers wind down on their own (module docstring)
+    # The workers wind down on their own; a thread keeps the executor, and so the claim
+    # flags in its initializer arguments, alive until they have ended (module docstring).
+    executor.shutdown(wait=False, cancel_futures=True)
+    threading.Thread(target=executor.shutdown, name="gatherzoo-pool-end", daemon=True).start()
     return results
 
 
-def _run(pool: _Pool, fn: Callable[[T], R], work: list[T], bar: tqdm, stamp: int) -> list[R]:
-    """The map on ``pool``; ``stamp`` > 0: this process takes items too (``in_parent``)."""
+def _run(
+    executor: ProcessPoolExecutor, fn: Callable[[T], R], work: list[T], bar: tqdm, claims: Any
+) -> list[R]:
+    """The map on ``executor``; with ``claims`` this process takes items too (``in_parent``)."""
     results: list[Any] = [None] * len(work)
-    claims = pool.claims if stamp else None
-    # in_parent: one shared flag per item; whoever stamps it first (this process, or a worker
+    # in_parent: one shared flag per item; whoever sets it first (this process, or a worker
     # when the item reaches it) runs the item, so each runs once and nothing is cancelled.
-    with _stop_on_sigterm(pool.executor):
+    with _stop_on_sigterm(executor):
         futures: dict[Future[Any], int]
         if claims is None:
-            futures = {pool.executor.submit(fn, x): i for i, x in enumerate(work)}
+            futures = {executor.submit(fn, x): i for i, x in enumerate(work)}
         else:
-            futures = {
-                pool.executor.submit(_run_claimed, fn, stamp, i, x): i for i, x in enumerate(work)
-            }
+            futures = {executor.submit(_run_claimed, fn, i, x): i for i, x in enumerate(work)}
         pending = set(futures)
 
         def collect(f: Future[Any]) -> None:
@@ -325,7 +176,7 @@ def _run(pool: _Pool, fn: Callable[[T], R], work: list[T], bar: tqdm, stamp: int
         try:
             if claims is not None:
                 for i, x in enumerate(work):
-                    if _claim(claims, i, stamp):
+                    if _claim(claims, i):
                         results[i] = fn(x)
                         bar.update(1)
                     for f in [f for f in pending if f.done()]:
@@ -342,34 +193,29 @@ def _run(pool: _Pool, fn: Callable[[T], R], work: list[T], bar: tqdm, stamp: int
     return results
 
 
-#: In a worker: the shared claim flags of its pool's items (None without ``in_parent``).
+#: In a worker: the shared claim flags of its map's items (None without ``in_parent``).
 _CLAIMS: Any = None
 
 
-def _init_worker(parent: int | None, claims: Any, preload: tuple[str, ...] = ()) -> None:
+def _init_worker(parent: int | None, claims: Any) -> None:
     global _CLAIMS
     _CLAIMS = claims
     _watch_parent(parent)
-    for name in preload:
-        try:
-            importlib.import_module(name)
-        except Exception:  # the task that needs the module reports the error
-            continue
 
 
-def _claim(claims: Any, i: int, stamp: int) -> bool:
-    """Take item ``i`` for map ``stamp`` unless another process has: True for the taker."""
+def _claim(claims: Any, i: int) -> bool:
+    """Take item ``i`` unless another process has: True for the taker."""
     with claims.get_lock():
-        if claims[i] == stamp:
+        if claims[i]:
             return False
-        claims[i] = stamp
+        claims[i] = 1
         return True
 
 
-def _run_claimed(fn: Callable[[T], R], stamp: int, i: int, x: T) -> tuple[bool, R | None]:
+def _run_claimed(fn: Callable[[T], R], i: int, x: T) -> tuple[bool, R | None]:
     """A worker's task in an ``in_parent`` map: ``(True, fn(x))``, or ``(False, None)`` when
     the calling process took item ``i``."""
-    if not _claim(_CLAIMS, i, stamp):
+    if not _claim(_CLAIMS, i):
         return False, None
     return True, fn(x)
 
