@@ -1,11 +1,13 @@
 """``gatherzoo bench train``: training throughput of MaskablePPO on ``tiny``, primitive and macro.
 
-Prints, on ``tiny`` (N = 4) with 16 env copies and 1 torch thread:
+Prints, on ``tiny`` (N = 4) with 16 env copies and 1 torch thread (and the macro wrapper alone
+on ``paper-a`` too):
 
 * the env's raw rate (masked random primitive actions, :mod:`gatherzoo.bench.env`);
 * the SB3 bridge's rate (:class:`gatherzoo.learning.sb3.ParallelVecEnv`, random masked actions);
 * the macro wrapper's rate with random macros: decisions/s (choices of deciding agents) and
-  samples/s (every agent of every wrapper step, "continue" included, as PPO sees them);
+  samples/s (every agent of every wrapper step, "continue" included, as PPO sees them), on
+  ``tiny`` and on ``paper-a`` (N = 20, M = 100, 4 copies);
 * MaskablePPO training (rollouts and updates) in primitive mode, agent-steps/s, and in macro
   mode, decisions/s and samples/s, timed over ``learn`` after a short warm-up.
 
@@ -24,21 +26,26 @@ import numpy as np
 
 from gatherzoo.learning.saved import ActionMode
 
+PAPER_A_COPIES = 4
 
-def _vec(mode: ActionMode, copies: int) -> Any:
+
+def _vec(mode: ActionMode, copies: int, scenario: str = "tiny") -> Any:
     from gatherzoo.learning.saved import PolicySettings
     from gatherzoo.learning.training import make_vec_env
     from gatherzoo.scenario.config import load_scenario
 
-    return make_vec_env(load_scenario("tiny"), PolicySettings(action_mode=mode), copies, seed=0)
+    settings = PolicySettings(action_mode=mode)
+    return make_vec_env(load_scenario(scenario), settings, copies, seed=0)
 
 
 def _decisions(venv: Any) -> int:
     return sum(getattr(e, "decisions", 0) for e in venv.envs)
 
 
-def random_rate(mode: ActionMode, copies: int, seconds: float) -> dict[str, float]:
-    venv = _vec(mode, copies)
+def random_rate(
+    mode: ActionMode, copies: int, seconds: float, scenario: str = "tiny"
+) -> dict[str, float]:
+    venv = _vec(mode, copies, scenario)
     venv.reset()
     rng = np.random.default_rng(0)
     steps = 0
@@ -89,6 +96,7 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
         "env_agent_steps_per_s": raw["agent_steps_per_s"],
         "bridge_agent_steps_per_s": random_rate("primitive", copies, seconds)["samples_per_s"],
         "macro_random": random_rate("macro", copies, seconds),
+        "macro_random_paper_a": random_rate("macro", PAPER_A_COPIES, seconds, "paper-a"),
         "ppo_primitive_agent_steps_per_s": ppo_rate("primitive", copies, ppo_steps)[
             "samples_per_s"
         ],
@@ -104,6 +112,11 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
     print(
         f"  macro wrapper, random macros {m['decisions_per_s']:>10,.0f} decisions/s "
         f"({m['samples_per_s']:,.0f} samples/s)"
+    )
+    m = out["macro_random_paper_a"]
+    print(
+        f"  macro wrapper, paper-a       {m['decisions_per_s']:>10,.0f} decisions/s "
+        f"({m['samples_per_s']:,.0f} samples/s; N = 20, {PAPER_A_COPIES} copies)"
     )
     print(
         f"  MaskablePPO primitive        {out['ppo_primitive_agent_steps_per_s']:>10,.0f} "
