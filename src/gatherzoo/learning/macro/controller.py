@@ -50,18 +50,20 @@ Choices:
 
 from __future__ import annotations
 
-import math
 from collections import OrderedDict
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 from gymnasium import spaces
 
 from gatherzoo.grid.arrays import BoolArray, Cell, Float32Array, FloatArray, Int8Array, IntArray
 from gatherzoo.grid.fmm import descent_actions, travel_time
-from gatherzoo.grid.links import line_of_sight_many
+from gatherzoo.grid.links import link_matrix
+from gatherzoo.learning.macro import kernels
+from gatherzoo.learning.macro.paths import PathSearch
+from gatherzoo.learning.macro.walks import GridWalks
 from gatherzoo.mission.world import RequestState, Role
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -74,24 +76,27 @@ __all__ = [
     "Macro",
     "MacroConfig",
     "MacroController",
+    "PathMode",
 ]
 
 
 class Macro(IntEnum):
     """The fixed macro ids; ``TARGET + k`` is the k-th candidate."""
 
-    CONTINUE = 0
-    WAIT = 1
-    UPLOAD = 2
-    HANDOVER = 3
-    TARGET = 4
+    CONTINUE = kernels.CONTINUE
+    WAIT = kernels.WAIT
+    UPLOAD = kernels.UPLOAD
+    HANDOVER = kernels.HANDOVER
+    TARGET = kernels.TARGET
 
 
-NONE = -1  # no macro: the agent is at a decision point
-# Plain ints for the hot loops (IntEnum attribute access costs more than the rest).
-_CONTINUE, _WAIT, _UPLOAD, _HANDOVER, _TARGET = (int(m) for m in Macro)
+NONE = kernels.NONE  # no macro: the agent is at a decision point
+_WAIT, _UPLOAD, _HANDOVER, _TARGET = kernels.WAIT, kernels.UPLOAD, kernels.HANDOVER, kernels.TARGET
 _WORKER, _COLLECTOR = int(Role.WORKER), int(Role.COLLECTOR)
-_OPEN, _HELD = int(RequestState.OPEN), int(RequestState.HELD)
+_OPEN = int(RequestState.OPEN)
+
+PathMode = Literal["fmm", "grid"]
+"""How travel times and navigation are computed (module docstring, "Paths")."""
 
 BASE_FEATURES = (
     "role",
@@ -109,7 +114,6 @@ CANDIDATE_FEATURES = ("present", "d_row", "d_col", "time", "age", "load")
 """Per candidate: a request (age since issue; load 0) or a worker (age of the news; load)."""
 MATE_FEATURES = ("present", "d_row", "d_col", "time", "age", "load")
 """The nearest other collector as last heard (a worker's handover partner)."""
-_LOAD_SCALE = 8.0
 
 
 @dataclass(frozen=True)
@@ -123,7 +127,10 @@ class MacroConfig:
     max_macro_s: float | None = None
     """A macro ends after this long; default the largest FMM travel time from the OC, x2."""
     cache: int = 512
-    """FMM fields kept per env (LRU)."""
+    """FMM fields kept per env (LRU; ``paths = "fmm"`` only)."""
+    paths: PathMode = "fmm"
+    """``"grid"``: exact walking times on the env's move graph; ``"fmm"``: FMM fields per
+    target cell (the default, for the settings of policies saved before the field existed)."""
 
     def __post_init__(self) -> None:
         if isinstance(self.k, bool) or not isinstance(self.k, int) or not 1 <= self.k <= 32:
@@ -138,6 +145,10 @@ class MacroConfig:
             )
         if isinstance(self.cache, bool) or not isinstance(self.cache, int) or self.cache < 8:
             raise ValueError(f"MacroConfig cache {self.cache!r}: expected an integer >= 8")
+        if self.paths not in get_args(PathMode):
+            raise ValueError(
+                f"MacroConfig paths {self.paths!r}: expected one of {list(get_args(PathMode))}"
+            )
 
     @property
     def n_actions(self) -> int:
@@ -165,6 +176,8 @@ class MacroController:
         self._layout: object = None
         self.env: DataGatheringEnv | None = None
         self.fields_computed = 0
+        self.search: PathSearch | None = None
+        self.grid = self.config.paths == "grid"
 
     @property
     def bound(self) -> DataGatheringEnv:
@@ -179,12 +192,13 @@ class MacroController:
         if env.layout is not self._layout:
             self._fields.clear()
             self._layout = env.layout
+            self.search = PathSearch(env.layout.move_mask) if self.grid else None
         self.env = env
         w = env.world
-        n, cfg = w.n, self.config
+        n, k = w.n, self.config.k
         self.dt = w.dt
-        self.wait_steps = max(1, env.scenario.steps(cfg.wait_s))
-        max_s = cfg.max_macro_s
+        self.wait_steps = max(1, env.scenario.steps(self.config.wait_s))
+        max_s = self.config.max_macro_s
         if max_s is None:
             max_s = 2.0 * env.layout.oc_time_max / env.scenario.speed
         self.max_steps = max(1, env.scenario.steps(max_s))
@@ -193,7 +207,8 @@ class MacroController:
         self.rid = np.full(n, -1, dtype=np.int64)  # target request id
         self.mate = np.full(n, -1, dtype=np.int64)  # target teammate
         self.start = np.zeros(n, dtype=np.int64)
-        self.cand = np.full((n, cfg.k), -1, dtype=np.int64)  # slot or agent per candidate
+        self.cand = np.full((n, k), -1, dtype=np.int64)  # slot or agent per candidate
+        self.cand_time = np.zeros((n, k))  # its travel time (cells), "grid": at the decision
         # News: what the OC heard of each agent, and what each agent heard directly.
         self.oc_t = np.full(n, -np.inf)
         self.oc_pos = w.pos.copy()
@@ -202,7 +217,10 @@ class MacroController:
         self.dir_pos = np.repeat(w.pos[None], n, axis=0).copy()
         self.dir_held = np.zeros((n, n), dtype=np.int64)
         self.links = np.zeros((n, n), dtype=bool)
-        self._known: tuple[IntArray, IntArray, FloatArray] | None = None
+        self._d2 = np.zeros((n, n), dtype=np.int64)
+        self._pairs = ~np.eye(n, dtype=bool)
+        if self.grid:
+            self._walks = GridWalks(n, k)
         self._hear()
 
     # ------------------------------------------------------------------------------- fields
@@ -222,36 +240,18 @@ class MacroController:
 
     # --------------------------------------------------------------------------------- news
     def _hear(self) -> None:
-        self._known = None
         w = self.bound.world
-        t = w.t
-        lay = self.bound.layout
-        en = w.enabled
-        heard = en & lay.oc_link[w.pos[:, 0], w.pos[:, 1]]
-        self.oc_t[heard] = t
-        self.oc_pos[heard] = w.pos[heard]
-        self.oc_held[heard] = w.held[heard]
-        d = w.pos[:, None, :] - w.pos[None, :, :]
-        near = (d * d).sum(axis=2) <= float(lay.d_com) ** 2 + 1e-9
-        near &= en[:, None] & en[None, :]
-        iu, ju = np.nonzero(np.triu(near, 1))
-        links = np.zeros_like(self.links)
-        if len(iu):
-            los = line_of_sight_many(w._free, w.pos[iu], w.pos[ju])
-            links[iu[los], ju[los]] = True
-            links |= links.T
-        self.links = links
-        np.fill_diagonal(links, en)  # an enabled agent knows itself
-        ii, jj = np.nonzero(links)
-        self.dir_t[ii, jj] = t
-        self.dir_pos[ii, jj] = w.pos[jj]
-        self.dir_held[ii, jj] = w.held[jj]
-        np.fill_diagonal(self.links, False)
+        link_matrix(
+            w._free, w.pos, self.bound.layout.d_com, pairs=self._pairs, active=w.enabled,
+            d2=self._d2, link=self.links,
+        )  # fmt: skip
+        kernels.hear(
+            w.t, w.pos, w.enabled, w.held, self.bound.layout.oc_link, self.links, self.oc_t,
+            self.oc_pos, self.oc_held, self.dir_t, self.dir_pos, self.dir_held,
+        )  # fmt: skip
 
     def known(self, i: int) -> tuple[IntArray, IntArray, FloatArray]:
         """(cells, loads, news times) of every agent as agent ``i`` last heard them."""
-        if self._known is not None:
-            return self._known[0][i], self._known[1][i], self._known[2][i]
         newer = self.dir_t[i] >= self.oc_t
         pos = np.where(newer[:, None], self.dir_pos[i], self.oc_pos)
         held = np.where(newer, self.dir_held[i], self.oc_held)
@@ -264,132 +264,84 @@ class MacroController:
         dec: BoolArray = (self.kind == NONE) & w.enabled & (w.move_left <= 0.0)
         return dec
 
-    def _candidates(self, i: int) -> IntArray:
+    def _items(self, i: int) -> tuple[IntArray, IntArray]:
+        """Agent ``i``'s possible candidates (slots or agents) and their cells."""
         w = self.bound.world
-        k = self.config.k
-        pos = w.pos[i]
         if w.role[i] == _WORKER:
-            ok = (w.slot_state == _OPEN) & np.isin(w.slot_claim, (-1, i))
+            claim = w.slot_claim
+            ok = (w.slot_state == _OPEN) & ((claim == -1) | (claim == i))
             mine = (self.kind >= _TARGET) & (w.role == _WORKER)
             mine[i] = False
             ok[self.slot[mine]] = False
             items = np.flatnonzero(ok)
-            cells = w.slot_cell[items]
-        else:
-            cells_all, held, _ = self.known(i)
-            ok = (w.role == _WORKER) & w.enabled & (held > 0)
-            items = np.flatnonzero(ok)
-            cells = cells_all[items]
-        out = np.full(k, -1, dtype=np.int64)
+            return items, w.slot_cell[items]
+        cells_all, held, _ = self.known(i)
+        items = np.flatnonzero((w.role == _WORKER) & w.enabled & (held > 0))
+        return items, cells_all[items]
+
+    def _rank(self, i: int) -> None:
+        """``cand[i]``: the K nearest by travel time of the 2K nearest by Euclidean distance."""
+        k = self.config.k
+        items, cells = self._items(i)
+        self.cand[i] = -1
         if not len(items):
-            return out
+            return
+        pos = self.bound.world.pos[i]
         d2 = ((cells - pos) ** 2).sum(axis=1)
         pre = np.argsort(d2, kind="stable")[: 2 * k]
+        if self.grid:
+            self._walks.rank(self._search(), i, pos, cells[pre], items[pre], self.cand)
+            return
         p = (int(pos[0]), int(pos[1]))
         times = np.array([self.field((int(cells[j, 0]), int(cells[j, 1])))[0][p] for j in pre])
         best = pre[np.argsort(times, kind="stable")[:k]]
-        out[: len(best)] = items[best]
+        self.cand[i, : len(best)] = items[best]
+
+    def _search(self) -> PathSearch:
+        if self.search is None:  # pragma: no cover - reset() sets it in grid mode
+            raise RuntimeError("MacroController: no path search (paths = 'fmm')")
+        return self.search
+
+    def _times(self) -> FloatArray:
+        """``(N, K)`` travel times (cells) of the candidates, for the observation."""
+        if self.grid:
+            return self._walks.times(self)
+        w = self.bound.world
+        out = self.cand_time
+        for i in np.flatnonzero(w.enabled & (self.cand >= 0).any(axis=1)):
+            p = (int(w.pos[i, 0]), int(w.pos[i, 1]))
+            worker = w.role[i] == _WORKER
+            cells = w.slot_cell if worker else self.known(i)[0]
+            for k in np.flatnonzero(self.cand[i] >= 0):
+                cell = cells[self.cand[i, k]]
+                out[i, k] = self.field((int(cell[0]), int(cell[1])))[0][p]
         return out
 
     def observe(self) -> tuple[Float32Array, Int8Array]:
         """``(obs, masks)`` of every agent; candidates are refreshed for deciding agents."""
         env = self.bound
         w, lay, cfg = env.world, env.layout, self.config
-        n = w.n
-        obs = np.zeros((n, cfg.obs_size), dtype=np.float32)
-        masks = np.zeros((n, cfg.n_actions), dtype=np.int8)
+        obs = np.zeros((w.n, cfg.obs_size), dtype=np.float32)
+        masks = np.zeros((w.n, cfg.n_actions), dtype=np.int8)
         dec = self.deciding()
-        newer = self.dir_t >= self.oc_t[None, :]
-        self._known = (
-            np.where(newer[:, :, None], self.dir_pos, self.oc_pos[None, :, :]),
-            np.where(newer, self.dir_held, self.oc_held[None, :]),
-            np.maximum(self.dir_t, self.oc_t[None, :]),
-        )
-        scale = float(max(lay.rows, lay.cols))
-        t_mis = float(env.scenario.t_mission)
-        tmax = float(lay.oc_time_max)
-        nb = len(BASE_FEATURES)
-        nc = len(CANDIDATE_FEATURES)
-        t = w.t
-        has_coll = bool(np.any((w.role == _COLLECTOR) & w.enabled))
-        open_unclaimed = int(np.sum((w.slot_state == _OPEN) & (w.slot_claim < 0)))
-        for i in range(n):
-            o = obs[i]
-            pos = w.pos[i]
-            p = (int(pos[0]), int(pos[1]))
-            worker = w.role[i] == _WORKER
-            held_slots = np.flatnonzero((w.slot_holder == i) & (w.slot_state == _HELD))
-            o[0] = float(w.role[i])
-            o[1] = min(int(w.held[i]), _LOAD_SCALE) / _LOAD_SCALE
-            o[2] = (t - w.slot_t[held_slots].min()) / t_mis if len(held_slots) else 0.0
-            o[3] = float(lay.oc_link[p])
-            mates = self.links[i] & (w.role != w.role[i])
-            o[4] = float(mates.any())
-            o[5] = 1.0 - min(t / t_mis, 1.0)
-            o[6] = pos[0] / max(lay.rows - 1, 1)
-            o[7] = pos[1] / max(lay.cols - 1, 1)
-            o[8] = min(float(lay.oc_time[p]) / tmax, 1.0) if tmax > 0 else 0.0
-            o[9] = open_unclaimed / w.m
-            if not w.enabled[i]:
-                masks[i, _CONTINUE] = 1
-                continue
-            if dec[i]:
-                self.cand[i] = self._candidates(i)
-            cells_k, held_k, news_k = self.known(i)
-            for k in range(cfg.k):
-                c = int(self.cand[i, k])
-                if c < 0:
-                    continue
-                b = nb + k * nc
-                if worker:
-                    cell = w.slot_cell[c]
-                    age, load = (t - w.slot_t[c]) / t_mis, 0.0
-                else:
-                    cell = cells_k[c]
-                    age = min((t - news_k[c]) / t_mis, 1.0)
-                    load = min(int(held_k[c]), _LOAD_SCALE) / _LOAD_SCALE
-                tt = self.field((int(cell[0]), int(cell[1])))[0][p]
-                o[b : b + nc] = (
-                    1.0,
-                    (cell[0] - pos[0]) / scale,
-                    (cell[1] - pos[1]) / scale,
-                    min(float(tt) / (2 * tmax), 1.0) if tmax > 0 else 0.0,
-                    min(max(age, 0.0), 1.0),
-                    load,
-                )
-            j = self._nearest_collector(i)
-            if j >= 0:
-                cell = cells_k[j]
-                b = nb + cfg.k * nc
-                d = math.hypot(cell[0] - pos[0], cell[1] - pos[1])
-                o[b : b + len(MATE_FEATURES)] = (
-                    1.0,
-                    (cell[0] - pos[0]) / scale,
-                    (cell[1] - pos[1]) / scale,
-                    min(d / (2 * tmax), 1.0) if tmax > 0 else 0.0,
-                    min((t - news_k[j]) / t_mis, 1.0),
-                    min(int(held_k[j]), _LOAD_SCALE) / _LOAD_SCALE,
-                )
-            if not dec[i]:
-                masks[i, _CONTINUE] = 1
-                continue
-            masks[i, _WAIT] = 1
-            held = int(w.held[i]) > 0
-            masks[i, _UPLOAD] = held
-            masks[i, _HANDOVER] = worker and held and has_coll and j >= 0
-            masks[i, _TARGET:] = self.cand[i] >= 0
+        for i in np.flatnonzero(dec):
+            self._rank(int(i))
+        kernels.observe(
+            w.t, float(env.scenario.t_mission), float(lay.oc_time_max), w.m, dec, w.pos,
+            w.role, w.enabled, w.held, w.slot_cell, w.slot_t, w.slot_state, w.slot_claim,
+            w.slot_holder, lay.oc_link, lay.oc_time, self.links, self.oc_t, self.oc_pos,
+            self.oc_held, self.dir_t, self.dir_pos, self.dir_held, self.cand, self._times(),
+            obs, masks,
+        )  # fmt: skip
         return obs, masks
 
     def _nearest_collector(self, i: int) -> int:
         w = self.bound.world
-        cells, _, news = self.known(i)
-        ok = (w.role == _COLLECTOR) & w.enabled & np.isfinite(news)
-        ok[i] = False
-        if not ok.any():
-            return -1
-        js = np.flatnonzero(ok)
-        d2 = ((cells[js] - w.pos[i]) ** 2).sum(axis=1)
-        return int(js[np.argmin(d2)])
+        return int(
+            kernels.nearest_collector(
+                i, w.pos, w.role, w.enabled, self.oc_t, self.oc_pos, self.dir_t, self.dir_pos
+            )
+        )
 
     def assign(self, i: int, action: int) -> None:
         """Start macro ``action`` for agent ``i`` (validated by the caller against its mask)."""
@@ -402,6 +354,8 @@ class MacroController:
                 self.slot[i], self.rid[i] = c, int(w.slot_id[c])
             else:
                 self.mate[i] = c
+            if self.grid:
+                self._walks.take(i, action - _TARGET)
         elif action == _HANDOVER:
             self.mate[i] = self._nearest_collector(i)
         self.kind[i] = int(action)
@@ -409,6 +363,8 @@ class MacroController:
     # -------------------------------------------------------------------------- execution
     def primitive(self) -> IntArray:
         """``(N,)`` int64 primitive actions for the current macros (all allowed by the env)."""
+        if self.grid:
+            return self._walks.drive(self)
         env = self.bound
         w, lay = env.world, env.layout
         masks = w.action_masks()
@@ -437,38 +393,9 @@ class MacroController:
         """Update news and end the macros that completed, lost their target or ran too long."""
         self._hear()
         w = self.bound.world
-        for i in range(w.n):
-            kind = int(self.kind[i])
-            if kind == NONE:
-                continue
-            if not w.enabled[i]:
-                self.kind[i] = NONE
-                continue
-            age = w.k - int(self.start[i])
-            held = int(w.held[i])
-            done = age >= self.max_steps
-            if kind == _WAIT:
-                done |= age >= self.wait_steps
-            elif kind == _UPLOAD:
-                done |= held == 0
-            elif self.slot[i] >= 0:
-                s = int(self.slot[i])
-                gone = (
-                    w.slot_id[s] != self.rid[i]
-                    or w.slot_state[s] != _OPEN
-                    or w.slot_claim[s] not in (-1, i)
-                )
-                done |= bool(gone)
-            elif self.mate[i] >= 0:
-                j = int(self.mate[i])
-                cells, held_j, _ = self.known(i)
-                at = bool(np.array_equal(cells[j], w.pos[i]))
-                lost = not w.enabled[j] or (at and not self.links[i, j])
-                if w.role[i] == _WORKER:
-                    done |= held == 0 or lost
-                else:
-                    done |= int(held_j[j]) == 0 or lost
-            else:
-                done = True
-            if done:
-                self.kind[i] = NONE
+        kernels.end_macros(
+            w.k, self.wait_steps, self.max_steps, self.kind, self.start, self.slot, self.rid,
+            self.mate, w.pos, w.role, w.enabled, w.held, w.slot_id, w.slot_state, w.slot_claim,
+            self.links, self.oc_t, self.oc_pos, self.oc_held, self.dir_t, self.dir_pos,
+            self.dir_held,
+        )  # fmt: skip
