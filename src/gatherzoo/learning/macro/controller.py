@@ -65,6 +65,7 @@ from gatherzoo.learning.macro import kernels
 from gatherzoo.learning.macro.paths import PathSearch
 from gatherzoo.learning.macro.walks import GridWalks
 from gatherzoo.mission.world import RequestState, Role
+from gatherzoo.utils.checks import integer, number, one_of
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -133,22 +134,13 @@ class MacroConfig:
     target cell (the default, for the settings of policies saved before the field existed)."""
 
     def __post_init__(self) -> None:
-        if isinstance(self.k, bool) or not isinstance(self.k, int) or not 1 <= self.k <= 32:
-            raise ValueError(f"MacroConfig k {self.k!r}: expected an integer in [1, 32]")
-        if not (isinstance(self.wait_s, int | float) and self.wait_s > 0):
-            raise ValueError(f"MacroConfig wait_s {self.wait_s!r}: expected seconds > 0")
-        if self.max_macro_s is not None and not (
-            isinstance(self.max_macro_s, int | float) and self.max_macro_s > 0
-        ):
-            raise ValueError(
-                f"MacroConfig max_macro_s {self.max_macro_s!r}: expected None or seconds > 0"
-            )
-        if isinstance(self.cache, bool) or not isinstance(self.cache, int) or self.cache < 8:
-            raise ValueError(f"MacroConfig cache {self.cache!r}: expected an integer >= 8")
-        if self.paths not in get_args(PathMode):
-            raise ValueError(
-                f"MacroConfig paths {self.paths!r}: expected one of {list(get_args(PathMode))}"
-            )
+        integer("MacroConfig k", self.k, low=1, high=32)
+        number("MacroConfig wait_s", self.wait_s, positive=True, finite=False)
+        number(
+            "MacroConfig max_macro_s", self.max_macro_s, positive=True, finite=False, optional=True
+        )
+        integer("MacroConfig cache", self.cache, low=8)
+        one_of("MacroConfig paths", self.paths, get_args(PathMode))
 
     @property
     def n_actions(self) -> int:

@@ -7,8 +7,8 @@ reward, like every other policy. Its sequence of controller calls is the one of
 :class:`~gatherzoo.learning.macro.env.MacroEnv`, so a model trained in the wrapper acts the same
 here.
 
-:class:`NearestMacro` is the scripted baseline inside the macro structure (the issue's
-"nearest-request batches"): a worker takes its nearest candidate until it holds ``batch``
+:class:`NearestMacro` is the scripted baseline inside the macro structure
+("nearest-request batches"): a worker takes its nearest candidate until it holds ``batch``
 packages (or no candidate is left), then hands over when a collector is nearer than the OC's
 link area and uploads otherwise; a collector meets the nearest loaded worker and uploads once
 it holds anything and no loaded worker is known.
@@ -24,6 +24,7 @@ import numpy as np
 from gatherzoo.learning.macro.controller import Macro, MacroConfig, MacroController
 from gatherzoo.mission.world import Role
 from gatherzoo.policies.base import Observations, Policy
+from gatherzoo.utils.checks import integer
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -111,7 +112,6 @@ class NearestMacro(MacroPolicy):
     name = "macro-nearest"
 
     def __init__(self, batch: int = 2, config: MacroConfig | None = None) -> None:
-        if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
-            raise ValueError(f"NearestMacro batch {batch!r}: expected an integer >= 1")
+        batch = integer("NearestMacro batch", batch, low=1)
         super().__init__(lambda o, m, i: np.zeros(len(i), dtype=np.int64), config)
         self.chooser = nearest_choice(self.controller, batch)
