@@ -277,7 +277,7 @@ import numpy.typing as npt
 from gymnasium import spaces
 from pettingzoo import AECEnv, ParallelEnv
 
-from gatherzoo.grid.arrays import Float32Array
+from gatherzoo.grid.arrays import Float32Array, IntArray
 from gatherzoo.mission import ENV_ID
 from gatherzoo.mission.actions import ActionParser
 from gatherzoo.mission.errors import EpisodeEndedError, OptionError
@@ -373,6 +373,7 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
         self._root: np.random.SeedSequence | None = None
         self._started = False
         self._masks = np.zeros((n, 9), dtype=np.int8)
+        self._stale = False  # observations (masks) not built since the last advance()
         self._masked_counts = np.zeros(n, dtype=np.int64)
         self._renderer: HumanWindow | None = None
         self.render_scale = render_scale
@@ -443,6 +444,8 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
             raise EpisodeEndedError(
                 f"step() called after the episode ended at t = {self.world.t:g} s; call reset()"
             )
+        if self._stale:
+            self._observe()
         acts = self._actions.parse(
             actions, self.agents, self._masks, self.world, self._masked_counts
         )
@@ -460,6 +463,28 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terms, truncs, infos
+
+    def advance(self, acts: IntArray) -> tuple[float, bool]:
+        """One step of ``step()``'s rules without its dicts or observations: ``(reward,
+        truncated)``. For a driver whose ``(N,)`` int64 actions are all allowed by the masks
+        (none is checked or counted); :meth:`infos` gives the step's infos."""
+        if not self.agents:
+            raise EpisodeEndedError("advance() called before reset() or after the episode ended")
+        reward = self.world.step(acts)
+        world = self.world
+        trunc = world.done or (self.max_cycles is not None and world.k >= self.max_cycles)
+        self._stale = True
+        if trunc:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return reward, trunc
+
+    def infos(self, agents: list[str]) -> Infos:
+        """The infos ``step()`` would give ``agents`` now (after :meth:`advance`)."""
+        if self._stale and self.mask_in_infos:
+            self._observe()
+        return self._infos(agents)
 
     def _infos(self, agents: list[str]) -> Infos:
         """Each agent's info: the team metrics, its masked-action count, maybe its mask."""
@@ -480,6 +505,7 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
     def _observe(self) -> Observations:
         obs, masks = build_observations(self.world, self.obs_spec)
         self._masks = masks
+        self._stale = False
         return {
             a: {"observation": o, "action_mask": m}
             for a, o, m in zip(self.possible_agents, list(obs), list(masks))

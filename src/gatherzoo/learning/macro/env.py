@@ -7,7 +7,9 @@ instead of primitive moves (MacDec-POMDP options, Amato et al., JAIR 2019). One 
 1. the agents at a decision point start the macros they chose; every other live agent must
    send ``0`` (continue), the only action its mask allows;
 2. the wrapper steps the inner env with the macros' primitive actions until some agent must
-   decide or the episode ends, so the learner never sees a step where nobody decides;
+   decide or the episode ends, so the learner never sees a step where nobody decides (by
+   :meth:`~gatherzoo.mission.data_gathering.DataGatheringEnv.advance`: the actions are legal
+   by construction, and the inner observations are never read);
 3. each agent's reward is the env's shared reward summed over those inner steps (no
    discounting inside a macro: with ``gamma = 1`` it is exactly the env's return);
    ``infos[agent]`` holds the inner env's metrics of the last inner step plus
@@ -178,18 +180,17 @@ class MacroEnv(ParallelEnv[str, AgentObservation, np.int64]):
                 ctl.assign(i, int(actions[a]))
                 self.decisions += 1
         inner = self.inner
+        agents = self.agents
         total = 0.0
         steps = 0
         while True:
-            _, rew, terms, truncs, infos = inner.step(
-                dict(zip(self.possible_agents, ctl.primitive().tolist()))
-            )
-            total += float(next(iter(rew.values())))
+            reward, trunc = inner.advance(ctl.primitive())
+            total += reward
             steps += 1
             ctl.after_step()
-            if not inner.agents or ctl.deciding().any():
+            if trunc or ctl.deciding().any():
                 break
-        agents = self.agents
+        infos = inner.infos(agents)
         obs = self._observe()
         dec = ctl.deciding()
         dt = inner.world.dt
@@ -200,7 +201,9 @@ class MacroEnv(ParallelEnv[str, AgentObservation, np.int64]):
         }  # fmt: skip
         rewards = dict.fromkeys(agents, total)
         self.agents = list(inner.agents)
-        return obs, rewards, dict(terms), dict(truncs), out_infos
+        return (
+            obs, rewards, dict.fromkeys(agents, False), dict.fromkeys(agents, trunc), out_infos
+        )  # fmt: skip
 
     def _name(self, v: int) -> str:
         return Macro(v).name.lower() if v < Macro.TARGET else f"target {v - Macro.TARGET}"
