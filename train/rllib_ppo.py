@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from gatherzoo.learning.macro.controller import MacroConfig
 from gatherzoo.learning.rllib import ACTION_MODES, init_ray, progress, train_config
 from gatherzoo.learning.rllib_policy import RLlibSettings, export_policy
 from gatherzoo.scenario.config import load_scenario, parse_override
@@ -131,7 +132,9 @@ def main(argv: list[str] | None = None) -> Path:
 
     scenario = load_scenario(args.scenario, **dict(parse_override(t) for t in args.set))
     scale = args.reward_scale or float(scenario.n_goals)
-    macro = {"k": args.k, "wait_s": args.wait_s} if args.action_mode == "macro" else {}
+    macro = (
+        MacroConfig(k=args.k, wait_s=args.wait_s).settings() if args.action_mode == "macro" else {}
+    )
     policies = "shared" if args.shared else "roles"
     settings = RLlibSettings.of(scenario, args.action_mode, policies, macro)  # type: ignore[arg-type]
     mapping = settings.policies

@@ -80,7 +80,8 @@ class RLlibSettings:
     """Each agent's role label, in agent order, as in training (reset option ``roles``)."""
     scenario: str = "tiny"
     macro: dict[str, Any] = field(default_factory=dict)
-    """:class:`~gatherzoo.learning.macro.controller.MacroConfig` fields (macro mode)."""
+    """:class:`~gatherzoo.learning.macro.controller.MacroConfig` fields (macro mode); without
+    ``paths``, FMM paths (:func:`~gatherzoo.learning.macro.controller.saved_config`)."""
 
     @classmethod
     def of(
@@ -231,10 +232,10 @@ class RLlibPolicy(Policy):
         self._agent_policy = [settings.policies[a] for a in agents]
         self._inner: Policy | None = None
         if settings.action_mode == "macro":
-            from gatherzoo.learning.macro.controller import MacroConfig
+            from gatherzoo.learning.macro.controller import saved_config
             from gatherzoo.learning.macro.policy import MacroPolicy
 
-            self._inner = MacroPolicy(self._choose, MacroConfig(**settings.macro))
+            self._inner = MacroPolicy(self._choose, saved_config(settings.macro))
 
     def _logits(self, pid: str, obs: np.ndarray, masks: np.ndarray) -> np.ndarray:
         torch = self._torch

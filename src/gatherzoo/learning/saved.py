@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from gatherzoo.learning.macro.controller import MacroConfig
+from gatherzoo.learning.macro.controller import MacroConfig, saved_config
 from gatherzoo.policies.base import Observations, Policy
 from gatherzoo.policies.cards import UntrustedPolicyError, card_path, read_card, sha256_of
 from gatherzoo.utils.checks import one_of
@@ -56,7 +56,8 @@ class PolicySettings:
     action_mode: ActionMode = "macro"
     scenario: str = "tiny"
     macro: dict[str, Any] = field(default_factory=dict)
-    """:class:`MacroConfig` fields (macro mode)."""
+    """:class:`MacroConfig` fields (macro mode); without ``paths``, FMM paths
+    (:func:`saved_config`)."""
     roles: str = "scenario"
     """``"scenario"`` (the scenario's ``n_collectors``) or ``"workers"`` (every agent a worker)."""
     deterministic: bool = False
@@ -69,7 +70,7 @@ class PolicySettings:
         one_of("policy settings roles", self.roles, ("scenario", "workers"))
 
     def macro_config(self) -> MacroConfig:
-        return MacroConfig(**self.macro)
+        return saved_config(self.macro)
 
 
 def save_model(model: Any, path: str | Path, settings: PolicySettings) -> Path:

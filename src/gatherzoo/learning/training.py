@@ -349,7 +349,7 @@ class EvalCallback(BaseCallback):
 
 def macro_settings(k: int, wait_s: float) -> dict[str, Any]:
     """The ``macro`` field of :class:`PolicySettings` from the scripts' arguments."""
-    return dataclasses.asdict(MacroConfig(k=k, wait_s=wait_s))
+    return MacroConfig(k=k, wait_s=wait_s).settings()
 
 
 def write_run_record(

@@ -1,4 +1,4 @@
-"""Macro-actions for workers and collectors, executed by FMM navigation (MacDec-POMDP options).
+"""Macro-actions for workers and collectors, executed along shortest walks (MacDec-POMDP options).
 
 The paper's robots execute temporally extended tasks (Sect. 6: a worker gathers a route of
 goals, then meets its collector or uploads; a collector shuttles between the OC and its
@@ -38,22 +38,37 @@ Choices:
 * **Candidates.** A worker's candidates exclude requests already taken, claimed in the env by
   another worker, or the target of another worker's macro; a worker may choose a request while
   it still holds packages (batching). Ranking: the ``2K`` nearest by Euclidean distance, then
-  the K best by FMM travel time (straight lines mislead in rooms joined by doors).
+  the K best by travel time (straight lines mislead in rooms joined by doors; see "Paths").
 * **News.** What an agent knows of a teammate (cell, load) is the latest of what the OC heard
   (the teammate within the OC's link area, rebroadcast to all like the requests) and what it
   heard itself over a link (``d_com`` and line of sight), with the age of that news. The
   handover and the collector's target macro navigate to the *last-heard* cell.
-* **Navigation.** Steepest descent on the FMM field of the target cell over the mission space
-  (:func:`gatherzoo.grid.fmm.travel_time`, :func:`gatherzoo.mission.layout.descent_actions`),
-  fields cached per cell in an LRU; the OC's field is the layout's.
+* **Paths** (``MacroConfig.paths``). ``"grid"`` (the default for new configurations): travel
+  times are exact walking times on the env's own move graph (1 cell orthogonally, sqrt 2
+  diagonally, :mod:`gatherzoo.learning.macro.paths`). One bounded Dijkstra from the deciding
+  agent's cell ranks all its candidates at once (it stops when K of the 2K are settled), the
+  walk to the chosen one is read back along its parent pointers and followed move by move; an
+  A* walk replaces it for a goal without one (a handover partner) or one that moved (a
+  teammate heard at a new cell), or when the agent is off its walk
+  (:mod:`gatherzoo.learning.macro.walks`). In the observation a target's time counts down along
+  its walk; the other candidates keep the times of the decision. ``"fmm"``: FMM fields per
+  target cell (:func:`gatherzoo.grid.fmm.travel_time`), steepest descent on them
+  (:func:`gatherzoo.grid.fmm.descent_actions`), an LRU of ``cache`` fields, every candidate's
+  time read afresh at each step. A saved policy that records no ``paths`` ran ``"fmm"``
+  (:func:`saved_config`), so its settings reproduce its recorded figures. Either way the
+  ``upload`` macro descends the layout's field toward the OC (``oc_action``).
+* **Per-step work.** News, macro ends, the masks and the observation of all agents are numba
+  kernels (:mod:`gatherzoo.learning.macro.kernels`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections import OrderedDict
+from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import TYPE_CHECKING, Literal, get_args
+from typing import TYPE_CHECKING, Any, Literal, get_args
 
 import numpy as np
 from gymnasium import spaces
@@ -78,6 +93,7 @@ __all__ = [
     "MacroConfig",
     "MacroController",
     "PathMode",
+    "saved_config",
 ]
 
 
@@ -129,9 +145,10 @@ class MacroConfig:
     """A macro ends after this long; default the largest FMM travel time from the OC, x2."""
     cache: int = 512
     """FMM fields kept per env (LRU; ``paths = "fmm"`` only)."""
-    paths: PathMode = "fmm"
+    paths: PathMode = "grid"
     """``"grid"``: exact walking times on the env's move graph; ``"fmm"``: FMM fields per
-    target cell (the default, for the settings of policies saved before the field existed)."""
+    target cell (module docstring, "Paths"; a saved policy without the field:
+    :func:`saved_config`)."""
 
     def __post_init__(self) -> None:
         integer("MacroConfig k", self.k, low=1, high=32)
@@ -150,6 +167,10 @@ class MacroConfig:
     def obs_size(self) -> int:
         return len(BASE_FEATURES) + self.k * len(CANDIDATE_FEATURES) + len(MATE_FEATURES)
 
+    def settings(self) -> dict[str, Any]:
+        """Every field, ``paths`` included: what a saved policy records to run as trained."""
+        return dataclasses.asdict(self)
+
     def observation_space(self) -> spaces.Dict:
         return spaces.Dict(
             {
@@ -157,6 +178,12 @@ class MacroConfig:
                 "action_mask": spaces.Box(0, 1, shape=(self.n_actions,), dtype=np.int8),
             }
         )
+
+
+def saved_config(fields: Mapping[str, Any]) -> MacroConfig:
+    """The :class:`MacroConfig` of a saved policy's recorded fields. One that records no
+    ``paths`` was trained and evaluated with FMM paths, so it gets ``"fmm"``."""
+    return MacroConfig(**{"paths": "fmm", **fields})
 
 
 class MacroController:
@@ -300,7 +327,7 @@ class MacroController:
             return self._walks.times(self)
         w = self.bound.world
         out = self.cand_time
-        for i in np.flatnonzero(w.enabled & (self.cand >= 0).any(axis=1)):
+        for i in np.flatnonzero(w.enabled & (self.cand >= 0).any(axis=1)).tolist():
             p = (int(w.pos[i, 0]), int(w.pos[i, 1]))
             worker = w.role[i] == _WORKER
             cells = w.slot_cell if worker else self.known(i)[0]

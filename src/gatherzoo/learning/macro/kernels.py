@@ -32,8 +32,8 @@ __all__ = [
     "WAIT",
     "end_macros",
     "hear",
-    "nearest_collector",
     "heard_cell",
+    "nearest_collector",
     "observe",
 ]
 
@@ -80,7 +80,7 @@ def hear(
 @njit(cache=True)
 def _newer(dir_t: FloatArray, oc_t: FloatArray, i: int, j: int) -> bool:
     """Whether agent ``i``'s own news of ``j`` is at least as recent as the OC's."""
-    return dir_t[i, j] >= oc_t[j]
+    return bool(dir_t[i, j] >= oc_t[j])
 
 
 @njit(cache=True)
@@ -146,10 +146,8 @@ def end_macros(
                 r, c, load = oc_pos[j, 0], oc_pos[j, 1], oc_held[j]
             at = r == pos[i, 0] and c == pos[i, 1]
             lost = not enabled[j] or (at and not link[i, j])
-            if role[i] == _WORKER:
-                done = done or held[i] == 0 or lost
-            else:
-                done = done or load == 0 or lost
+            mine = held[i] if role[i] == _WORKER else load  # whose load ends the macro
+            done = done or mine == 0 or lost
         else:
             done = True
         if done:

@@ -155,9 +155,9 @@ def _octile(u: int, v: int, cols: int) -> int:
 def _first(f: IntArray, g: IntArray, a: int, b: int) -> bool:
     """A* queue order: lower f, then higher g (deeper), then the lower cell."""
     if f[a] != f[b]:
-        return f[a] < f[b]
+        return bool(f[a] < f[b])
     if g[a] != g[b]:
-        return g[a] > g[b]
+        return bool(g[a] > g[b])
     return a < b
 
 
@@ -230,7 +230,7 @@ def astar(
             heap[0] = heap[n]
             _sift_down(heap, where, f, dist, n)
         if u == goal:
-            return dist[u]
+            return int(dist[u])
         m = bits[u]
         du = dist[u]
         for a in range(8):

@@ -56,7 +56,7 @@ def _goal(
     if km == kernels.UPLOAD:
         return _UPLOAD_GOAL
     if slot[i] >= 0:
-        return slot_cell[slot[i], 0] * cols + slot_cell[slot[i], 1]
+        return int(slot_cell[slot[i], 0] * cols + slot_cell[slot[i], 1])
     j = mate[i]
     if j < 0 or link[i, j]:
         return -1
@@ -256,14 +256,15 @@ class GridWalks:
                 search.parent, search.where, search.heap, search.buf, self._acts,
             )  # fmt: skip
             if need < 0:
-                return self._acts.copy()
+                acts: IntArray = self._acts.copy()
+                return acts
             self._grow(need)
 
     def times(self, ctl: MacroController) -> FloatArray:
         """``(N, K)`` candidate times (cells) for the observation: those of each agent's last
         decision, its target's counting down along its walk."""
         w = ctl.bound.world
-        out = self.time.copy()
+        out: FloatArray = self.time.copy()
         _countdown(
             ctl.kind, ctl.slot, ctl.mate, w.pos, w.slot_cell, ctl.oc_t, ctl.oc_pos, ctl.dir_t,
             ctl.dir_pos, ctl.bound.layout.cols, self.cells, self.cum, self.length,
