@@ -114,7 +114,7 @@ def test_bench_train_quick_prints_every_rate(capsys):
     for key in ("env_agent_steps_per_s", "bridge_agent_steps_per_s"):
         assert out[key] > 0
     assert out["ppo_primitive_agent_steps_per_s"] > 0
-    for part in ("macro_random", "macro_random_paper_a", "ppo_macro"):
+    for part in ("macro_random", "macro_random_paper_a", "macro_random_fmm", "ppo_macro"):
         # Every decision is one sample, and samples also count mid-macro "continue" steps.
         assert 0 < out[part]["decisions_per_s"] <= out[part]["samples_per_s"]
 

@@ -7,7 +7,10 @@ on ``paper-a`` too):
 * the SB3 bridge's rate (:class:`gatherzoo.learning.sb3.ParallelVecEnv`, random masked actions);
 * the macro wrapper's rate with random macros: decisions/s (choices of deciding agents) and
   samples/s (every agent of every wrapper step, "continue" included, as PPO sees them), on
-  ``tiny`` and on ``paper-a`` (N = 20, M = 100, 4 copies);
+  ``tiny`` and on ``paper-a`` (N = 20, M = 100, 4 copies), for both path modes of
+  :class:`~gatherzoo.learning.macro.controller.MacroConfig`: ``macro_random`` and
+  ``macro_random_paper_a`` with ``"grid"`` (the default), the same keys with ``_fmm`` after
+  them with ``"fmm"`` (the saved policies' mode);
 * MaskablePPO training (rollouts and updates) in primitive mode, agent-steps/s, and in macro
   mode, decisions/s and samples/s, timed over ``learn`` after a short warm-up.
 
@@ -24,17 +27,19 @@ from typing import Any
 
 import numpy as np
 
+from gatherzoo.learning.macro.controller import PathMode
 from gatherzoo.learning.saved import ActionMode
 
 PAPER_A_COPIES = 4
 
 
-def _vec(mode: ActionMode, copies: int, scenario: str = "tiny") -> Any:
+def _vec(mode: ActionMode, copies: int, scenario: str = "tiny", paths: PathMode = "grid") -> Any:
     from gatherzoo.learning.saved import PolicySettings
     from gatherzoo.learning.training import make_vec_env
     from gatherzoo.scenario.config import load_scenario
 
-    settings = PolicySettings(action_mode=mode)
+    macro = {"paths": paths} if mode == "macro" else {}
+    settings = PolicySettings(action_mode=mode, macro=macro)
     return make_vec_env(load_scenario(scenario), settings, copies, seed=0)
 
 
@@ -43,9 +48,10 @@ def _decisions(venv: Any) -> int:
 
 
 def random_rate(
-    mode: ActionMode, copies: int, seconds: float, scenario: str = "tiny"
+    mode: ActionMode, copies: int, seconds: float, scenario: str = "tiny", paths: PathMode = "grid"
 ) -> dict[str, float]:
-    venv = _vec(mode, copies, scenario)
+    """Random masked actions (macros with ``paths``) for ``seconds``: samples/s, decisions/s."""
+    venv = _vec(mode, copies, scenario, paths)
     venv.reset()
     rng = np.random.default_rng(0)
     steps = 0
@@ -97,6 +103,10 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
         "bridge_agent_steps_per_s": random_rate("primitive", copies, seconds)["samples_per_s"],
         "macro_random": random_rate("macro", copies, seconds),
         "macro_random_paper_a": random_rate("macro", PAPER_A_COPIES, seconds, "paper-a"),
+        "macro_random_fmm": random_rate("macro", copies, seconds, paths="fmm"),
+        "macro_random_paper_a_fmm": random_rate(
+            "macro", PAPER_A_COPIES, seconds, "paper-a", paths="fmm"
+        ),
         "ppo_primitive_agent_steps_per_s": ppo_rate("primitive", copies, ppo_steps)[
             "samples_per_s"
         ],
@@ -108,16 +118,16 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
     print(f"tiny (N = 4), {copies} copies, 1 torch thread; {out['machine']}")
     print(f"  env, random actions          {out['env_agent_steps_per_s']:>10,.0f} agent-steps/s")
     print(f"  SB3 bridge, random actions   {out['bridge_agent_steps_per_s']:>10,.0f} agent-steps/s")
-    m = out["macro_random"]
-    print(
-        f"  macro wrapper, random macros {m['decisions_per_s']:>10,.0f} decisions/s "
-        f"({m['samples_per_s']:,.0f} samples/s)"
-    )
-    m = out["macro_random_paper_a"]
-    print(
-        f"  macro wrapper, paper-a       {m['decisions_per_s']:>10,.0f} decisions/s "
-        f"({m['samples_per_s']:,.0f} samples/s; N = 20, {PAPER_A_COPIES} copies)"
-    )
+    for key, what, more in (
+        ("macro_random", "random macros", ""),
+        ("macro_random_paper_a", "paper-a      ", f"; N = 20, {PAPER_A_COPIES} copies"),
+    ):
+        for suffix, paths in (("", "grid"), ("_fmm", "fmm ")):
+            m = out[key + suffix]
+            print(
+                f"  macro wrapper, {what}, {paths} {m['decisions_per_s']:>10,.0f} decisions/s "
+                f"({m['samples_per_s']:,.0f} samples/s{more})"
+            )
     print(
         f"  MaskablePPO primitive        {out['ppo_primitive_agent_steps_per_s']:>10,.0f} "
         "agent-steps/s"
