@@ -1,6 +1,6 @@
 """Shared test helpers: the real ROS maps of ``../shared/maps`` and their MANIFEST.
 
-The real maps live beside the repository (``/work/shared`` next to ``/work/main``; CI has
+The real maps live in the shared folder beside the repository (CI has
 ``../shared`` beside the clone too). Tests over them skip cleanly when the folder is absent.
 """
 

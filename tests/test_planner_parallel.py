@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import socket
 import time
 from pathlib import Path
 
@@ -117,3 +118,21 @@ def test_ray_backend_on_a_local_two_cpu_ray() -> None:
     finally:
         if started:
             ray.shutdown()
+
+
+def test_a_ray_address_is_checked_before_ray_retries_it() -> None:
+    from gatherzoo.utils.parallel import RayClusterError, check_ray_address
+
+    for address in ("", "auto", "local"):
+        check_ray_address(address)  # Ray's own lookups
+    with pytest.raises(RayClusterError, match="expected HOST:PORT or ray://HOST:PORT"):
+        check_ray_address("head-without-port")
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with pytest.raises(RayClusterError, match=f"'ray://127.0.0.1:{port}'.*does not answer"):
+        check_ray_address(f"ray://127.0.0.1:{port}", timeout=2.0)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        check_ray_address(f"127.0.0.1:{s.getsockname()[1]}")  # answers

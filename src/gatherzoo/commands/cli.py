@@ -5,7 +5,7 @@ Each command lives in ``gatherzoo.commands.<name>`` with ``configure(parser)`` a
 
 * 0 -- done;
 * 2 -- bad input: a usage error (argparse), or one of :data:`INPUT_ERRORS` raised by the
-  command (a scenario field, a map file, an option, a path), printed as
+  command (a scenario field, a map file, an option, a path, a cluster address), printed as
   ``gatherzoo CMD: error: MESSAGE`` without a traceback;
 * 1 -- the command's module could not be imported. The other commands stay usable; ``--help``
   marks the broken one, and running it says why (with the traceback, unless the cause is a
@@ -44,6 +44,7 @@ INPUT_ERRORS: tuple[type[Exception], ...] = (
     IsADirectoryError,
     NotADirectoryError,
     PermissionError,
+    ConnectionError,  # a Ray cluster that does not answer (utils.parallel.RayClusterError)
 )
 
 

@@ -263,27 +263,23 @@ def ppo_config(
 
 
 def init_ray(address: str = "", num_cpus: int = 0) -> str:
-    """Connect to the cluster at ``address`` (else ``RAY_ADDRESS``) or start a local Ray.
+    """Connect to the cluster at ``address`` (else ``RAY_ADDRESS``; one that does not answer
+    is a :class:`gatherzoo.utils.parallel.RayClusterError`) or start a local Ray.
 
     A local Ray gets ``num_cpus`` (0: every CPU of the machine). Its workers run at the
     driver's priority (Ray starts them at niceness 15, which on a machine shared with other
     work starves the env runners) with one OpenMP/torch thread each (a small MLP runs up to
     ten times slower with more threads than free cores). Returns a description for logs.
     """
-    import ray
+    from gatherzoo.utils.parallel import connect_ray
 
     address = address or os.environ.get("RAY_ADDRESS", "")
     if address:
-        ray.init(address=address, log_to_driver=False)
+        connect_ray(address)
         return address
     cpus = num_cpus or os.cpu_count() or 1
     os.environ.setdefault("RAY_worker_niceness", "0")
-    ray.init(
-        num_cpus=cpus,
-        include_dashboard=False,
-        log_to_driver=False,
-        runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}},
-    )
+    connect_ray(num_cpus=cpus, runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
     return f"local ({cpus} CPUs)"
 
 

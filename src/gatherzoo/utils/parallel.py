@@ -20,10 +20,13 @@ completed items:
   ``fn`` then runs in this process as well, so it must leave no state behind that matters
   (the Ray backend ignores ``in_parent``).
 * ``backend="ray"``: one ``ray.remote`` task per item (``num_cpus=1`` each) on the cluster
-  named by ``RAY_ADDRESS`` when set, else on a local Ray started with ``ray.init()``; an
-  already initialised Ray (for example ``ray.init(num_cpus=2)`` in a test) is used as is.
-  ``processes``, when given, caps the tasks in flight. ``ray`` is an optional dependency
-  (``pip install gatherzoo[ray]``), imported only here.
+  named by ``RAY_ADDRESS`` when set (:func:`connect_ray`: an address that does not answer is
+  a :class:`RayClusterError` at once, not minutes of Ray's retries), else on a local Ray
+  started with ``ray.init()``; an already initialised Ray (for example
+  ``ray.init(num_cpus=2)`` in a test) is used as is. ``processes``, when given, caps the
+  tasks in flight. With the progress bar on, a last line says on how many of the cluster's
+  nodes the tasks ran. ``ray`` is an optional dependency (``pip install gatherzoo[ray]``),
+  imported only here.
 
 The first exception raised by ``fn`` propagates (remaining local work is cancelled and the
 local workers are stopped). On success the call returns as soon as the last result is in:
@@ -45,6 +48,8 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import socket
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -60,8 +65,12 @@ from gatherzoo.utils.checks import integer, one_of
 __all__ = [
     "BACKENDS",
     "PARENT_POLL_SECONDS",
+    "RAY_CONNECT_SECONDS",
     "Backend",
+    "RayClusterError",
     "StartMethod",
+    "check_ray_address",
+    "connect_ray",
     "parallel_map",
 ]
 
@@ -72,6 +81,8 @@ BACKENDS: tuple[Backend, ...] = ("local", "ray")
 StartMethod = Literal["spawn", "forkserver", "fork"]
 #: How often a local worker checks that its parent is alive (seconds).
 PARENT_POLL_SECONDS = 0.5
+#: How long a Ray cluster's address may take to accept a connection (seconds).
+RAY_CONNECT_SECONDS = 5.0
 
 
 def parallel_map(
@@ -89,10 +100,11 @@ def parallel_map(
     processes = integer("processes", processes, low=1, optional=True)
     one_of("backend", backend, BACKENDS)
     work = list(items)
+    ray = connect_ray() if backend == "ray" else None  # before the bar: a failure is one line
     bar = tqdm(total=len(work), desc=desc, disable=not progress, leave=False)
     try:
-        if backend == "ray":
-            return _ray_map(fn, work, processes, bar)
+        if ray is not None:
+            return _ray_map(ray, fn, work, processes, bar)
         if processes == 1 or len(work) <= 1:
             return _in_process(fn, work, bar)
         return _local_map(fn, work, processes, bar, start_method, in_parent)
@@ -270,23 +282,65 @@ def _watch_parent(parent: int | None) -> None:
     threading.Thread(target=watch, name="gatherzoo-parent-watch", daemon=True).start()
 
 
-def _apply(fn: Callable[[T], R], x: T) -> R:
-    return fn(x)
+class RayClusterError(ConnectionError):
+    """The Ray cluster named by an address does not answer (the message says what to check)."""
 
 
-def _ray_map(fn: Callable[[T], R], work: list[T], processes: int | None, bar: tqdm) -> list[R]:
+def check_ray_address(address: str, timeout: float = RAY_CONNECT_SECONDS) -> None:
+    """Raise :class:`RayClusterError` unless ``HOST:PORT`` (or ``ray://HOST:PORT``) of
+    ``address`` accepts a TCP connection within ``timeout`` seconds.
+
+    ``ray.init`` retries an address that does not answer for minutes; this check fails at
+    once. ``"auto"`` and ``"local"`` (Ray's own lookups) are left to Ray.
+    """
+    if address in ("", "auto", "local"):
+        return
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    what = (
+        f"the Ray cluster at {address!r} (--address or RAY_ADDRESS) does not answer: check "
+        f"that its head node runs (`ray status --address {address}` on it), the host and "
+        "port, and that RAY_AUTH_MODE and RAY_AUTH_TOKEN match the cluster's"
+    )
+    if not host or not port.isdigit():
+        raise RayClusterError(f"{what}; expected HOST:PORT or ray://HOST:PORT")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as exc:
+        raise RayClusterError(f"{what} ({exc.strerror or exc})") from exc
+
+
+def connect_ray(address: str = "", **init: Any) -> Any:
+    """``ray``, initialised: the cluster at ``address`` (else ``RAY_ADDRESS``) after
+    :func:`check_ray_address`, or a local Ray with the keyword arguments of ``ray.init``.
+    An already initialised Ray is used as is."""
     try:
         import ray
     except ModuleNotFoundError as exc:  # pragma: no cover - depends on the install
         raise ModuleNotFoundError(
-            "backend='ray' needs the optional dependency ray (pip install 'gatherzoo[ray]')"
+            "the Ray backend needs the optional dependency ray: pip install 'gatherzoo[ray]'"
         ) from exc
-    if not ray.is_initialized():
-        # ray.init() joins the cluster in RAY_ADDRESS when set, else starts a local one.
-        ray.init(
-            address=os.environ.get("RAY_ADDRESS"), include_dashboard=False, log_to_driver=False
-        )
+    if ray.is_initialized():
+        return ray
+    address = address or os.environ.get("RAY_ADDRESS", "")
+    if address:
+        check_ray_address(address)
+        ray.init(address=address, log_to_driver=False)
+    else:
+        ray.init(**{"include_dashboard": False, "log_to_driver": False, **init})
+    return ray
+
+
+def _apply(fn: Callable[[T], R], x: T) -> tuple[str, R]:
+    import ray
+
+    return ray.get_runtime_context().get_node_id(), fn(x)
+
+
+def _ray_map(
+    ray: Any, fn: Callable[[T], R], work: list[T], processes: int | None, bar: tqdm
+) -> list[R]:
     remote: Any = ray.remote(num_cpus=1)(_apply)  # a plain function, so builtins work too
+    nodes: set[str] = set()
     results: list[Any] = [None] * len(work)
     limit = processes or len(work)
     index: dict[Any, int] = {}
@@ -301,10 +355,13 @@ def _ray_map(fn: Callable[[T], R], work: list[T], processes: int | None, bar: tq
                 inflight.append(ref)
             done, inflight = ray.wait(inflight, num_returns=1)
             for ref in done:
-                results[index.pop(ref)] = ray.get(ref)
+                node, results[index.pop(ref)] = ray.get(ref)
+                nodes.add(node)
                 bar.update(1)
     except BaseException:
         for ref in inflight:
             ray.cancel(ref)
         raise
+    if not bar.disable:
+        bar.write(f"ray: {len(work)} tasks ran on {len(nodes)} node(s)", file=sys.stderr)
     return results
