@@ -17,7 +17,9 @@ from scipy.sparse.csgraph import dijkstra
 
 from gatherzoo.grid.fmm import MOVES
 from gatherzoo.learning.macro import MacroConfig, MacroController, MacroEnv, saved_config
+from gatherzoo.learning.macro.landmarks import Landmarks, landmarks_for, lower_bound, rank_walks
 from gatherzoo.learning.macro.paths import DIAG, ORTH, PathSearch
+from gatherzoo.learning.macro.walks import GridWalks
 from gatherzoo.learning.saved import read_settings
 from gatherzoo.learning.training import macro_settings
 from gatherzoo.mission.layout import _move_mask
@@ -82,6 +84,119 @@ def test_nearest_and_walks_match_a_reference_dijkstra():
                 assert length == pytest.approx(d * ORTH, abs=8)
         n, walk = search.walk(src, int(goals[0]))
         assert n == pytest.approx(exact[0] * ORTH, abs=8) and walk[-1] == goals[0]
+
+
+def rooms() -> np.ndarray:
+    """A 20 x 24 mission of four rooms joined by one-cell doors, a pillar in one room."""
+    m = np.ones((20, 24), dtype=bool)
+    m[10, :] = False
+    m[:, 12] = False
+    m[10, 5] = m[10, 18] = m[4, 12] = m[15, 12] = True  # the doors
+    m[3:6, 3:6] = False  # the pillar
+    return m
+
+
+def ranked(search: PathSearch, src: int, goals: np.ndarray, k: int) -> tuple[list, list, list]:
+    """(goal indices, lengths, walks) of :func:`rank_walks` from ``src``."""
+    w = GridWalks(1, max(k, (len(goals) + 1) // 2))
+    while True:
+        n, search.epoch, need = rank_walks(
+            search.bits, search.cols, search.lm, src, goals, k, search.epoch, search.seen,
+            search.done, search.dist, search.f, search.parent, search.where, search.heap,
+            search.buf, w._walks, w._walk_cum, w._walk_n, w._lengths, w._order,
+        )  # fmt: skip
+        if need < 0:
+            break
+        w._grow(need)
+    order = w._order[:n].tolist()
+    walks = [w._walks[g, : w._walk_n[g]].tolist() for g in order]
+    return order, w._lengths[order].tolist(), walks
+
+
+def check_walk(mm: np.ndarray, walk: list, src: int, goal: int, length: int) -> None:
+    cols = mm.shape[1]
+    assert walk[0] == src and walk[-1] == goal
+    total = 0
+    for a, b in itertools.pairwise(walk):
+        step = (b // cols - a // cols, b % cols - a % cols)
+        move = next(k for k, mv in enumerate(MOVES) if tuple(mv) == step)
+        assert mm[a // cols, a % cols, move + 1]
+        total += DIAG if move % 2 else ORTH
+    assert total == length
+
+
+@pytest.mark.parametrize("mission", [walls(), rooms()], ids=["walls", "rooms"])
+def test_landmark_bounds_are_consistent_lower_bounds(mission):
+    mm = _move_mask(mission)
+    ref = dijkstra(move_graph(mm), directed=True)
+    search = PathSearch(mm)
+    lm = Landmarks(search, 6)
+    assert len(set(lm.cells.tolist())) == 6 and mission.reshape(-1)[lm.cells].all()
+    for j, cell in enumerate(lm.cells):  # a landmark's column is its exact travel times
+        exact = np.where(np.isfinite(ref[cell]), ref[cell] * ORTH, -1)
+        assert np.abs(lm.dist[:, j] - exact).max() <= 8
+    free = np.flatnonzero(mission.reshape(-1))
+    rng = np.random.default_rng(1)
+    cols = mm.shape[1]
+    tight = 0
+    for u, g in rng.choice(free, size=(300, 2)):
+        h = lower_bound(lm.dist, cols, int(u), int(g))
+        assert 0 <= h <= ref[u, g] * ORTH + 8
+        tight += abs(h - ref[u, g] * ORTH) <= 8
+        for a, (dr, dc) in enumerate(MOVES):  # consistent: h(u) <= c(u, v) + h(v)
+            if mm[u // cols, u % cols, a + 1]:
+                v = int(u + dr * cols + dc)
+                assert h <= (DIAG if a % 2 else ORTH) + lower_bound(lm.dist, cols, v, int(g))
+    assert tight > 100  # the bounds are often exact on these maps
+
+
+@pytest.mark.parametrize("mission", [walls(), rooms()], ids=["walls", "rooms"])
+def test_ranked_goals_match_a_reference_dijkstra(mission):
+    """The K nearest of up to 2K goals, ties in the given order, with their exact lengths and
+    shortest walks: what a Dijkstra from the source that settles every goal gives."""
+    mm = _move_mask(mission)
+    ref = dijkstra(move_graph(mm), directed=True)
+    search = PathSearch(mm)
+    search.lm = landmarks_for(search).dist
+    free = np.flatnonzero(mission.reshape(-1))
+    rng = np.random.default_rng(2)
+    for _ in range(80):
+        src = int(rng.choice(free))
+        goals = rng.choice(free, size=int(rng.integers(1, 9)), replace=False).astype(np.int64)
+        k = int(rng.integers(1, 5))
+        order, lengths, walks = ranked(search, src, goals, k)
+        exact = ref[src, goals].round(6)
+        assert order == np.argsort(exact, kind="stable")[:k].tolist()
+        for g, length, walk in zip(order, lengths, walks):
+            assert length == pytest.approx(exact[g] * ORTH, abs=8)
+            check_walk(mm, walk, src, int(goals[g]), length)
+
+
+def test_ranked_ties_keep_the_given_order_and_unreachable_goals_are_left_out():
+    open_ = np.ones((9, 9), dtype=bool)
+    search = PathSearch(_move_mask(open_))
+    search.lm = Landmarks(search, 4).dist
+    centre = 4 * 9 + 4
+    goals = np.array([0, 4 * 9 + 7, 1 * 9 + 4, 8 * 9 + 8, 4 * 9 + 1], dtype=np.int64)
+    order, lengths, _ = ranked(search, centre, goals, 2)  # three at 3 cells: the first two
+    assert order == [1, 2] and lengths == [3 * ORTH, 3 * ORTH]
+    split = np.ones((6, 9), dtype=bool)
+    split[:, 4] = False  # two components: landmark 0's side and the other
+    search = PathSearch(_move_mask(split))
+    search.lm = Landmarks(search, 3).dist
+    left, right = 2 * 9 + 1, 2 * 9 + 7
+    goals = np.array([right, 3 * 9 + 2, 2 * 9 + 6], dtype=np.int64)
+    order, lengths, _ = ranked(search, left, goals, 3)
+    assert order == [1] and lengths == [DIAG]
+    order, lengths, _ = ranked(search, right, goals, 3)
+    assert order == [0, 2] and lengths == [0, ORTH]
+
+
+def test_landmark_tables_are_shared_by_equal_graphs():
+    a = PathSearch(_move_mask(rooms()))
+    b = PathSearch(_move_mask(rooms()))
+    assert landmarks_for(a) is landmarks_for(b)
+    assert landmarks_for(PathSearch(_move_mask(walls()))) is not landmarks_for(a)
 
 
 def test_a_tie_is_settled_with_the_nearest():
@@ -236,3 +351,38 @@ def test_grid_ranks_like_fmm_but_where_their_travel_times_order_candidates_apart
     assert kinds["same"] >= 0.8 * sum(kinds.values())
     assert kinds["order"] > 0  # the measures do disagree somewhere on a map with rooms
     assert min(ratios) > 0.75 and max(ratios) < 1.1  # walk / FMM time (docstring)
+
+
+@pytest.mark.parametrize("scenario", ["small-rooms", "small-halls"])
+def test_grid_ranks_as_a_bounded_dijkstra_decision_by_decision(scenario):
+    """On a seeded random-macro rollout, every deciding agent's candidates and their times are
+    those of one bounded Dijkstra from its cell over the same 2K Euclidean-nearest goals (the
+    ranking without landmarks), and each candidate's walk is a shortest one: no difference."""
+    env = MacroEnv(scenario, MacroConfig(paths="grid"), t_mission=200.0)
+    obs, _ = env.reset(seed=5)
+    ctl = env.controller
+    plain = PathSearch(env.layout.move_mask)  # no landmarks
+    cols, k = env.layout.cols, env.config.k
+    rng = np.random.default_rng(5)
+    decisions = 0
+    while env.agents:
+        for i in np.flatnonzero(ctl.deciding()):
+            items, cells = ctl._items(int(i))
+            pos = env.world.pos[i]
+            pre = np.argsort(((cells - pos) ** 2).sum(axis=1), kind="stable")[: 2 * k]
+            goals = cells[pre, 0] * cols + cells[pre, 1]
+            src = int(pos[0]) * cols + int(pos[1])
+            lengths = plain.nearest(src, goals, min(k, len(goals)))
+            best = np.argsort(np.where(lengths < 0, np.inf, lengths), kind="stable")[:k]
+            best = best[lengths[best] >= 0]
+            n = len(best)
+            assert ctl.cand[i, :n].tolist() == items[pre[best]].tolist()
+            assert (ctl.cand[i, n:] == -1).all()
+            assert (ctl._walks.time[i, :n] * ORTH).round().tolist() == lengths[best].tolist()
+            for kk in range(n):
+                walk = ctl._walks.cand_cells[i, kk, : ctl._walks.cand_length[i, kk]].tolist()
+                check_walk(env.layout.move_mask, walk, src, int(goals[best[kk]]),
+                           int(lengths[best[kk]]))  # fmt: skip
+            decisions += 1
+        obs, _, _, _, _ = env.step(random_macros(obs, rng))
+    assert decisions > 100

@@ -27,6 +27,11 @@ The caches of the package, their owners and sizes (entries; least recently used 
   distance fields of its workers: 55 MB after one ``paper-a`` episode of the expert (19
   workers, 344 per-goal fields; each worker keeps at most 256 of those).
 
+* ``gatherzoo.learning.macro.landmarks`` -- the landmark tables of the macro controller's
+  grid paths per move graph, :data:`~gatherzoo.learning.macro.landmarks.LANDMARK_TABLES` = 8
+  (32 landmarks' travel times at every cell: 8.4 MB for ``paper-a`` as int32). The env copies
+  of a process share their map's table.
+
 Nothing is cleared by a count of its own: each cache evicts its least recently used entry
 when a new one would exceed its size. ``clear()`` empties one (tests use it).
 """

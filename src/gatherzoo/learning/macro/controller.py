@@ -45,14 +45,16 @@ Choices:
   handover and the collector's target macro navigate to the *last-heard* cell.
 * **Paths** (``MacroConfig.paths``). ``"grid"`` (the default for new configurations): travel
   times are exact walking times on the env's own move graph (1 cell orthogonally, sqrt 2
-  diagonally, :mod:`gatherzoo.learning.macro.paths`). One bounded Dijkstra from the deciding
-  agent's cell ranks all its candidates at once (it stops when K of the 2K are settled), the
-  walk to the chosen one is read back along its parent pointers and followed move by move; an
-  A* walk replaces it for a goal without one (a handover partner) or one that moved (a
-  teammate heard at a new cell), or when the agent is off its walk
-  (:mod:`gatherzoo.learning.macro.walks`). In the observation a target's time counts down along
-  its walk; the other candidates keep the times of the decision. ``"fmm"``: FMM fields per
-  target cell (:func:`gatherzoo.grid.fmm.travel_time`), steepest descent on them
+  diagonally, :mod:`gatherzoo.learning.macro.paths`). The ranking is exact and searches
+  little: landmark lower bounds (ALT, :mod:`gatherzoo.learning.macro.landmarks`, a table per
+  map built once per process) order the 2K goals, an A* search guided by them gives the exact
+  walk to each in that order, and the searches stop once the next bound exceeds the K-th
+  length found; the result is that of a Dijkstra that settles every goal. The chosen
+  candidate's walk is followed move by move; an A* walk replaces it for a goal without one (a
+  handover partner) or one that moved (a teammate heard at a new cell), or when the agent is
+  off its walk (:mod:`gatherzoo.learning.macro.walks`). In the observation a target's time
+  counts down along its walk; the other candidates keep the times of the decision. ``"fmm"``:
+  FMM fields per target cell (:func:`gatherzoo.grid.fmm.travel_time`), steepest descent on them
   (:func:`gatherzoo.grid.fmm.descent_actions`), an LRU of ``cache`` fields, every candidate's
   time read afresh at each step. A saved policy that records no ``paths`` ran ``"fmm"``
   (:func:`saved_config`), so its settings reproduce its recorded figures. Either way the
@@ -77,6 +79,7 @@ from gatherzoo.grid.arrays import BoolArray, Cell, Float32Array, FloatArray, Int
 from gatherzoo.grid.fmm import descent_actions, travel_time
 from gatherzoo.grid.links import link_matrix
 from gatherzoo.learning.macro import kernels
+from gatherzoo.learning.macro.landmarks import landmarks_for
 from gatherzoo.learning.macro.paths import PathSearch
 from gatherzoo.learning.macro.walks import GridWalks
 from gatherzoo.mission.world import RequestState, Role
@@ -212,6 +215,8 @@ class MacroController:
             self._fields.clear()
             self._layout = env.layout
             self.search = PathSearch(env.layout.move_mask) if self.grid else None
+            if self.search is not None:
+                self.search.lm = landmarks_for(self.search).dist
         self.env = env
         w = env.world
         n, k = w.n, self.config.k

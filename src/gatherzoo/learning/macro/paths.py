@@ -19,9 +19,13 @@ the order of their moves, and every comparison is exact.
   ``need`` nearest goals, and any as near, get their exact lengths, the others -1.
 * :meth:`PathSearch.path` -- the cells of a shortest walk from the last search's source to a
   cell it settled, read backwards along its parent pointers.
-* :meth:`PathSearch.walk` -- A* to one goal (octile distance as the heuristic: exact on open
-  ground and consistent; ties go deeper first, so on open ground it walks straight on) and its
-  path.
+* :meth:`PathSearch.walk` -- A* to one goal and its path. The heuristic is the octile
+  distance (exact on open ground and consistent), or, given a landmark table (``lm``,
+  :mod:`gatherzoo.learning.macro.landmarks`), the larger of it and the landmark bounds (each
+  consistent, so their maximum is); it is computed once per cell a search reaches. Ties go
+  deeper first, so on open ground it walks straight on. The queue is a binary heap whose rows
+  hold each entry's f, g and cell, so a comparison reads the heap, not the cell arrays.
+* :meth:`PathSearch.field` -- the lengths from one cell to every cell (a full search).
 
 Deterministic: a cell's parent is the first neighbour that reached it at its final length
 (the order of the queue depends only on the inputs). The scratch arrays (lengths, parents,
@@ -40,7 +44,18 @@ from numba import njit
 from gatherzoo.grid.arrays import BoolArray, IntArray
 from gatherzoo.grid.fmm import MOVES
 
-__all__ = ["DIAG", "ORTH", "PathSearch", "UInt8Array", "move_bits", "step_action"]
+__all__ = [
+    "DIAG",
+    "ORTH",
+    "PathSearch",
+    "UInt8Array",
+    "astar",
+    "bound",
+    "move_bits",
+    "octile",
+    "step_action",
+    "trace",
+]
 
 UInt8Array = npt.NDArray[np.uint8]
 
@@ -145,60 +160,90 @@ def _nearest(
 
 
 @njit(cache=True)
-def _octile(u: int, v: int, cols: int) -> int:
+def octile(u: int, v: int, cols: int) -> int:
+    """The octile distance between flat cells ``u`` and ``v``: their walk on open ground."""
     dr = abs(u // cols - v // cols)
     dc = abs(u % cols - v % cols)
     return ORTH * max(dr, dc) + (DIAG - ORTH) * min(dr, dc)
 
 
 @njit(cache=True)
-def _first(f: IntArray, g: IntArray, a: int, b: int) -> bool:
-    """A* queue order: lower f, then higher g (deeper), then the lower cell."""
-    if f[a] != f[b]:
-        return bool(f[a] < f[b])
-    if g[a] != g[b]:
-        return bool(g[a] > g[b])
-    return a < b
+def bound(lm: IntArray, cols: int, v: int, goal: int) -> int:
+    """A* heuristic: the larger of the octile distance and the landmark bounds
+    ``|d_l(v) - d_l(goal)|`` (``lm[cell, l]``, :mod:`gatherzoo.learning.macro.landmarks`)."""
+    return _bound(lm, v, lm[goal], abs(v // cols - goal // cols), abs(v % cols - goal % cols))
 
 
 @njit(cache=True)
-def _sift_up(heap: IntArray, where: IntArray, f: IntArray, g: IntArray, i: int) -> None:
-    node = heap[i]
+def _bound(lm: IntArray, v: int, to: IntArray, dr: int, dc: int) -> int:
+    """:func:`bound` of cell ``v`` at ``(dr, dc)`` from a goal whose landmark times are ``to``."""
+    h = ORTH * max(dr, dc) + (DIAG - ORTH) * min(dr, dc)
+    for k in range(len(to)):
+        a, b = lm[v, k], to[k]
+        d = a - b if a > b else b - a
+        if d > h:
+            h = d
+    return int(h)
+
+
+@njit(cache=True)
+def _before(fa: int, ga: int, ca: int, fb: int, gb: int, cb: int) -> bool:
+    """A* queue order: lower f, then higher g (deeper), then the lower cell."""
+    if fa != fb:
+        return fa < fb
+    if ga != gb:
+        return ga > gb
+    return ca < cb
+
+
+@njit(cache=True)
+def _put(heap: IntArray, where: IntArray, i: int, f: int, g: int, cell: int) -> None:
+    heap[0, i] = f
+    heap[1, i] = g
+    heap[2, i] = cell
+    where[cell] = i
+
+
+@njit(cache=True)
+def _sift_up(heap: IntArray, where: IntArray, i: int) -> None:
+    """Moves heap entry ``i`` up to its place (the queue's rows: f, g, cell)."""
+    hf, hg, hc = heap[0], heap[1], heap[2]
+    f, g, cell = hf[i], hg[i], hc[i]
     while i > 0:
         up = (i - 1) >> 1
-        q = heap[up]
-        if not _first(f, g, node, q):
+        if not _before(f, g, cell, hf[up], hg[up], hc[up]):
             break
-        heap[i] = q
-        where[q] = i
+        _put(heap, where, i, hf[up], hg[up], hc[up])
         i = up
-    heap[i] = node
-    where[node] = i
+    _put(heap, where, i, f, g, cell)
 
 
 @njit(cache=True)
-def _sift_down(heap: IntArray, where: IntArray, f: IntArray, g: IntArray, n: int) -> None:
+def _sift_down(heap: IntArray, where: IntArray, n: int) -> None:
+    """Moves heap entry 0 down to its place among the first ``n``."""
+    hf, hg, hc = heap[0], heap[1], heap[2]
     i = 0
-    node = heap[0]
+    f, g, cell = hf[0], hg[0], hc[0]
     while True:
         child = 2 * i + 1
         if child >= n:
             break
-        if child + 1 < n and _first(f, g, heap[child + 1], heap[child]):
-            child += 1
-        if not _first(f, g, heap[child], node):
+        d = child + 1
+        if d < n and _before(hf[d], hg[d], hc[d], hf[child], hg[child], hc[child]):
+            child = d
+        c = child
+        if not _before(hf[c], hg[c], hc[c], f, g, cell):
             break
-        heap[i] = heap[child]
-        where[heap[i]] = i
+        _put(heap, where, i, hf[c], hg[c], hc[c])
         i = child
-    heap[i] = node
-    where[node] = i
+    _put(heap, where, i, f, g, cell)
 
 
 @njit(cache=True)
 def astar(
     bits: UInt8Array,
     cols: int,
+    lm: IntArray,
     src: int,
     goal: int,
     epoch: int,
@@ -212,45 +257,54 @@ def astar(
 ) -> int:
     """A* from ``src`` to ``goal`` (module docstring); the goal's length, -1 if unreachable.
 
-    Marks settled cells ``done[cell] = epoch``, the goal included, so :func:`trace` reads the
-    walk from ``parent``."""
+    The heuristic is the octile distance, or the larger landmark bound when ``lm`` (cells x
+    landmarks, travel times from each landmark; no columns: none) has landmarks
+    (:mod:`gatherzoo.learning.macro.landmarks`), computed once per cell reached. Marks settled
+    cells ``done[cell] = epoch``, the goal included, so :func:`trace` reads the walk from
+    ``parent``."""
+    to = lm[goal]
+    gr, gc = goal // cols, goal % cols
     seen[src] = epoch
     dist[src] = 0
-    f[src] = _octile(src, goal, cols)
+    f[src] = bound(lm, cols, src, goal)
     parent[src] = src
-    heap[0] = src
-    where[src] = 0
+    _put(heap, where, 0, f[src], 0, src)
     n = 1
     while n > 0:
-        u = heap[0]
+        u = heap[2, 0]
         n -= 1
         where[u] = _SETTLED
         done[u] = epoch
         if n > 0:
-            heap[0] = heap[n]
-            _sift_down(heap, where, f, dist, n)
+            heap[0, 0], heap[1, 0], heap[2, 0] = heap[0, n], heap[1, n], heap[2, n]
+            _sift_down(heap, where, n)
         if u == goal:
             return int(dist[u])
         m = bits[u]
         du = dist[u]
+        ur, uc = u // cols, u % cols
         for a in range(8):
             if not (m >> a) & 1:
                 continue
             v = u + _DR[a] * cols + _DC[a]
             nd = du + _LEN[a]
             fresh = seen[v] != epoch
-            if not fresh and (where[v] == _SETTLED or nd >= dist[v]):
+            if fresh:
+                f[v] = nd + _bound(lm, v, to, abs(ur + _DR[a] - gr), abs(uc + _DC[a] - gc))
+            elif where[v] == _SETTLED or nd >= dist[v]:
                 continue
+            else:
+                f[v] += nd - dist[v]  # the same heuristic, a shorter length
             dist[v] = nd
-            f[v] = nd + _octile(v, goal, cols)
             parent[v] = u
             if fresh:
                 seen[v] = epoch
-                heap[n] = v
+                i = n
                 n += 1
-                _sift_up(heap, where, f, dist, n - 1)
             else:
-                _sift_up(heap, where, f, dist, where[v])
+                i = where[v]
+            heap[0, i], heap[1, i], heap[2, i] = f[v], nd, v
+            _sift_up(heap, where, i)
     return -1
 
 
@@ -286,12 +340,15 @@ class PathSearch:
         self.f = np.zeros(size, dtype=np.int64)
         self.parent = np.zeros(size, dtype=np.int64)
         self.where = np.zeros(size, dtype=np.int64)
-        self.heap = np.zeros(size, dtype=np.int64)
+        self.heap = np.zeros((3, size), dtype=np.int64)
+        """A*'s queue: rows f, g and cell of each entry (ordered where they are compared)."""
         self.ring = np.zeros((3, size), dtype=np.int64)
         self.goal_stamp = np.zeros(size, dtype=np.int64)
         self.goal_count = np.zeros(size, dtype=np.int64)
         self.buf = np.zeros(size, dtype=np.int64)
         """Room for any walk (a walk visits a cell at most once)."""
+        self.lm = np.zeros((size, 0), dtype=np.int64)
+        """Landmark travel times for the A* heuristic (none: octile distance only)."""
         self.epoch = 0
         self.src = -1
         self.settled = 0
@@ -318,6 +375,12 @@ class PathSearch:
         )  # fmt: skip
         return out
 
+    def field(self, src: int) -> IntArray:
+        """Lengths from ``src`` to every cell (a full search), -1 where no walk leads."""
+        self.nearest(src, np.array([src], dtype=np.int64), 2)  # never satisfied: settles all
+        out: IntArray = np.where(self.done == self.epoch, self.dist, -1)
+        return out
+
     def path(self, goal: int) -> IntArray:
         """Flat cells of a shortest walk from the last search's source to ``goal``."""
         if self.done[goal] != self.epoch:
@@ -333,7 +396,7 @@ class PathSearch:
         """(length in units of :data:`ORTH`, flat cells) of a shortest walk (A*)."""
         self.src = src
         n = astar(
-            self.bits, self.cols, src, goal, self.next_epoch(), self.seen, self.done,
+            self.bits, self.cols, self.lm, src, goal, self.next_epoch(), self.seen, self.done,
             self.dist, self.f, self.parent, self.where, self.heap,
         )  # fmt: skip
         if n < 0:

@@ -3,10 +3,9 @@
 The ``paths = "grid"`` half of :class:`gatherzoo.learning.macro.controller.MacroController`
 (its module docstring states the rules). :class:`GridWalks` keeps, per agent:
 
-* the candidates of its last decision with their travel times and walks, from one bounded
-  search on the move graph from its cell (:meth:`gatherzoo.learning.macro.paths.PathSearch.
-  nearest`): the walk to each is read backwards from the candidate along the search's parent
-  pointers;
+* the candidates of its last decision with their travel times and walks, from the exact
+  ranking of :func:`gatherzoo.learning.macro.landmarks.rank_walks` (an A* search per goal in
+  the order of their landmark bounds, each walk read back along its parent pointers);
 * the walk it follows (``cells[i, :length[i]]``, lengths from its start in ``cum``, the index
   of the cell it stands on in ``at``, the cell it leads to in ``target``): the chosen
   candidate's walk, or an A* walk to a goal that has none (a handover partner) or that moved
@@ -25,6 +24,7 @@ from numba import njit
 
 from gatherzoo.grid.arrays import BoolArray, FloatArray, Int8Array, IntArray
 from gatherzoo.learning.macro import kernels
+from gatherzoo.learning.macro.landmarks import rank_walks
 from gatherzoo.learning.macro.paths import ORTH, PathSearch, UInt8Array, astar, step_action, trace
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -67,6 +67,7 @@ def _goal(
 @njit(cache=True)
 def drive(
     bits: UInt8Array,
+    lm: IntArray,
     oc_link: BoolArray,
     oc_action: Int8Array,
     kind: IntArray,
@@ -125,7 +126,7 @@ def drive(
             at[i] = a
         if target[i] != g or cells[i, a] != p or a + 1 >= length[i]:
             epoch += 1
-            if astar(bits, cols, p, g, epoch, seen, done, dist, f, parent, where, heap) < 0:
+            if astar(bits, cols, lm, p, g, epoch, seen, done, dist, f, parent, where, heap) < 0:
                 target[i] = -1
                 continue
             m = trace(parent, p, g, buf)
@@ -202,6 +203,12 @@ class GridWalks:
         self.at = np.zeros(n, dtype=np.int64)
         self.target = np.full(n, -1, dtype=np.int64)
         self._acts = np.zeros(n, dtype=np.int64)
+        # One decision's searched walks, per goal of the 2K (rank_walks' scratch).
+        self._walks = np.zeros((2 * k, cap), dtype=np.int64)
+        self._walk_cum = np.zeros((2 * k, cap), dtype=np.int64)
+        self._walk_n = np.zeros(2 * k, dtype=np.int64)
+        self._lengths = np.zeros(2 * k, dtype=np.int64)
+        self._order = np.zeros(k, dtype=np.int64)
 
     def _grow(self, need: int) -> None:
         cap = self.cells.shape[1]
@@ -213,28 +220,37 @@ class GridWalks:
             self.cand_cum = np.pad(self.cand_cum, ((0, 0), (0, 0), (0, pad)))
             self.cells = np.pad(self.cells, ((0, 0), (0, pad)))
             self.cum = np.pad(self.cum, ((0, 0), (0, pad)))
+            self._walks = np.pad(self._walks, ((0, 0), (0, pad)))
+            self._walk_cum = np.pad(self._walk_cum, ((0, 0), (0, pad)))
 
     def rank(
         self, search: PathSearch, i: int, pos: IntArray, cells: IntArray, items: IntArray,
         cand: IntArray,
     ) -> None:  # fmt: skip
         """``cand[i]``: the K of ``items`` (at ``cells``, in Euclidean order) nearest by walking
-        time from ``pos``, ties in the given order; their times and walks are kept."""
+        time from ``pos``, ties in the given order (:func:`gatherzoo.learning.macro.landmarks.
+        rank_walks`); their times and walks are kept."""
         cols = search.cols
-        goals = cells[:, 0] * cols + cells[:, 1]
-        lengths = search.nearest(int(pos[0]) * cols + int(pos[1]), goals, min(self.k, len(goals)))
-        order = np.argsort(np.where(lengths < 0, np.iinfo(np.int64).max, lengths), kind="stable")
-        order = order[: self.k][lengths[order[: self.k]] >= 0]
-        cand[i, : len(order)] = items[order]
-        for kk, j in enumerate(order.tolist()):
-            self.time[i, kk] = lengths[j] / ORTH
-            walk = search.path(int(goals[j]))
-            if len(walk) > self.cells.shape[1]:
-                self._grow(len(walk))
-            m = len(walk)
-            self.cand_cells[i, kk, :m] = walk
-            self.cand_cum[i, kk, :m] = search.dist[walk]
-            self.cand_length[i, kk] = m
+        goals = np.ascontiguousarray(cells[:, 0] * cols + cells[:, 1], dtype=np.int64)
+        src = int(pos[0]) * cols + int(pos[1])
+        while True:
+            n, search.epoch, need = rank_walks(
+                search.bits, cols, search.lm, src, goals, self.k, search.epoch, search.seen,
+                search.done, search.dist, search.f, search.parent, search.where, search.heap,
+                search.buf, self._walks, self._walk_cum, self._walk_n, self._lengths,
+                self._order,
+            )  # fmt: skip
+            if need < 0:
+                break
+            self._grow(need)
+        sel = self._order[:n]
+        cand[i, :n] = items[sel]
+        self.time[i, :n] = self._lengths[sel] / ORTH
+        m = self._walk_n[sel]
+        width = int(m.max(initial=0))
+        self.cand_cells[i, :n, :width] = self._walks[sel, :width]
+        self.cand_cum[i, :n, :width] = self._walk_cum[sel, :width]
+        self.cand_length[i, :n] = m
 
     def take(self, i: int, k: int) -> None:
         """Agent ``i`` follows the walk to its k-th candidate."""
@@ -249,9 +265,9 @@ class GridWalks:
         w, lay = env.world, env.layout
         while True:
             need, search.epoch = drive(
-                search.bits, lay.oc_link, lay.oc_action, ctl.kind, ctl.slot, ctl.mate, w.pos,
-                w.enabled, w.move_left, w.slot_cell, ctl.links, ctl.oc_t, ctl.oc_pos,
-                ctl.dir_t, ctl.dir_pos, self.cells, self.cum, self.length, self.at,
+                search.bits, search.lm, lay.oc_link, lay.oc_action, ctl.kind, ctl.slot,
+                ctl.mate, w.pos, w.enabled, w.move_left, w.slot_cell, ctl.links, ctl.oc_t,
+                ctl.oc_pos, ctl.dir_t, ctl.dir_pos, self.cells, self.cum, self.length, self.at,
                 self.target, search.epoch, search.seen, search.done, search.dist, search.f,
                 search.parent, search.where, search.heap, search.buf, self._acts,
             )  # fmt: skip
