@@ -17,7 +17,7 @@ The ``paths = "grid"`` half of :class:`gatherzoo.learning.macro.controller.Macro
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numba import njit
@@ -28,9 +28,28 @@ from gatherzoo.learning.macro.landmarks import rank_walks
 from gatherzoo.learning.macro.paths import ORTH, PathSearch, UInt8Array, astar, step_action, trace
 
 if TYPE_CHECKING:  # pragma: no cover
-    from gatherzoo.learning.macro.controller import MacroController
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
 
-__all__ = ["GridWalks", "drive"]
+
+class Macros(Protocol):
+    """What the walks read of the controller: its env, search and per-agent macro state
+    (:class:`gatherzoo.learning.macro.controller.MacroController`)."""
+
+    @property
+    def bound(self) -> DataGatheringEnv: ...
+
+    search: PathSearch | None
+    kind: IntArray
+    slot: IntArray
+    mate: IntArray
+    links: BoolArray
+    oc_t: FloatArray
+    oc_pos: IntArray
+    dir_t: FloatArray
+    dir_pos: IntArray
+
+
+__all__ = ["GridWalks", "Macros", "drive"]
 
 _UPLOAD_GOAL = -2  # the goal code of "walk down the OC's descent field"
 
@@ -259,9 +278,11 @@ class GridWalks:
         self.cum[i, :m] = self.cand_cum[i, k, :m]
         self.length[i], self.at[i], self.target[i] = m, 0, self.cand_cells[i, k, m - 1]
 
-    def drive(self, ctl: MacroController) -> IntArray:
+    def drive(self, ctl: Macros) -> IntArray:
         """Every agent's primitive action for its macro (:func:`drive`)."""
-        env, search = ctl.bound, ctl._search()
+        env, search = ctl.bound, ctl.search
+        if search is None:  # pragma: no cover - reset() sets it in grid mode
+            raise RuntimeError("GridWalks.drive: the controller has no path search")
         w, lay = env.world, env.layout
         while True:
             need, search.epoch = drive(
@@ -276,7 +297,7 @@ class GridWalks:
                 return acts
             self._grow(need)
 
-    def times(self, ctl: MacroController) -> FloatArray:
+    def times(self, ctl: Macros) -> FloatArray:
         """``(N, K)`` candidate times (cells) for the observation: those of each agent's last
         decision, its target's counting down along its walk."""
         w = ctl.bound.world
