@@ -12,7 +12,7 @@ from types import ModuleType
 
 from gatherzoo.utils.checks import one_of
 
-BENCHES = ("fmm", "env", "plan", "expert", "train", "rllib")
+BENCHES = ("fmm", "env", "plan", "expert", "size", "train", "rllib")
 
 
 def _module(name: str) -> ModuleType:

@@ -24,6 +24,9 @@ Fields that the paper does not fix, and our defaults:
 * ``k_requests`` -- how many nearest open requests the observation lists.
 * ``downsample`` -- coarsening factor applied to the map on load (for large real maps); the OC
   is given in coarse cells.
+* ``max_mission_cells`` -- a larger mission space is refused at construction, before the env
+  or the planner builds anything, with the estimated cost and the two ways out
+  (:mod:`gatherzoo.scenario.size`; default 1,000,000).
 * ``map`` -- a map file, a name in ``maps/``, or a generator spec ``mapgen:KIND:ROWSxCOLS:SEED
   ?param=value...`` (:mod:`gatherzoo.grid.mapgen`): a map made in memory from its text, so that a
   scenario on a generated map is still a plain value (the generated family of
@@ -47,8 +50,11 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal, NoReturn, TypedDict, cast, get_args
 
+import numpy as np
+
 from gatherzoo.grid.arrays import BoolArray
 from gatherzoo.grid.maps import GridMap, MapFormatError, load_map, mission_space, resolve_map_path
+from gatherzoo.scenario.size import DEFAULT_MAX_MISSION_CELLS, coarser_factor, refusal
 from gatherzoo.utils.checks import fail, integer, integer_pair, number, one_of
 from gatherzoo.utils.project_files import project_folder
 
@@ -166,6 +172,8 @@ class Scenario:
     """Number of nearest open requests listed in each observation."""
     downsample: int = 1
     """Factor applied to the map on load."""
+    max_mission_cells: int = DEFAULT_MAX_MISSION_CELLS
+    """A larger mission space is refused before anything is built (:mod:`.size`)."""
     source: Path | None = field(default=None, compare=False)
     """The TOML file this scenario came from, if any."""
 
@@ -240,7 +248,11 @@ class Scenario:
             bad("oc", f"a cell inside the {grid.rows}x{grid.cols} map {self.map!r}")
         if not grid.free[r, c]:
             bad("oc", f"a free cell of map {self.map!r} (this one is an obstacle)")
+        whole("max_mission_cells", 2)
         cells = int(self.mission[0].sum())
+        if cells > self.max_mission_cells:
+            factor = coarser_factor(cells, self.max_mission_cells, self.downsample)
+            raise ScenarioError(refusal(self, cells, factor, self._coarse_oc(factor)))
         if cells < 2:
             bad("oc", "a cell whose 4-connected free region has at least 2 cells")
         if self.n_goals > cells:
@@ -254,6 +266,21 @@ class Scenario:
                 f"at most the {cells} cells of the mission space (Alg. 3 always tries "
                 "N_c = 0, and Alg. 1 gives each of the N workers a segment of its own)",
             )
+
+    def _coarse_oc(self, factor: int) -> tuple[int, int] | None:
+        """The free cell nearest the OC on the map downsampled by ``factor`` (None if that
+        map cannot be made: a downsampling that splits the free region is refused)."""
+        try:
+            if self.map.startswith(MAP_SPEC_PREFIX):
+                coarse = _spec_grid(self.map, factor)
+            else:
+                coarse = _load_grid(str(self.map_path), self.map_path.stat().st_mtime, factor)
+        except (MapFormatError, ValueError):
+            return None
+        free = np.argwhere(coarse.free)
+        target = np.array(self.oc) * self.downsample // factor
+        r, c = free[np.argmin(np.abs(free - target).sum(axis=1))]
+        return int(r), int(c)
 
     # ---------------------------------------------------------------- derived
     @property
@@ -344,6 +371,7 @@ class ScenarioFields(TypedDict, total=False):
     obs_radius: int | None
     k_requests: int
     downsample: int
+    max_mission_cells: int
 
 
 def _check_names(values: Mapping[str, object]) -> None:
