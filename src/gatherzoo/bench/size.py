@@ -2,13 +2,14 @@
 
 The largest real map of ``../shared/maps``, ``DIAG_floor1`` (927 x 2289 cells, 324,749 mission
 cells), with the team of ``paper-a`` (N = 20, M = 100, ``d_com`` = 10, 1000 s), at downsampling
-factors 4, 2 and 1 (full resolution). Each factor runs in a fresh process, so that its peak
+factors 4, 3, 2 and 1 (full resolution). Each factor runs in a fresh process, so that its peak
 resident memory is its own: the env's build, Alg. 3 with the default processes (its workers'
 peak included) and one expert episode, each timed, with the plan's estimated ``T_refresh`` and
 ``M_d`` beside the executed ones. The OC is the mission cell nearest the middle of the map's
-largest free region, the same place at every factor. ``--quick`` (smoke tests): ``tiny`` at
-factors 2 and 1, 100 s. The figures are the basis of :mod:`gatherzoo.scenario.size`'s
-estimates; they are read, never asserted.
+largest free region, the same place at every factor, and the speed and ``d_com`` (in cells)
+are divided by the factor, so that every factor runs the same mission in metres. ``--quick``
+(smoke tests): ``tiny`` at factors 2 and 1, 100 s. The figures are the basis of the
+estimates of :mod:`gatherzoo.scenario.size`; they are read, never asserted.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from typing import Any
 __all__ = ["main", "measure"]
 
 MAP = "DIAG_floor1.yaml"
-FACTORS = (4, 2, 1)
+FACTORS = (4, 3, 2, 1)
 
 
 def _shared_map() -> Path:
@@ -47,7 +48,14 @@ def _scenario(map_path: str, factor: int, quick: bool) -> Any:
     cells = np.argwhere(labels == largest)
     middle = np.median(cells, axis=0)  # the largest region's middle, at every factor
     oc = cells[np.argmin(np.abs(cells - middle).sum(axis=1))]
-    return load_scenario("paper-a", map=map_path, downsample=factor, oc=(int(oc[0]), int(oc[1])))
+    team = load_scenario("paper-a")  # its speed and d_com in full-resolution cells
+    return team.replace(
+        map=map_path,
+        downsample=factor,
+        oc=(int(oc[0]), int(oc[1])),
+        speed=team.speed / factor,
+        d_com=team.d_com / factor,
+    )
 
 
 def measure(map_path: str, factor: int, quick: bool = False) -> dict[str, Any]:
@@ -112,7 +120,7 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
             print(
                 f"factor {row['factor']}: {row['mission_cells']:,} mission cells, env "
                 f"{row['env_build_s']} s, Alg. 3 {row['alg3_s']} s, episode {row['episode_s']} s,"
-                f" peak {row['peak_mib']} MiB (workers {row['peak_worker_mib']} MiB), "
+                f" peak {row['peak_mib']} MiB (workers {row['peak_worker_mib']} MiB), {row['plan']}, "
                 f"T_refresh est. {row['estimated_t_refresh']} / run {row['t_refresh']}",
                 flush=True,
             )
