@@ -14,6 +14,7 @@ from env_helpers import OPEN, TWO_ROOMS, actions, ascii_scenario, masked_random
 from gatherzoo.grid.fmm import MOVE_LENGTHS
 from gatherzoo.grid.links import line_of_sight
 from gatherzoo.mission.data_gathering import DataGatheringEnv
+from gatherzoo.mission.errors import OptionError
 from gatherzoo.mission.reward import delivery_reward
 from gatherzoo.mission.world import NOBODY, OC, Action, RequestState
 
@@ -395,6 +396,23 @@ def test_disabled_agent_stops_keeps_packages_and_episode_goes_on(tmp_path):
         and summary["held_at_end"] == 1
         and env.world.t == 12.0
     )
+
+
+def test_fault_at_inf_never_disables_the_agent(tmp_path):
+    env = make(tmp_path, n_agents=2, t_mission=12.0)
+    env.reset(seed=0, options={"faults": {"agent_0": float("inf"), "agent_1": 2.0}})
+    w = env.world
+    assert w.fault_time.tolist() == [float("inf"), 2.0]
+    while env.agents:
+        env.step(actions(env))
+    assert w.enabled.tolist() == [True, False]
+    assert env.episode_summary()["disabled"] == (1,)
+
+
+def test_two_faults_for_one_agent_are_refused_naming_it(tmp_path):
+    env = make(tmp_path, n_agents=2)
+    with pytest.raises(OptionError, match=r"'agent_0': two fault times for one agent"):
+        env.reset(seed=0, options={"faults": [("agent_0", 5.0), ("agent_0", 1.0)]})
 
 
 def test_fault_mid_gathering_frees_the_request(tmp_path):

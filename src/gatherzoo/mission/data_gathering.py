@@ -135,7 +135,9 @@ Reset options
     later ones are used for the replacements (one that holds an open request when its turn
     comes is skipped); once the list is used up cells are drawn at random.
 ``faults``
-    ``{agent: time_s}`` or ``[(agent, time_s), ...]``: when each agent is disabled.
+    ``{agent: time_s}`` or ``[(agent, time_s), ...]``: when each agent is disabled, at most
+    one entry per agent (a second one is refused, naming the agent); a time of ``inf`` means
+    never (the agent does not fail), as for an agent left out.
 
 Unknown option keys are ignored with a ``UserWarning`` (PettingZoo's conformance test passes
 ``{"options": 1}``); bad values raise :class:`OptionError` and leave the env as it was.

@@ -104,10 +104,17 @@ class ResetOptionParser:
                 raise OptionError(
                     "reset option 'faults': expected {agent: time_s} or [(agent, time_s), ...]"
                 ) from None
+            seen: set[int] = set()
             for a, t in pairs:
                 i = self._agent_id("faults", a)
+                if i in seen:
+                    raise OptionError(
+                        f"reset option 'faults' for {a!r}: two fault times for one agent; "
+                        "expected at most one entry per agent"
+                    )
+                seen.add(i)
                 field = f"reset option 'faults' for {a!r}: time (s)"
-                faults[i] = number(field, t, low=0, error=OptionError)
+                faults[i] = number(field, t, low=0, finite=False, error=OptionError)
         return roles, direct, positions, requests, faults
 
     def _agent_id(self, option: str, agent: Any) -> int:
