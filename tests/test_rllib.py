@@ -161,8 +161,10 @@ def test_one_iteration_resume_and_a_round_trip_through_evaluate(tmp_path, capsys
     # The trust rule: a changed weight file is refused, unless --trust.
     state = next(policy.glob("worker/**/*.pt"), None) or next(policy.glob("worker/*.pkl"))
     state.write_bytes(state.read_bytes() + b"\0")
-    with pytest.raises(UntrustedPolicyError, match="does not match"):
-        cli.main([*argv, "--processes", "1", "--out", str(ev)])
+    capsys.readouterr()
+    assert cli.main([*argv, "--processes", "1", "--out", str(ev)]) == 2  # one line, no trace
+    err = capsys.readouterr().err.strip()
+    assert "does not match" in err and "\n" not in err and err.startswith("gatherzoo evaluate")
     with pytest.raises(UntrustedPolicyError):
         make_policy(f"rllib:{out}")
     assert make_policy(f"rllib:{policy}", trust=True).settings.action_mode == "macro"

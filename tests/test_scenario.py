@@ -188,7 +188,7 @@ def test_bad_files_and_names(tmp_path):
         load_scenario("nope")
     p = tmp_path / "broken.toml"
     p.write_text("map = \n")
-    with pytest.raises(ScenarioError, match=r"broken\.toml: invalid TOML"):
+    with pytest.raises(ScenarioError, match=r"broken\.toml': invalid TOML"):
         load_scenario(p)
     with pytest.raises(ScenarioError, match=r"scenario file '.*missing\.toml' not found"):
         load_scenario(tmp_path / "missing.toml")

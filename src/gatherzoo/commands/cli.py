@@ -4,9 +4,10 @@ Each command lives in ``gatherzoo.commands.<name>`` with ``configure(parser)`` a
 ``run(args) -> int``. Exit codes:
 
 * 0 -- done;
-* 2 -- bad input: a usage error (argparse), or one of :data:`INPUT_ERRORS` raised by the
-  command (a scenario field, a map file, an option, a path), printed as
-  ``gatherzoo CMD: error: MESSAGE`` without a traceback;
+* 2 -- bad input: a usage error (argparse), or one of :func:`input_errors` raised by the
+  command (a scenario field, a map file, an option, a path, a refused policy), printed as
+  one line ``gatherzoo CMD: error: MESSAGE`` (line breaks in the message joined) without a
+  traceback;
 * 1 -- the command's module could not be imported. The other commands stay usable; ``--help``
   marks the broken one, and running it says why (with the traceback, unless the cause is a
   missing third-party package).
@@ -50,6 +51,7 @@ PLANNER_MODULES = ("gatherzoo.planner.configurations",)
 #: (``ScenarioError``, ``MapFormatError``, the env's ``OptionError`` and ``ActionError``) are
 #: ValueError subclasses whose message names the field or file and what was expected, as are
 #: the planner's and the commands' checks; the others are file-system errors on a path given.
+#: :func:`input_errors` adds the refusal of a saved policy.
 INPUT_ERRORS: tuple[type[Exception], ...] = (
     ValueError,
     FileNotFoundError,
@@ -58,6 +60,24 @@ INPUT_ERRORS: tuple[type[Exception], ...] = (
     NotADirectoryError,
     PermissionError,
 )
+
+
+#: Where :class:`~gatherzoo.policies.cards.UntrustedPolicyError` lives (a RuntimeError: a
+#: policy refused by its card or manifest, whose message says how to proceed).
+_REFUSAL_MODULE = "gatherzoo.policies.cards"
+
+
+def input_errors() -> tuple[type[Exception], ...]:
+    """:data:`INPUT_ERRORS`, and the policy refusal once its module is loaded (it is whenever
+    one was raised; this module does not import it, to start fast)."""
+    cards = sys.modules.get(_REFUSAL_MODULE)
+    refusal = getattr(cards, "UntrustedPolicyError", None)
+    return INPUT_ERRORS + ((refusal,) if refusal is not None else ())
+
+
+def one_line(message: object) -> str:
+    """``message`` on one line: its line breaks and runs of spaces joined by single spaces."""
+    return " ".join(str(message).split())
 
 
 @dataclass(frozen=True)
@@ -164,8 +184,10 @@ def _main(argv: list[str] | None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(unknown)}")
     try:
         return int(args._run(args) or 0)
-    except INPUT_ERRORS as exc:
-        print(f"gatherzoo {args.command}: error: {exc}", file=sys.stderr)
+    except Exception as exc:
+        if not isinstance(exc, input_errors()):
+            raise
+        print(f"gatherzoo {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return 2
 
 

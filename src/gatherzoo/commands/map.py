@@ -22,7 +22,7 @@ from typing import Any
 from gatherzoo.commands.common import parse_cell, positive_int
 from gatherzoo.grid import fmm
 from gatherzoo.grid.mapinfo import map_summary
-from gatherzoo.grid.maps import GridMap, load_map, mission_space, resolve_map_path
+from gatherzoo.grid.maps import GridMap, MapFormatError, load_map, mission_space, resolve_map_path
 from gatherzoo.utils.io import print_json
 
 __all__ = ["configure", "load_for_command", "map_summary", "run"]
@@ -49,8 +49,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def load_for_command(path: str, downsample: int = 1) -> GridMap:
-    """The map at ``path`` (or named in ``maps/``), coarsened by ``downsample``."""
-    return load_map(resolve_map_path(path)).downsample(downsample)
+    """The map at ``path`` (or named in ``maps/``), coarsened by ``downsample``; a map without
+    a free cell is refused, naming the file."""
+    file = resolve_map_path(path)
+    grid = load_map(file).downsample(downsample)
+    if not grid.free.any():
+        raise MapFormatError(
+            f"map {str(file)!r}: every cell is an obstacle; expected a map with free cells "
+            "(for an image or ROS map: check which grey levels count as free)"
+        )
+    return grid
 
 
 def _print_human(summary: dict[str, Any]) -> None:

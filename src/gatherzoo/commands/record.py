@@ -46,7 +46,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from gatherzoo.experiments.recording import record_episode
     from gatherzoo.mission.data_gathering import DataGatheringEnv
-    from gatherzoo.policies import make_policy
+    from gatherzoo.policies import check_saved_policy, is_saved_policy, make_policy
 
     out = Path(args.out)
     if out.suffix.lower() not in VIDEO_FORMATS:
@@ -61,9 +61,10 @@ def run(args: argparse.Namespace) -> int:
     ):
         if value is not None:
             integer(flag, value, low=1)
-    env = DataGatheringEnv(
-        scenario_from_args(args), render_mode="rgb_array", render_scale=args.scale
-    )
+    scenario = scenario_from_args(args)
+    if is_saved_policy(args.policy):  # a refusal or a misfit before the episode starts
+        check_saved_policy(args.policy, trust=args.trust, scenario=scenario)
+    env = DataGatheringEnv(scenario, render_mode="rgb_array", render_scale=args.scale)
     rec = record_episode(
         env,
         make_policy(args.policy, trust=args.trust),

@@ -262,4 +262,7 @@ def _learned_path(scenario: Scenario, learned: Path | bool | None) -> tuple[Path
         import torch  # noqa: F401
     except ImportError:
         return None, "torch is not installed (pip install 'gatherzoo[train]')"
+    from gatherzoo.policies import check_saved_policy
+
+    check_saved_policy(str(path), scenario=scenario)  # its card, and that it fits
     return path, ""

@@ -264,13 +264,14 @@ def evaluate(
     from gatherzoo.policies import check_saved_policy, is_saved_policy
     from gatherzoo.policies.planned import planned_policy
 
+    episodes = integer("episodes", episodes, low=1)
+    seed = integer("seed", seed, low=0)
     if is_saved_policy(policy):
-        check_saved_policy(policy, trust=trust)  # fail here, with the card's error, not in a task
+        # Fail here, with the card's error or the first episode's misfit, not in a task.
+        check_saved_policy(policy, trust=trust, scenario=scenario_for(scenario, seed))
         planned = None
     else:
         planned = planned_policy(policy)  # an unknown name is an error that lists the names
-    episodes = integer("episodes", episodes, low=1)
-    seed = integer("seed", seed, low=0)
     options = None
     if collectors is not None:
         n = scenario_for(scenario, seed).n_agents

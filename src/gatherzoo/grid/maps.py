@@ -340,6 +340,14 @@ def resolve_map_path(name: str | Path, base: Path | None = None) -> Path:
     for c in candidates:
         if c.is_file():
             return c.resolve()
+    folder = next((c for c in candidates if c.is_dir()), None)
+    if folder is not None:
+        inside = sorted(str(f) for f in folder.iterdir() if f.suffix.lower() in _MAP_SUFFIXES)
+        hint = f": give the map file, e.g. {inside[0]!r}" if inside else ""
+        raise MapFormatError(
+            f"map {str(name)!r}: {str(folder)!r} is a folder; expected a map file "
+            f"({', '.join(_MAP_SUFFIXES)}){hint}"
+        )
     raise FileNotFoundError(
         f"map {str(name)!r} not found (looked at {', '.join(str(c) for c in candidates)})"
     )

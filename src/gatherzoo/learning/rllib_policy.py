@@ -43,7 +43,7 @@ from gatherzoo.learning.rllib import (
 from gatherzoo.policies.base import Observations, Policy
 from gatherzoo.policies.cards import UntrustedPolicyError, card_path, read_card, sha256_of
 from gatherzoo.scenario.config import Scenario
-from gatherzoo.utils.checks import one_of
+from gatherzoo.utils.checks import fail, one_of
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -54,6 +54,7 @@ __all__ = [
     "SETTINGS_FILE",
     "RLlibPolicy",
     "RLlibSettings",
+    "check_fits",
     "check_manifest",
     "check_policy",
     "export_policy",
@@ -294,6 +295,20 @@ def check_policy(path: str | Path, *, trust: bool = False) -> Path:
     if not trust:
         check_manifest(d)
     return d
+
+
+def check_fits(path: str | Path, scenario: Scenario) -> None:
+    """Refuse, before any episode, a policy directory trained for another team size than
+    ``scenario``'s (its settings, read as JSON; nothing is unpickled)."""
+    d = policy_dir(path)
+    n = len(read_settings(d).roles)
+    if scenario.n_agents != n:
+        fail(
+            f"RLlib policy {str(d)!r} on scenario {scenario.name!r}: n_agents",
+            scenario.n_agents,
+            f"{n}, the team it was trained for: add --set n_agents={n}, or use a policy "
+            "trained for this team",
+        )
 
 
 def load_policy(path: str | Path, *, trust: bool = False) -> RLlibPolicy:

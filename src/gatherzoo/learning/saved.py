@@ -15,6 +15,7 @@ for any name that ends in ``.zip``.
 from __future__ import annotations
 
 import json
+import math
 import zipfile
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
@@ -26,7 +27,7 @@ import numpy as np
 from gatherzoo.learning.macro.controller import MacroConfig
 from gatherzoo.policies.base import Observations, Policy
 from gatherzoo.policies.cards import UntrustedPolicyError, card_path, read_card, sha256_of
-from gatherzoo.utils.checks import one_of
+from gatherzoo.utils.checks import fail, one_of
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.learning.geodesic import GeodesicFeatures
@@ -39,7 +40,9 @@ __all__ = [
     "ActionMode",
     "LearnedPolicy",
     "PolicySettings",
+    "check_fits",
     "check_policy",
+    "expected_sizes",
     "load_policy",
     "read_settings",
     "save_model",
@@ -94,6 +97,12 @@ def read_settings(path: str | Path) -> PolicySettings:
     p = Path(path)
     try:
         with zipfile.ZipFile(p) as z:
+            damaged = z.testzip()  # CRC of every member: reads bytes, unpickles nothing
+            if damaged is not None:
+                raise ValueError(
+                    f"policy file {str(p)!r}: member {damaged!r} is damaged (its CRC does not "
+                    "match); expected an intact file: copy or download it again"
+                )
             raw = json.loads(z.read(SETTINGS_MEMBER))
     except FileNotFoundError:
         raise FileNotFoundError(f"policy file {str(p)!r} does not exist") from None
@@ -102,9 +111,64 @@ def read_settings(path: str | Path) -> PolicySettings:
             f"policy file {str(p)!r}: no {SETTINGS_MEMBER} member (not saved by "
             "gatherzoo.learning.saved.save_model)"
         ) from None
-    except zipfile.BadZipFile:
-        raise ValueError(f"policy file {str(p)!r}: not a zip archive") from None
+    except zipfile.BadZipFile as exc:
+        raise ValueError(
+            f"policy file {str(p)!r}: not a readable zip archive ({exc}); expected a file "
+            "written by save_model: a truncated or damaged copy needs copying again"
+        ) from None
     return PolicySettings(**raw)
+
+
+def _recorded_sizes(path: Path) -> tuple[int, int] | None:
+    """``(observation size, actions)`` of the model in a policy zip, from its ``data`` member
+    (JSON, where SB3 writes each space's shape and ``n`` beside its pickle); None when the
+    member does not say."""
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data"))
+        shape = [int(v) for v in data["observation_space"]["_shape"]]
+        return math.prod(shape), int(data["action_space"]["n"])
+    except (KeyError, TypeError, ValueError, zipfile.BadZipFile):
+        return None
+
+
+def expected_sizes(settings: PolicySettings, scenario: Scenario) -> tuple[int, int]:
+    """``(observation size, actions)`` that a policy with ``settings`` gets on ``scenario``:
+    the macro features of its :class:`MacroConfig`, or the env's own observation (with the
+    geodesic features when the settings add them) and actions."""
+    if settings.action_mode == "macro":
+        config = settings.macro_config()
+        return config.obs_size, config.n_actions
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
+
+    env = DataGatheringEnv(scenario)
+    agent = env.possible_agents[0]
+    size = math.prod(env.observation_space(agent)["observation"].shape or ())
+    if settings.geodesic:
+        size += 3 * int(scenario.k_requests)
+    return size, int(env.action_space(agent).n)
+
+
+def check_fits(path: str | Path, scenario: Scenario) -> None:
+    """Refuse, before any episode, a policy file whose model takes observations or actions of
+    another size than ``scenario`` gives it; nothing is unpickled."""
+    p = Path(path)
+    settings = read_settings(p)
+    recorded = _recorded_sizes(p)
+    if recorded is None:
+        return
+    expected = expected_sizes(settings, scenario)
+    fix = (
+        f"run it on a scenario with the observation settings of {settings.scenario!r} "
+        f"(obs_radius, or d_com, and k_requests), or use a policy trained on {scenario.name!r}"
+    )
+    for what, trained, given in zip(("observation size", "actions"), recorded, expected):
+        if trained != given:
+            fail(
+                f"policy file {str(p)!r} on scenario {scenario.name!r}: {what}",
+                given,
+                f"{trained}, as on {settings.scenario!r} where it was trained: {fix}",
+            )
 
 
 def _check_hash(path: Path) -> None:
@@ -116,7 +180,10 @@ def _check_hash(path: Path) -> None:
         )
     expected = read_card(card).get("sha256")
     if not isinstance(expected, str):
-        raise UntrustedPolicyError(f"model card {str(card)!r}: no 'sha256' in the front matter")
+        raise UntrustedPolicyError(
+            f"model card {str(card)!r}: no 'sha256' string in the front matter; loading an SB3 "
+            "zip runs pickled code: pass trust=True (--trust) only for a file you trust"
+        )
     actual = sha256_of(path)
     if actual != expected:
         raise UntrustedPolicyError(

@@ -8,7 +8,7 @@ their ``FILE.zip`` path or ``rllib:DIR``, through :func:`make_policy`; a policy 
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from gatherzoo.policies.base import Policy, run_episode
 from gatherzoo.policies.baselines import GreedyPolicy, RandomPolicy
@@ -21,6 +21,9 @@ from gatherzoo.policies.registry import (
     saved_format,
 )
 from gatherzoo.utils.checks import one_of
+
+if TYPE_CHECKING:  # pragma: no cover
+    from gatherzoo.scenario.config import Scenario
 
 __all__ = [
     "POLICIES",
@@ -45,13 +48,16 @@ def policy_names() -> list[str]:
     return sorted(POLICIES)
 
 
-def check_saved_policy(name: str, *, trust: bool = False) -> None:
+def check_saved_policy(name: str, *, trust: bool = False, scenario: Scenario | None = None) -> None:
     """Fail now, with the card's or the manifest's error, if the saved policy ``name`` would
-    be refused when loaded (a missing file, a hash that does not match unless ``trust``)."""
+    be refused when loaded (a missing file, a hash that does not match unless ``trust``), or,
+    given a ``scenario``, if it does not fit that scenario's observations, actions or team."""
     kind = saved_format(name)
     if kind is None:
         raise ValueError(f"policy {name!r}: not a saved policy (FILE.zip or rllib:DIR)")
     load_entry(SAVED_FORMATS[kind].check)(name, trust=trust)
+    if scenario is not None:
+        load_entry(SAVED_FORMATS[kind].fits)(name, scenario)
 
 
 def make_policy(name: str, *, trust: bool = False, **kwargs: Any) -> Policy:

@@ -51,7 +51,16 @@ def read_card(path: str | Path) -> dict[str, Any]:
     end = text.find("\n---", 4)
     if end < 0:
         raise ValueError(f"model card {str(p)!r}: the front matter has no closing '---'")
-    meta = yaml.safe_load(text[4:end])
+    try:
+        meta = yaml.safe_load(text[4:end])
+    except yaml.YAMLError as exc:
+        where = getattr(exc, "problem_mark", None)
+        at = f" at line {where.line + 2}" if where is not None else ""  # 1-based, after '---'
+        problem = getattr(exc, "problem", None) or type(exc).__name__
+        raise ValueError(
+            f"model card {str(p)!r}: invalid YAML front matter{at} ({problem}); expected "
+            "'key: value' lines: fix the card, or copy it again with its policy file"
+        ) from None
     if not isinstance(meta, dict):
         raise ValueError(f"model card {str(p)!r}: the front matter is not a mapping")
     return meta

@@ -49,19 +49,24 @@ SavedKind = Literal["zip", "rllib"]
 @dataclass(frozen=True)
 class SavedFormat:
     """How a saved policy of one kind is loaded (``load(path, trust=...)``) and checked
-    before any work (``check(path, trust=...)``: its hash, without loading it)."""
+    before any work (``check(path, trust=...)``: its hash; ``fits(path, scenario)``: its
+    observation and action sizes or team against a scenario's; both without loading it)."""
 
     load: str
     check: str
+    fits: str
 
 
 SAVED_FORMATS: dict[SavedKind, SavedFormat] = {
     "zip": SavedFormat(
-        "gatherzoo.learning.saved:load_policy", "gatherzoo.learning.saved:check_policy"
+        "gatherzoo.learning.saved:load_policy",
+        "gatherzoo.learning.saved:check_policy",
+        "gatherzoo.learning.saved:check_fits",
     ),
     "rllib": SavedFormat(
         "gatherzoo.learning.rllib_policy:load_policy",
         "gatherzoo.learning.rllib_policy:check_policy",
+        "gatherzoo.learning.rllib_policy:check_fits",
     ),
 }
 

@@ -102,6 +102,8 @@ MAP_SPEC_PREFIX = "mapgen:"
 _TOLERANCE = 1e-9
 #: The fields that may be None (their meaning then is in the field's docstring).
 _OPTIONAL = frozenset({"n_collectors", "dt", "t_ref", "obs_radius"})
+#: The fields without a default: a scenario file must give them.
+_REQUIRED = ("map", "oc")
 
 
 class ScenarioError(ValueError):
@@ -235,6 +237,9 @@ class Scenario:
             grid = self.grid
         except MapFormatError as exc:
             raise ScenarioError(f"scenario field 'map' = {self.map!r}: {exc}") from None
+        if not grid.free.any():
+            where = grid.source if grid.source is not None else self.map
+            bad("map", f"a map with free cells (every cell of {str(where)!r} is an obstacle)")
         r, c = oc
         if not (0 <= r < grid.rows and 0 <= c < grid.cols):
             bad("oc", f"a cell inside the {grid.rows}x{grid.cols} map {self.map!r}")
@@ -381,14 +386,48 @@ def load_scenario(
                 f"{list_scenarios()} (the scenarios in {ENVS_DIR})"
             )
     try:
-        data = tomllib.loads(p.read_text())
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"scenario file {str(p)!r}: byte {exc.start} is not UTF-8 text; expected a TOML "
+            "file of 'field = value' lines"
+        ) from None
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{p}: invalid TOML ({exc})") from exc
+        raise ScenarioError(f"scenario file {str(p)!r}: invalid TOML ({exc})") from None
     data.setdefault("name", p.stem)
     _check_names(data)
     _check_names(overrides)
+    if "map" in overrides:
+        overrides["map"] = _override_map(overrides["map"], p.parent)
     data.update(overrides)
+    missing = [key for key in _REQUIRED if key not in data]
+    if missing:
+        raise ScenarioError(
+            f"scenario file {str(p)!r}: no {' and no '.join(repr(k) for k in missing)} field; "
+            'expected a map and the OC\'s cell, e.g. map = "tiny" and oc = [2, 2]'
+        )
     return Scenario(**data, source=p.resolve())
+
+
+def _override_map(value: object, base: Path) -> str:
+    """An overriding ``map`` for a scenario file in ``base``: looked up from the working folder
+    and ``maps/`` (as typed on a command line), not from the file's folder; the value as
+    given when both lookups agree (names in ``maps/``), else the path it names."""
+    if (
+        not isinstance(value, str | Path)
+        or str(value) in ("", ".")
+        or str(value).startswith(MAP_SPEC_PREFIX)
+    ):
+        return value  # type: ignore[return-value]  # the field's own check reports a bad one
+    try:
+        found = resolve_map_path(value)
+    except (FileNotFoundError, MapFormatError) as exc:
+        raise ScenarioError(f"scenario field 'map' = {str(value)!r} (an override): {exc}") from None
+    try:
+        same = resolve_map_path(value, base) == found
+    except (FileNotFoundError, MapFormatError):
+        same = False
+    return str(value) if same else str(found)
 
 
 def parse_override(text: str) -> tuple[str, ScenarioValue]:
