@@ -41,7 +41,10 @@ interpreter teardown takes about 0.2 s with the planner's modules loaded, which 
 need not wait for); a started pool's workers stay, idle. After an error a started pool is
 closed, so the next map starts afresh.
 
-Local workers end with the parent:
+Local workers end with the parent, and never see SIGINT: they start with it blocked
+(:func:`_workers_block_sigint`), because Ctrl-C reaches the whole process group and the
+parent's ``KeyboardInterrupt`` stops them as any exception does (a worker's own traceback
+would only be noise):
 
 * while a local pool runs in the main thread, a SIGTERM handler stops the workers, then lets
   the signal do what it did before (by default: end the process with SIGTERM);
@@ -208,8 +211,9 @@ def start_pool(
     if workers < 1:
         return False
     pool = _new_pool(workers, start_method, POOL_CLAIM_SLOTS, tuple(preload))
-    for _ in range(workers):  # the executor spawns a worker per submitted task, on demand
-        pool.executor.submit(int)
+    with _workers_block_sigint():
+        for _ in range(workers):  # the executor spawns a worker per submitted task, on demand
+            pool.executor.submit(int)
     with _STARTED_LOCK:
         _STARTED = pool
     return True
@@ -305,12 +309,14 @@ def _run(pool: _Pool, fn: Callable[[T], R], work: list[T], bar: tqdm, stamp: int
     # when the item reaches it) runs the item, so each runs once and nothing is cancelled.
     with _stop_on_sigterm(pool.executor):
         futures: dict[Future[Any], int]
-        if claims is None:
-            futures = {pool.executor.submit(fn, x): i for i, x in enumerate(work)}
-        else:
-            futures = {
-                pool.executor.submit(_run_claimed, fn, stamp, i, x): i for i, x in enumerate(work)
-            }
+        with _workers_block_sigint():  # submit starts the workers
+            if claims is None:
+                futures = {pool.executor.submit(fn, x): i for i, x in enumerate(work)}
+            else:
+                futures = {
+                    pool.executor.submit(_run_claimed, fn, stamp, i, x): i
+                    for i, x in enumerate(work)
+                }
         pending = set(futures)
 
         def collect(f: Future[Any]) -> None:
@@ -381,6 +387,21 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
     for proc in processes.values():
         if proc.is_alive():
             proc.terminate()
+
+
+@contextmanager
+def _workers_block_sigint() -> Iterator[None]:
+    """Processes started inside (the executor's workers, started by ``submit``) inherit this
+    thread's signal mask with SIGINT blocked; this thread gets it back, and any SIGINT that
+    arrived meanwhile, on exit."""
+    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - not POSIX
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 @contextmanager
