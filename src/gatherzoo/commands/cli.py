@@ -10,7 +10,18 @@ Each command lives in ``gatherzoo.commands.<name>`` with ``configure(parser)`` a
   traceback;
 * 1 -- the command's module could not be imported. The other commands stay usable; ``--help``
   marks the broken one, and running it says why (with the traceback, unless the cause is a
-  missing third-party package).
+  missing third-party package);
+* 130 -- stopped by SIGINT (Ctrl-C), 143 -- stopped by SIGTERM: one line, no traceback.
+
+On either signal the command stops at once (:func:`_stop_now`) rather than unwinding by an
+exception: it terminates its worker processes, removes the temporary files of the writes in
+flight (:func:`gatherzoo.utils.io.discard_partials`), releases multiprocessing's semaphores
+(so that its resource tracker reports no leak), prints the line and exits. An exception raised
+between two bytecodes of the main thread could leave a lock of ``concurrent.futures`` held
+(``wait`` takes every pending future's lock in turn), and the executor's thread, then its
+shutdown, would wait for that lock for ever. Output folders are marked complete last
+(:class:`gatherzoo.utils.io.OutputFolder`), so a stopped run leaves none marked ``COMPLETE``
+that is not.
 
 Any other exception is a bug and propagates with its traceback.
 """
@@ -20,10 +31,15 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import signal
 import sys
+import threading
 import traceback
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from types import ModuleType
+from typing import NoReturn
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("gatherzoo.commands.demo", "run the main job on the embedded default scenario"),
@@ -162,15 +178,62 @@ def start_planner_pool(argv: list[str]) -> bool:
     return start_pool(None if processes is None else int(processes), preload=PLANNER_MODULES)
 
 
-def main(argv: list[str] | None = None) -> int:
-    started = start_planner_pool(sys.argv[1:] if argv is None else argv)
-    try:
-        return _main(argv)
-    finally:
-        if started:  # the pool was this command's
-            from gatherzoo.utils.parallel import close_pool
+#: Exit status of a command stopped by a signal: 128 + the signal's number, as a shell reports.
+STOPPED_EXIT: dict[int, int] = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
-            close_pool()
+
+def _stop_now(signum: int, command: str) -> NoReturn:
+    """End the command at once on SIGINT or SIGTERM (see the module docstring)."""
+    import multiprocessing
+    import multiprocessing.util
+
+    from gatherzoo.utils.io import discard_partials
+
+    name = signal.Signals(signum).name
+    print(
+        f"\ngatherzoo {command}: stopped by {name}; an output folder without a COMPLETE file is "
+        "incomplete: run the command again",
+        file=sys.stderr,
+        flush=True,
+    )
+    for child in multiprocessing.active_children():  # the worker processes
+        child.terminate()
+    discard_partials()
+    # What multiprocessing runs first at a normal exit: among others, each semaphore's
+    # finalizer, which unlinks it and tells the resource tracker (so it reports no leak).
+    multiprocessing.util._run_finalizers(0)  # type: ignore[attr-defined]
+    sys.stdout.flush()
+    os._exit(STOPPED_EXIT[signum])
+
+
+@contextmanager
+def _stop_on_signals(command: str) -> Iterator[None]:
+    """While active (main thread only): SIGINT and SIGTERM call :func:`_stop_now`, unless
+    whoever started this process set them to be ignored."""
+    previous: dict[int, object] = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in list(STOPPED_EXIT):
+            if signal.getsignal(sig) is not signal.SIG_IGN:
+                previous[sig] = signal.signal(sig, lambda n, _f: _stop_now(n, command))
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)  # type: ignore[arg-type]
+
+
+def main(argv: list[str] | None = None) -> int:
+    words = sys.argv[1:] if argv is None else argv
+    command = next((w for w in words if not w.startswith("-")), "")
+    with _stop_on_signals(command):
+        started = start_planner_pool(words)
+        try:
+            return _main(argv)
+        finally:
+            if started:  # the pool was this command's
+                from gatherzoo.utils.parallel import close_pool
+
+                close_pool()
 
 
 def _main(argv: list[str] | None) -> int:

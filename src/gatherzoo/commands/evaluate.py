@@ -4,7 +4,8 @@
 --policy expert|direct|greedy|random|FILE.zip|rllib:DIR [--trust] [--episodes K] [--seed X]
 [--set FIELD=VALUE ...] [--processes P] [--backend local|ray] --out DIR [--json]``
 
-Writes ``DIR/episodes.csv`` and ``DIR/summary.json`` (:mod:`gatherzoo.experiments.evaluation`);
+Writes ``DIR/episodes.csv`` and ``DIR/summary.json`` (:mod:`gatherzoo.experiments.evaluation`),
+then ``DIR/COMPLETE`` (:class:`gatherzoo.utils.io.OutputFolder`: a folder without it is incomplete);
 prints a short table, or with ``--json`` the summary and nothing else on stdout (the progress
 bar goes to stderr). ``--backend ray`` runs the episodes as Ray tasks (the optional extra ``ray``):
 on the cluster named by ``RAY_ADDRESS`` when set, else on a local Ray. ``--scenario generated``

@@ -9,7 +9,9 @@ parallel processes with a progress bar on stderr, chooses one by eq. (5), and wr
   ``utility``; ``"chosen"``: ``partition``, ``n_collectors``, ``index``);
 * ``DIR/segments.npy`` -- the chosen worker segments (int64, ``-1`` off the mission space);
 * ``DIR/segmentations.png`` (Fig. 3), ``DIR/collectors.png`` (Fig. 4),
-  ``DIR/utilities.png`` (Fig. 7).
+  ``DIR/utilities.png`` (Fig. 7);
+* ``DIR/COMPLETE`` -- written last (:class:`gatherzoo.utils.io.OutputFolder`): a folder
+  without it is incomplete.
 
 It prints the table of configurations; with ``--json`` it prints ``plan.json``'s content on
 stdout and nothing else. A scenario that pins ``n_collectors`` restricts the choice to that
@@ -25,7 +27,7 @@ from typing import Any
 
 from gatherzoo.commands.common import add_scenario_args, scenario_from_args
 from gatherzoo.utils.checks import integer
-from gatherzoo.utils.io import print_json
+from gatherzoo.utils.io import OutputFolder, print_json
 
 FIGURES = {
     "segmentations": "segmentations.png",
@@ -77,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
         utilities_figure,
     )
     from gatherzoo.planner.configurations import search_configurations
-    from gatherzoo.planner.plan import PLAN_FILE
+    from gatherzoo.planner.plan import PLAN_FILE, SEGMENTS_FILE
 
     if args.processes is not None:
         integer("--processes", args.processes, low=1)
@@ -86,26 +88,30 @@ def run(args: argparse.Namespace) -> int:
         sc, processes=args.processes, backend=args.backend, progress=not args.no_progress
     )
     plan = result.plan
-    out = plan.save(args.out)
     chosen = result.configurations[result.chosen]
     same_nc = {
         c.partition: (c.segmentation.labels, c.segmentation.centroids)
         for c in result.configurations
         if c.n_collectors == chosen.n_collectors and c.segmentation is not None
     }
-    segmentations_figure(
-        same_nc,
-        sc.oc,
-        out / FIGURES["segmentations"],
-        title=f"{sc.name}: segmentations for N_w = {chosen.n_workers} workers",
-    )
-    collectors_figure(plan, out / FIGURES["collectors"])
-    utilities_figure(
-        plan.configurations,
-        out / FIGURES["utilities"],
-        chosen=plan.chosen,
-        title=f"{sc.name}: utilities, eq. (5) (alpha {sc.alpha}, beta {sc.beta})",
-    )
+    with OutputFolder(args.out) as folder:  # COMPLETE last
+        out = plan.save(folder.path)
+        folder.add(out / PLAN_FILE, out / SEGMENTS_FILE)
+        folder.add(
+            segmentations_figure(
+                same_nc,
+                sc.oc,
+                out / FIGURES["segmentations"],
+                title=f"{sc.name}: segmentations for N_w = {chosen.n_workers} workers",
+            ),
+            collectors_figure(plan, out / FIGURES["collectors"]),
+            utilities_figure(
+                plan.configurations,
+                out / FIGURES["utilities"],
+                chosen=plan.chosen,
+                title=f"{sc.name}: utilities, eq. (5) (alpha {sc.alpha}, beta {sc.beta})",
+            ),
+        )
     if args.json:
         import json
 

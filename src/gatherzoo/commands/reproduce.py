@@ -6,7 +6,9 @@
 Runs Alg. 3 once, then every feasible configuration (BAP, PAP, RAP x N_c = 0 .. N/2) with the
 expert in ``trials`` episodes of random goals, and writes ``DIR/results.json``,
 ``DIR/episodes.csv``, ``DIR/table.md``, ``DIR/fig6.png`` and ``DIR/fig7.png``
-(:mod:`gatherzoo.experiments.reproduction`). Prints the Markdown table and the wall time.
+(:mod:`gatherzoo.experiments.reproduction`), then ``DIR/COMPLETE`` (written last: a folder
+without it is incomplete, :class:`gatherzoo.utils.io.OutputFolder`). Prints the Markdown table
+and the wall time.
 """
 
 from __future__ import annotations

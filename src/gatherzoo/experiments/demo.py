@@ -18,7 +18,9 @@ refresh time and deliveries, and writes into ``out``:
   evaluations; hash-checked against its card), whose deliveries, refresh time and env return
   are printed beside the expert's. It is skipped, with a line saying why, when there is
   no such file (an installed wheel carries no policies) or torch is not installed (the
-  ``train`` extra).
+  ``train`` extra);
+* ``COMPLETE`` -- written last, listing the files above: a folder without it is from a run
+  that did not finish (:class:`gatherzoo.utils.io.OutputFolder`).
 
 Its report lines (the scenario, the plan, the table of estimated against executed values, the
 files written) go to ``log`` as each stage ends; the command prints them.
@@ -37,11 +39,11 @@ import numpy as np
 
 from gatherzoo.grid import fmm
 from gatherzoo.grid.mapinfo import map_summary
-from gatherzoo.planner.plan import Plan
+from gatherzoo.planner.plan import PLAN_FILE, SEGMENTS_FILE, Plan
 from gatherzoo.policies.base import RunSummary
 from gatherzoo.scenario.config import Scenario
 from gatherzoo.utils.checks import integer
-from gatherzoo.utils.io import fmt
+from gatherzoo.utils.io import OutputFolder, fmt, write_text
 
 __all__ = ["DemoResult", "default_learned_policy", "run_demo", "scenario_summary"]
 
@@ -132,8 +134,8 @@ def run_demo(
     every = integer("every", every, low=1, optional=True)
     lp, why = _learned_path(scenario, learned)  # a missing file fails before any work
     say = log or (lambda _line: None)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    folder = OutputFolder(out).begin()  # COMPLETE goes last, after summary.json
+    out = folder.path
     mask, _ = scenario.mission
     times = fmm.travel_time(mask, scenario.oc, scenario.speed)
     summary = scenario_summary(scenario, times)
@@ -169,6 +171,7 @@ def run_demo(
         f"{plan.partition} with N_c = {plan.n_collectors}, U = {plan.utility:.3f}"
     )
     plan.save(out / "plan")
+    folder.add(out / "plan" / PLAN_FILE, out / "plan" / SEGMENTS_FILE)
     written.append(plan_figures.collectors_figure(plan, out / "collectors.png"))
     written.append(
         plan_figures.utilities_figure(
@@ -233,8 +236,11 @@ def run_demo(
     if lp is not None and lep is not None:
         summary["learned"] = {k: v for k, v in lep.items() if not isinstance(v, tuple)}
         summary["learned"].update(policy=str(lp), seconds=round(t_learned, 2))
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
-    written.append(out / "summary.json")
+    written.append(
+        write_text(out / "summary.json", json.dumps(summary, indent=2, default=str) + "\n")
+    )
+    folder.add(*written)
+    folder.finish()
     say("  wrote " + ", ".join(str(p) for p in written))
     return DemoResult(
         scenario=scenario,

@@ -54,6 +54,7 @@ from gatherzoo.scenario.config import Scenario
 from gatherzoo.scenario.generated import EpisodeSource, ScenarioFamily, scenario_for
 from gatherzoo.utils.caching import LRUCache
 from gatherzoo.utils.checks import integer
+from gatherzoo.utils.io import OutputFolder, atomic_path
 from gatherzoo.utils.parallel import Backend, parallel_map
 
 __all__ = [
@@ -316,7 +317,7 @@ def evaluate(
 def write_episodes(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
     """Write ``episodes.csv``: the :data:`CSV_FIELDS` of each row (None as an empty cell)."""
     p = Path(path)
-    with p.open("w", newline="") as f:
+    with atomic_path(p) as tmp, tmp.open("w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(CSV_FIELDS), extrasaction="ignore")
         w.writeheader()
         for r in rows:
@@ -325,10 +326,9 @@ def write_episodes(rows: Sequence[dict[str, Any]], path: str | Path) -> Path:
 
 
 def write_outputs(ev: Evaluation, out: str | Path) -> tuple[Path, Path]:
-    """Write ``episodes.csv`` and ``summary.json`` into ``out`` (created)."""
-    d = Path(out)
-    d.mkdir(parents=True, exist_ok=True)
-    csv_path = write_episodes(ev.rows, d / "episodes.csv")
-    js = d / "summary.json"
-    js.write_text(json.dumps(ev.summary, indent=2) + "\n")
+    """Write ``episodes.csv`` and ``summary.json`` into ``out`` (created), then its
+    ``COMPLETE`` marker (:class:`~gatherzoo.utils.io.OutputFolder`)."""
+    with OutputFolder(out) as folder:
+        csv_path = folder.add(write_episodes(ev.rows, folder.path / "episodes.csv"))[0]
+        js = folder.write_text("summary.json", json.dumps(ev.summary, indent=2) + "\n")
     return csv_path, js

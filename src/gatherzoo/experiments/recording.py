@@ -25,6 +25,7 @@ from gatherzoo.mission.overlay import overlay_from_plan
 from gatherzoo.planner.plan import Plan
 from gatherzoo.policies.base import Policy, RunSummary, run_episode
 from gatherzoo.utils.checks import integer
+from gatherzoo.utils.io import atomic_path
 
 if TYPE_CHECKING:  # pragma: no cover
     from PIL import Image
@@ -109,7 +110,8 @@ def write_gif(frames: Sequence[np.ndarray], out: Path, fps: float) -> None:
     pal = _palette_image()
     images = [Image.fromarray(f).quantize(palette=pal, dither=Image.Dither.NONE) for f in frames]
     duration = max(20, round(1000.0 / fps))
-    images[0].save(out, save_all=True, append_images=images[1:], duration=duration, loop=0)
+    with atomic_path(out) as tmp:
+        images[0].save(tmp, save_all=True, append_images=images[1:], duration=duration, loop=0)
 
 
 def write_mp4(frames: Sequence[np.ndarray], out: Path, fps: float) -> None:
@@ -120,7 +122,7 @@ def write_mp4(frames: Sequence[np.ndarray], out: Path, fps: float) -> None:
         raise ValueError("an .mp4 output needs imageio and imageio-ffmpeg (extra 'video')") from exc
     h, w = frames[0].shape[:2]
     pad = ((0, h % 2), (0, w % 2), (0, 0))  # H.264 wants even sizes
-    with imageio.get_writer(out, fps=fps, macro_block_size=1) as writer:
+    with atomic_path(out) as tmp, imageio.get_writer(tmp, fps=fps, macro_block_size=1) as writer:
         for f in frames:
             writer.append_data(np.pad(f, pad, mode="edge"))  # type: ignore[attr-defined, unused-ignore]
 

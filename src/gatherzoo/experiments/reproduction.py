@@ -40,6 +40,7 @@ from gatherzoo.experiments.evaluation import EpisodeTask, run_task, write_episod
 from gatherzoo.scenario.config import Scenario
 from gatherzoo.scenario.utility import eq5_utilities
 from gatherzoo.utils.checks import integer
+from gatherzoo.utils.io import OutputFolder
 from gatherzoo.utils.parallel import Backend, parallel_map
 
 __all__ = ["PAPER_FINDINGS", "reproduce", "table_markdown", "write_outputs"]
@@ -225,15 +226,15 @@ def table_markdown(results: dict[str, Any]) -> str:
 
 
 def write_outputs(results: dict[str, Any], out: str | Path) -> list[Path]:
-    """Write ``results.json``, ``episodes.csv``, ``table.md``, ``fig6.png``, ``fig7.png``."""
-    d = Path(out)
-    d.mkdir(parents=True, exist_ok=True)
-    episodes = results.get("_episodes", [])
-    clean = {k: v for k, v in results.items() if not k.startswith("_")}
-    paths = [d / "results.json", d / "episodes.csv", d / "table.md"]
-    paths[0].write_text(json.dumps(clean, indent=1) + "\n")
-    write_episodes(episodes, paths[1])
-    paths[2].write_text(table_markdown(results))
+    """Write ``results.json``, ``episodes.csv``, ``table.md``, ``fig6.png``, ``fig7.png``, then
+    the folder's ``COMPLETE`` marker (:class:`~gatherzoo.utils.io.OutputFolder`)."""
     from gatherzoo.figures.experiment import experiment_figures
 
-    return paths + experiment_figures(results, d)
+    episodes = results.get("_episodes", [])
+    clean = {k: v for k, v in results.items() if not k.startswith("_")}
+    with OutputFolder(out) as folder:
+        folder.write_text("results.json", json.dumps(clean, indent=1) + "\n")
+        folder.add(write_episodes(episodes, folder.path / "episodes.csv"))
+        folder.write_text("table.md", table_markdown(results))
+        folder.add(*experiment_figures(results, folder.path))
+    return list(folder.written)

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from gatherzoo.figures import palette
+from gatherzoo.utils.io import atomic_path
 
 __all__ = ["estimates_figure", "executed_utilities_figure", "experiment_figures"]
 
@@ -82,8 +83,8 @@ def estimates_figure(results: Mapping[str, Any], path: str | Path) -> Path:
     )
     fig.tight_layout()
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(p, dpi=110)
+    with atomic_path(p) as tmp:
+        fig.savefig(tmp, dpi=110)
     return p
 
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from gatherzoo.figures import palette
 from gatherzoo.grid.maps import GridMap
+from gatherzoo.utils.io import atomic_path
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -101,6 +102,6 @@ def save_map_figure(
 ) -> Path:
     """Write :func:`map_figure` to ``path`` (format from the suffix, e.g. ``.png``)."""
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    map_figure(grid, **layers).savefig(p, dpi=dpi)
+    with atomic_path(p) as tmp:
+        map_figure(grid, **layers).savefig(tmp, dpi=dpi)
     return p

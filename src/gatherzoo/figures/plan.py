@@ -29,6 +29,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from gatherzoo.figures import palette
+from gatherzoo.utils.io import atomic_path
 
 if TYPE_CHECKING:
     from gatherzoo.planner.segmentation import Partition
@@ -85,9 +86,9 @@ def _frontier(ax: Any, labels: np.ndarray) -> None:
 
 def _save(fig: Figure, path: str | Path) -> Path:
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
     FigureCanvasAgg(fig)
-    fig.savefig(p, dpi=110, bbox_inches="tight")
+    with atomic_path(p) as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight")
     return p
 
 

@@ -28,6 +28,7 @@ from gatherzoo.learning.macro.controller import MacroConfig
 from gatherzoo.policies.base import Observations, Policy
 from gatherzoo.policies.cards import UntrustedPolicyError, card_path, read_card, sha256_of
 from gatherzoo.utils.checks import fail, one_of
+from gatherzoo.utils.io import atomic_path
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.learning.geodesic import GeodesicFeatures
@@ -80,15 +81,15 @@ def save_model(model: Any, path: str | Path, settings: PolicySettings) -> Path:
     p = Path(path)
     if p.suffix != ".zip":
         raise ValueError(f"policy file {str(p)!r}: expected a name ending in .zip")
-    p.parent.mkdir(parents=True, exist_ok=True)
     log = getattr(model, "tensorboard_log", None)
     model.tensorboard_log = None  # a local folder of the training machine: not for the file
     try:
-        model.save(p)
+        with atomic_path(p) as tmp:  # a stopped save leaves the previous file (last.zip) whole
+            model.save(tmp)
+            with zipfile.ZipFile(tmp, "a") as z:
+                z.writestr(SETTINGS_MEMBER, json.dumps(asdict(settings), sort_keys=True))
     finally:
         model.tensorboard_log = log
-    with zipfile.ZipFile(p, "a") as z:
-        z.writestr(SETTINGS_MEMBER, json.dumps(asdict(settings), sort_keys=True))
     return p
 
 

@@ -51,6 +51,7 @@ from gatherzoo.learning.sb3 import ParallelVecEnv
 from gatherzoo.policies.base import Policy, RunSummary
 from gatherzoo.scenario.config import Scenario
 from gatherzoo.scenario.generated import EpisodeSource, ScenarioFamily, load_source, scenario_for
+from gatherzoo.utils.io import atomic_path, write_text
 
 __all__ = [
     "BASELINES",
@@ -227,7 +228,8 @@ def plot_curve(
     ax.set_title(title)
     ax.legend(fontsize=8, loc="lower right")
     fig.tight_layout()
-    fig.savefig(png)
+    with atomic_path(png) as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
 
 
@@ -331,10 +333,11 @@ class EvalCallback(BaseCallback):
         if ret > self.best:
             self.best = ret
             save_model(self.model, self.out / "best.zip", self.settings)
-            (self.out / "best.txt").write_text(
-                f"agent_steps {int(self.num_timesteps)}\nreturn {ret:.4f}\nwall_s {wall:.1f}\n"
+            write_text(
+                self.out / "best.txt",
+                f"agent_steps {int(self.num_timesteps)}\nreturn {ret:.4f}\nwall_s {wall:.1f}\n",
             )
-        with (self.out / "curve.csv").open("w", newline="") as f:
+        with atomic_path(self.out / "curve.csv") as tmp, tmp.open("w", newline="") as f:
             wr = csv.DictWriter(f, fieldnames=list(row))
             wr.writeheader()
             wr.writerows(self.rows)
@@ -383,5 +386,5 @@ def write_run_record(
         "machine": f"{platform.machine()} {platform.processor() or ''} "
         f"{torch.get_num_threads()} torch thread(s), python {platform.python_version()}",
     }
-    (out / "run.json").write_text(json.dumps(run, indent=2) + "\n")
+    write_text(out / "run.json", json.dumps(run, indent=2) + "\n")
     return run

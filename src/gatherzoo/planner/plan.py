@@ -35,6 +35,7 @@ import numpy as np
 from gatherzoo.grid.arrays import BoolArray, FloatArray, IntArray
 from gatherzoo.scenario.config import ScenarioValue
 from gatherzoo.scenario.roles import Role
+from gatherzoo.utils.io import atomic_path, write_text
 
 __all__ = ["PLAN_FILE", "SEGMENTS_FILE", "ConfigurationRow", "Plan", "Uploads"]
 
@@ -235,8 +236,9 @@ class Plan(Uploads):
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         text = json.dumps(self.to_json_dict(), indent=1, allow_nan=False)
-        (out / PLAN_FILE).write_text(text + "\n")
-        np.save(out / SEGMENTS_FILE, np.asarray(self.labels, dtype=np.int64))
+        write_text(out / PLAN_FILE, text + "\n")
+        with atomic_path(out / SEGMENTS_FILE) as tmp:
+            np.save(tmp, np.asarray(self.labels, dtype=np.int64))
         return out
 
     @classmethod
