@@ -120,8 +120,9 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
             print(
                 f"factor {row['factor']}: {row['mission_cells']:,} mission cells, env "
                 f"{row['env_build_s']} s, Alg. 3 {row['alg3_s']} s, episode {row['episode_s']} s,"
-                f" peak {row['peak_mib']} MiB (workers {row['peak_worker_mib']} MiB), {row['plan']}, "
-                f"T_refresh est. {row['estimated_t_refresh']} / run {row['t_refresh']}",
+                f" peak {row['peak_mib']} MiB (workers {row['peak_worker_mib']} MiB), "
+                f"{row['plan']}, T_refresh est. {row['estimated_t_refresh']} / run "
+                f"{row['t_refresh']}",
                 flush=True,
             )
     result = {"map": MAP if not quick else "tiny", "rows": rows, "load": os.getloadavg()[0]}

@@ -4,12 +4,25 @@ Each command lives in ``gatherzoo.commands.<name>`` with ``configure(parser)`` a
 ``run(args) -> int``. Exit codes:
 
 * 0 -- done;
-* 2 -- bad input: a usage error (argparse), or one of :data:`INPUT_ERRORS` raised by the
-  command (a scenario field, a map file, an option, a path, a cluster address), printed as
-  ``gatherzoo CMD: error: MESSAGE`` without a traceback;
+* 2 -- bad input: a usage error (argparse), or one of :func:`input_errors` raised by the
+  command (a scenario field, a map file, an option, a path, a refused policy, a cluster
+  address), printed as
+  one line ``gatherzoo CMD: error: MESSAGE`` (line breaks in the message joined) without a
+  traceback;
 * 1 -- the command's module could not be imported. The other commands stay usable; ``--help``
   marks the broken one, and running it says why (with the traceback, unless the cause is a
-  missing third-party package).
+  missing third-party package);
+* 130 -- stopped by SIGINT (Ctrl-C), 143 -- stopped by SIGTERM: one line, no traceback.
+
+On either signal the command stops at once (:func:`_stop_now`) rather than unwinding by an
+exception: it terminates its worker processes, removes the temporary files of the writes in
+flight (:func:`gatherzoo.utils.io.discard_partials`), releases multiprocessing's semaphores
+(so that its resource tracker reports no leak), prints the line and exits. An exception raised
+between two bytecodes of the main thread could leave a lock of ``concurrent.futures`` held
+(``wait`` takes every pending future's lock in turn), and the executor's thread, then its
+shutdown, would wait for that lock for ever. Output folders are marked complete last
+(:class:`gatherzoo.utils.io.OutputFolder`), so a stopped run leaves none marked ``COMPLETE``
+that is not.
 
 Any other exception is a bug and propagates with its traceback.
 """
@@ -18,10 +31,16 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import signal
 import sys
+import threading
 import traceback
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from types import ModuleType
+from typing import NoReturn
 
 COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("gatherzoo.commands.demo", "run the main job on the embedded default scenario"),
@@ -37,6 +56,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
 #: (``ScenarioError``, ``MapFormatError``, the env's ``OptionError`` and ``ActionError``) are
 #: ValueError subclasses whose message names the field or file and what was expected, as are
 #: the planner's and the commands' checks; the others are file-system errors on a path given.
+#: :func:`input_errors` adds the refusal of a saved policy.
 INPUT_ERRORS: tuple[type[Exception], ...] = (
     ValueError,
     FileNotFoundError,
@@ -46,6 +66,24 @@ INPUT_ERRORS: tuple[type[Exception], ...] = (
     PermissionError,
     ConnectionError,  # a Ray cluster that does not answer (utils.parallel.RayClusterError)
 )
+
+
+#: Where :class:`~gatherzoo.policies.cards.UntrustedPolicyError` lives (a RuntimeError: a
+#: policy refused by its card or manifest, whose message says how to proceed).
+_REFUSAL_MODULE = "gatherzoo.policies.cards"
+
+
+def input_errors() -> tuple[type[Exception], ...]:
+    """:data:`INPUT_ERRORS`, and the policy refusal once its module is loaded (it is whenever
+    one was raised; this module does not import it, to start fast)."""
+    cards = sys.modules.get(_REFUSAL_MODULE)
+    refusal = getattr(cards, "UntrustedPolicyError", None)
+    return INPUT_ERRORS + ((refusal,) if refusal is not None else ())
+
+
+def one_line(message: object) -> str:
+    """``message`` on one line: its line breaks and runs of spaces joined by single spaces."""
+    return " ".join(str(message).split())
 
 
 @dataclass(frozen=True)
@@ -98,8 +136,59 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Exit status of a command stopped by a signal: 128 + the signal's number, as a shell reports.
+STOPPED_EXIT: dict[int, int] = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+def _stop_now(signum: int, command: str) -> NoReturn:
+    """End the command at once on SIGINT or SIGTERM (see the module docstring)."""
+    import multiprocessing
+    import multiprocessing.util
+
+    from gatherzoo.utils.io import discard_partials
+
+    name = signal.Signals(signum).name
+    print(
+        f"\ngatherzoo {command}: stopped by {name}; an output folder without a COMPLETE file is "
+        "incomplete: run the command again",
+        file=sys.stderr,
+        flush=True,
+    )
+    for child in multiprocessing.active_children():  # the worker processes
+        child.terminate()
+    discard_partials()
+    # What multiprocessing runs first at a normal exit: among others, each semaphore's
+    # finalizer, which unlinks it and tells the resource tracker (so it reports no leak).
+    multiprocessing.util._run_finalizers(0)  # type: ignore[attr-defined]
+    sys.stdout.flush()
+    os._exit(STOPPED_EXIT[signum])
+
+
+@contextmanager
+def _stop_on_signals(command: str) -> Iterator[None]:
+    """While active (main thread only): SIGINT and SIGTERM call :func:`_stop_now`, unless
+    whoever started this process set them to be ignored."""
+    previous: dict[int, object] = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in list(STOPPED_EXIT):
+            if signal.getsignal(sig) is not signal.SIG_IGN:
+                previous[sig] = signal.signal(sig, lambda n, _f: _stop_now(n, command))
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)  # type: ignore[arg-type]
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command in ``argv`` (default: the process's arguments); its exit status."""
+    words = sys.argv[1:] if argv is None else argv
+    command = next((w for w in words if not w.startswith("-")), "")
+    with _stop_on_signals(command):
+        return _main(argv)
+
+
+def _main(argv: list[str] | None) -> int:
     parser = build_parser()
     args, unknown = parser.parse_known_args(argv)
     broken: BrokenCommand | None = getattr(args, "_broken", None)
@@ -110,8 +199,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(unknown)}")
     try:
         return int(args._run(args) or 0)
-    except INPUT_ERRORS as exc:
-        print(f"gatherzoo {args.command}: error: {exc}", file=sys.stderr)
+    except Exception as exc:
+        if not isinstance(exc, input_errors()):
+            raise
+        print(f"gatherzoo {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return 2
 
 

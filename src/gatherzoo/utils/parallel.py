@@ -33,7 +33,10 @@ local workers are stopped). On success the call returns as soon as the last resu
 the workers are told to stop and wind down on their own (their interpreter teardown takes
 about 0.2 s with the planner's modules loaded, which the caller need not wait for).
 
-Local workers end with the parent:
+Local workers end with the parent, and never see SIGINT: they start with it blocked
+(:func:`_workers_block_sigint`), because Ctrl-C reaches the whole process group and the
+parent's ``KeyboardInterrupt`` stops them as any exception does (a worker's own traceback
+would only be noise):
 
 * while a local pool runs in the main thread, a SIGTERM handler stops the workers, then lets
   the signal do what it did before (by default: end the process with SIGTERM);
@@ -170,10 +173,11 @@ def _run(
     # when the item reaches it) runs the item, so each runs once and nothing is cancelled.
     with _stop_on_sigterm(executor):
         futures: dict[Future[Any], int]
-        if claims is None:
-            futures = {executor.submit(fn, x): i for i, x in enumerate(work)}
-        else:
-            futures = {executor.submit(_run_claimed, fn, i, x): i for i, x in enumerate(work)}
+        with _workers_block_sigint():  # submit starts the workers
+            if claims is None:
+                futures = {executor.submit(fn, x): i for i, x in enumerate(work)}
+            else:
+                futures = {executor.submit(_run_claimed, fn, i, x): i for i, x in enumerate(work)}
         pending = set(futures)
 
         def collect(f: Future[Any]) -> None:
@@ -239,6 +243,21 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
     for proc in processes.values():
         if proc.is_alive():
             proc.terminate()
+
+
+@contextmanager
+def _workers_block_sigint() -> Iterator[None]:
+    """Processes started inside (the executor's workers, started by ``submit``) inherit this
+    thread's signal mask with SIGINT blocked; this thread gets it back, and any SIGINT that
+    arrived meanwhile, on exit."""
+    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - not POSIX
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 @contextmanager
