@@ -497,4 +497,6 @@ def test_mapgen_writes_into_the_checkouts_maps_by_default(tmp_path, monkeypatch,
     assert mapgen.main([]) == 2
     assert "not run from a source checkout: give an output folder" in capsys.readouterr().err
     assert mapgen.main(["--out", "x"]) == 2
-    assert "usage: python -m gatherzoo.grid.mapgen [OUT_DIR]" in capsys.readouterr().err
+    assert "usage: python -m gatherzoo.grid.mapgen [-h] [OUT_DIR]" in capsys.readouterr().err
+    assert mapgen.main(["--help"]) == 0
+    assert "OUT_DIR" in capsys.readouterr().out

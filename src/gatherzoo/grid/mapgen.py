@@ -345,12 +345,25 @@ def write_project_maps(out: str | Path | None = None) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m gatherzoo.grid.mapgen [OUT_DIR]``: rewrite the project maps (default maps/)."""
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) > 1 or any(a.startswith("-") for a in args):
-        print("usage: python -m gatherzoo.grid.mapgen [OUT_DIR]", file=sys.stderr)
-        return 2
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="python -m gatherzoo.grid.mapgen",
+        description="Write every project map (PROJECT_MAPS) as NAME.map.",
+    )
+    parser.add_argument(
+        "out_dir",
+        nargs="?",
+        default=None,
+        metavar="OUT_DIR",
+        help="output folder (default: the source checkout's maps/)",
+    )
+    try:  # --help and usage errors end argparse's way, as exit statuses (0 and 2)
+        args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    except SystemExit as stop:
+        return int(stop.code or 0)
     try:
-        paths = write_project_maps(args[0] if args else None)
+        paths = write_project_maps(args.out_dir)
     except FileNotFoundError as exc:
         print(f"gatherzoo.grid.mapgen: error: {exc}", file=sys.stderr)
         return 2
