@@ -44,6 +44,7 @@ from gatherzoo.policies.base import Observations, Policy
 from gatherzoo.policies.cards import UntrustedPolicyError, card_path, read_card, sha256_of
 from gatherzoo.scenario.config import Scenario
 from gatherzoo.utils.checks import one_of
+from gatherzoo.utils.extras import require
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.mission.data_gathering import DataGatheringEnv
@@ -289,10 +290,13 @@ class RLlibPolicy(Policy):
 
 def check_policy(path: str | Path, *, trust: bool = False) -> Path:
     """The policy directory of ``path`` (or ``rllib:path``), once its manifest (and the card
-    beside it) match, unless ``trust``; nothing is unpickled."""
+    beside it) match, unless ``trust``, and the ``train`` and ``ray`` extras that run it are
+    installed (:class:`~gatherzoo.utils.extras.MissingExtraError` if not); nothing is
+    unpickled."""
     d = policy_dir(path)
     if not trust:
         check_manifest(d)
+    require(f"RLlib policy {str(d)!r}", "train", "ray")
     return d
 
 

@@ -27,6 +27,7 @@ from gatherzoo.learning.macro.controller import MacroConfig
 from gatherzoo.policies.base import Observations, Policy
 from gatherzoo.policies.cards import UntrustedPolicyError, card_path, read_card, sha256_of
 from gatherzoo.utils.checks import one_of
+from gatherzoo.utils.extras import require
 
 if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.learning.geodesic import GeodesicFeatures
@@ -126,14 +127,17 @@ def _check_hash(path: Path) -> None:
 
 
 def check_policy(path: str | Path, *, trust: bool = False) -> PolicySettings:
-    """The settings of a policy file, once it exists and (unless ``trust``) its hash matches
-    its card; nothing is unpickled."""
+    """The settings of a policy file, once it exists, (unless ``trust``) its hash matches its
+    card, and the ``train`` extra that runs it is installed
+    (:class:`~gatherzoo.utils.extras.MissingExtraError` if not); nothing is unpickled."""
     p = Path(path)
     if not p.exists():
         raise FileNotFoundError(f"policy file {str(p)!r} does not exist")
     if not trust:
         _check_hash(p)
-    return read_settings(p)
+    settings = read_settings(p)
+    require(f"policy {p.stem!r}", "train")
+    return settings
 
 
 def load_model(path: str | Path, *, trust: bool = False) -> tuple[Any, PolicySettings]:
