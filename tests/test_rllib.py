@@ -122,7 +122,14 @@ def test_saved_policy_names():
 def test_one_iteration_resume_and_a_round_trip_through_evaluate(tmp_path, capsys, monkeypatch):
     rllib_ppo = script("rllib_ppo")
     out = tmp_path / "run"
-    rllib_ppo.main([*SHORT, *SMALL, "--iterations", "1", "--env-runners", "1", "--out", str(out)])
+    tb = ["--tensorboard", str(tmp_path / "tb")]
+    rllib_ppo.main(
+        [*SHORT, *SMALL, *tb, "--iterations", "1", "--env-runners", "1", "--out", str(out)]
+    )
+    assert any((tmp_path / "tb").rglob("events.out.tfevents*"))
+    hyper = json.loads((out / "run.json").read_text())["hyperparameters"]
+    assert hyper["file"] == "train/hyperparams/rllib_ppo.yml" and hyper["sections"] == ["default"]
+    assert hyper["values"]["minibatch"] == 100 and hyper["values"]["lr"] == 3e-4  # flag, file
     with (out / "progress.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert [int(r["iteration"]) for r in rows] == [1]
@@ -136,6 +143,7 @@ def test_one_iteration_resume_and_a_round_trip_through_evaluate(tmp_path, capsys
     # Resume: the same command with more iterations continues from the checkpoint.
     rllib_ppo.main([*SHORT, *SMALL, "--iterations", "2", "--env-runners", "0", "--out", str(out)])
     assert "resumed from" in capsys.readouterr().out
+    assert not list(out.rglob("events.out.tfevents*"))  # no TensorBoard unless asked
     with (out / "progress.csv").open() as f:
         assert [int(r["iteration"]) for r in csv.DictReader(f)] == [1, 2]
     assert json.loads((out / "run.json").read_text())["iterations"] == 2

@@ -45,16 +45,26 @@ def test_ppo_smoke_resume(tmp_path, mode):
     ppo = script("ppo")
     out = tmp_path / "run"
     shaping = ["--shaping", "0.05"] if mode == "primitive" else []
-    args = ["--action-mode", mode, *PPO_SMALL, *PPO_EVAL, *shaping, "--out", str(out)]
+    # TensorBoard logs only when asked for (the macro run), into the folder given.
+    tb = ["--tensorboard", str(tmp_path / "tb")] if mode == "macro" else []
+    args = ["--action-mode", mode, *PPO_SMALL, *PPO_EVAL, *shaping, *tb, "--out", str(out)]
     best = ppo.main([*args, "--total-steps", "64", "--eval-every", "32"])
     assert best.exists() and read_settings(best).action_mode == mode
     for name in ("last.zip", "curve.png", "run.json", "baselines.json"):
         assert (out / name).exists(), name
-    assert any((out / "tb").rglob("events.out.tfevents*"))
+    logs = list(tmp_path.rglob("events.out.tfevents*"))
+    assert (len(logs) > 0) == (mode == "macro")
+    assert all(p.is_relative_to(tmp_path / "tb") for p in logs)
     first = curve(out)
     assert float(first[0]["agent_steps"]) == 0 and len(first) >= 2
     run = json.loads((out / "run.json").read_text())
     assert run["env_steps"] >= 64 and run["args"]["action_mode"] == mode
+    # Hyperparameters: the file's sections for tiny in this mode, the flags given winning.
+    hyper = run["hyperparameters"]
+    assert hyper["file"] == "train/hyperparams/ppo.yml" and run["algorithm"] == "MaskablePPO"
+    assert hyper["sections"] == ["default", *(["tiny-primitive"] if mode == "primitive" else [])]
+    assert hyper["values"]["batch_size"] == 32 and hyper["values"]["n_copies"] == 1  # flags
+    assert hyper["values"]["learning_rate"] == 3e-4  # the default section
     # Resume: the step count continues and the curve grows.
     ppo.main([*args, "--total-steps", "128", "--eval-every", "32", "--resume",
               str(out / "last.zip"), "--trust"])  # fmt: skip
@@ -99,11 +109,59 @@ def test_bc_loss_falls_agreement_and_ppo_init(tmp_path):
     assert np.isfinite(diff)
 
 
+def test_plain_ppo_treats_masked_moves_as_no_ops_and_names_itself(tmp_path):
+    """--algo PPO: SB3's PPO without masks in primitive mode; the file and run name it."""
+    ppo = script("ppo")
+    out = tmp_path / "ppo"
+    best = ppo.main(
+        ["--algo", "PPO", "--action-mode", "primitive", *PPO_SMALL, *PPO_EVAL,
+         "--total-steps", "32", "--eval-every", "32", "--out", str(out)]
+    )  # fmt: skip
+    assert read_settings(best).algorithm == "PPO"
+    assert json.loads((out / "run.json").read_text())["algorithm"] == "PPO"
+    policy = load_policy(best, trust=True)
+    assert type(policy.model).__name__ == "PPO"
+    import gatherzoo
+    from gatherzoo.policies import run_episode
+
+    summary = run_episode(gatherzoo.parallel_env("tiny", t_mission=20.0), policy, seed=1)
+    assert summary["masked_actions_total"] == 0  # a masked pick is replaced by stay
+    with pytest.raises(ValueError, match="--algo PPO: only with --action-mode primitive"):
+        ppo.main(["--algo", "PPO", "--action-mode", "macro", "--out", str(out)])
+
+
+@pytest.mark.parametrize("name", ["ppo", "bc"])
+def test_every_section_of_the_committed_hyperparameters_parses(name):
+    """Each section of train/hyperparams/NAME.yml holds arguments of the script, of their type,
+    and a run of its scenario and mode reads it."""
+    import yaml
+
+    from gatherzoo.learning.training import parse_run_args
+
+    mod = script(name)
+    sections = yaml.safe_load(mod.HYPERPARAMS.read_text())
+    assert "default" in sections
+    modes = ("macro", "primitive")
+    for section in sections:
+        head, _, tail = section.rpartition("-")
+        scenario, mode = (head, tail) if tail in modes else (section, "")
+        scenario = "tiny" if section == "default" else scenario
+        mode = mode or ("macro" if name == "ppo" else "primitive")
+        argv = ["--scenario", scenario] + (["--action-mode", mode] if name == "ppo" else [])
+        fixed = None if name == "ppo" else "primitive"
+        args, hp = parse_run_args(mod.Args, argv, "", mod.HYPERPARAMS, mod.HYPERPARAMETERS, fixed)
+        assert section in hp.sections
+        for key in sections[section]:
+            assert getattr(args, key) == hp.values[key], (section, key)
+
+
 def test_help_lists_the_arguments(capsys):
     with pytest.raises(SystemExit):
         script("ppo").main(["--help"])
     text = capsys.readouterr().out
     assert "--action-mode {macro,primitive}" in text and "--init INIT" in text
+    assert "--algo {MaskablePPO,PPO}" in text and "--tensorboard TENSORBOARD" in text
+    assert "--hyperparams FILE" in text and "off if empty" in " ".join(text.split())
 
 
 def test_bench_train_quick_prints_every_rate(capsys):

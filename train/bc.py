@@ -15,9 +15,11 @@ no choice and are dropped.
 
     python train/bc.py --scenario tiny --episodes 40 --epochs 30 --out runs/bc-tiny
 
-Writes into ``--out``: ``best.zip`` / ``last.zip``, ``curve.csv``/``curve.png`` (return against
-demonstration samples seen), ``bc.csv`` (loss and held-out agreement per epoch), TensorBoard
-logs in ``tb/``, ``run.json``. ``--resume last.zip`` continues from its weights and epoch.
+Hyperparameters per scenario come from ``train/hyperparams/bc.yml`` (flags win). Writes into
+``--out``: ``best.zip`` / ``last.zip``, ``curve.csv``/``curve.png`` (return against
+demonstration samples seen), ``bc.csv`` (loss and held-out agreement per epoch), ``run.json``
+(with the hyperparameters used); TensorBoard logs only with ``--tensorboard DIR`` (off by
+default). ``--resume last.zip`` continues from its weights and epoch.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import torch
 from sb3_contrib import MaskablePPO
-from stable_baselines3.common.logger import configure
+from stable_baselines3.common.logger import Logger, configure
 from tqdm import tqdm
 
 from gatherzoo.learning.saved import PolicySettings, load_model
@@ -39,12 +41,16 @@ from gatherzoo.learning.training import (
     EvalCallback,
     baselines,
     make_vec_env,
-    parse_args,
+    parse_run_args,
     write_run_record,
 )
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.policies import make_policy
 from gatherzoo.scenario.config import Scenario, load_scenario, parse_override
+
+HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams" / "bc.yml"
+#: The arguments train/hyperparams/bc.yml may set.
+HYPERPARAMETERS = ("episodes", "heldout", "epochs", "batch_size", "learning_rate", "net")
 
 
 @dataclass
@@ -66,6 +72,9 @@ class Args:
     trust: bool = field(default=False, metadata={"help": "load --resume without a card"})
     seed: int = field(default=1, metadata={"help": "seed of the split and the minibatches"})
     threads: int = field(default=1, metadata={"help": "torch threads"})
+    tensorboard: str = field(
+        default="", metadata={"help": "write TensorBoard logs into this folder (off if empty)"}
+    )
     out: str = field(default="runs/bc", metadata={"help": "output folder"})
 
 
@@ -99,7 +108,9 @@ def agreement(policy, obs: torch.Tensor, masks: np.ndarray, acts: torch.Tensor) 
 
 
 def main(argv: list[str] | None = None) -> Path:
-    args = parse_args(Args, argv, description=__doc__.splitlines()[0])
+    args, hyper = parse_run_args(
+        Args, argv, __doc__.splitlines()[0], HYPERPARAMS, HYPERPARAMETERS, mode="primitive"
+    )
     t_start = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -140,7 +151,10 @@ def main(argv: list[str] | None = None) -> Path:
         start_epoch = json.loads(state.read_text())["epoch"] if state.exists() else 0
     policy = model.policy
     opt = torch.optim.Adam(policy.parameters(), lr=args.learning_rate)
-    model.set_logger(configure(str(out / "tb"), ["tensorboard"]))
+    # SB3's logger: TensorBoard scalars with --tensorboard, else no output at all.
+    model.set_logger(
+        configure(args.tensorboard, ["tensorboard"]) if args.tensorboard else Logger(None, [])
+    )
 
     eval_seeds = list(range(args.eval_seed, args.eval_seed + args.eval_episodes))
     base_file = out / "baselines.json"
@@ -206,6 +220,8 @@ def main(argv: list[str] | None = None) -> Path:
         eval_seeds=eval_seeds,
         baselines=base,
         bc=log_rows,
+        algorithm="BC",
+        hyperparameters=hyper.record(args, HYPERPARAMETERS, root=HYPERPARAMS.parents[2]),
     )
     print(f"done in {wall:.0f} s; best return {evaluator.best:.3f}")
     return out / "best.zip"

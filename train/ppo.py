@@ -1,8 +1,9 @@
-"""MaskablePPO on ``DataGathering-v0``: one policy shared by every agent, the role a feature.
+"""MaskablePPO or PPO on ``DataGathering-v0``: one policy shared by every agent, role a feature.
 
-Reads top to bottom: arguments, seeding, the env (primitive moves or macro-actions, optional
-potential-based shaping, training rewards scaled by M so that a delivery pays about 1), the
-model (new, ``--init`` from a saved policy's weights, or ``--resume`` from a checkpoint with
+Reads top to bottom: arguments (hyperparameters per scenario and mode from
+``train/hyperparams/ppo.yml``, flags win), seeding, the env (primitive moves or macro-actions,
+optional potential-based shaping, training rewards scaled by M so that a delivery pays about
+1), the model (new, ``--init`` from a saved policy's weights, or ``--resume`` from a checkpoint with
 its optimiser and step count), the baselines on the evaluation seeds, training with periodic
 evaluation under the env's own reward, and the final policy file.
 
@@ -13,7 +14,13 @@ map of ``gatherzoo.scenario.generated`` drawn by its seed (training seeds below 
 evaluation episode on the held-out map of its seed (100000 ...).
 
 Writes into ``--out``: ``best.zip`` / ``last.zip`` (policy files of ``gatherzoo.learning.saved``),
-``curve.csv``, ``curve.png``, ``baselines.json``, TensorBoard logs in ``tb/``, ``run.json``.
+``curve.csv``, ``curve.png``, ``baselines.json``, ``run.json`` (with the hyperparameters used);
+TensorBoard logs only with ``--tensorboard DIR`` (off by default).
+
+``--algo``: ``MaskablePPO`` (sb3-contrib; the default) samples from the masked distribution;
+``PPO`` (stable-baselines3) ignores the masks and a masked move it picks is the env's counted
+no-op (``masked_action="stay"``), primitive mode only (the macro env refuses a masked choice).
+The policy file and its card name the algorithm.
 The macro mode discounts per decision (SB3's fixed ``gamma``) by default; ``--smdp`` discounts
 each decision by ``gamma ** elapsed seconds`` instead (:mod:`gatherzoo.learning.smdp`; ``--gamma``
 is then per second of mission time).
@@ -30,6 +37,7 @@ from typing import Any, Literal
 import numpy as np
 import torch
 from sb3_contrib import MaskablePPO
+from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import CallbackList
 
 from gatherzoo.learning.saved import PolicySettings, load_model
@@ -40,11 +48,33 @@ from gatherzoo.learning.training import (
     baselines,
     macro_settings,
     make_vec_env,
-    parse_args,
+    parse_run_args,
     write_run_record,
 )
 from gatherzoo.scenario.config import parse_override
 from gatherzoo.scenario.generated import load_source, scenario_for
+
+HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams" / "ppo.yml"
+#: The arguments train/hyperparams/ppo.yml may set.
+HYPERPARAMETERS = (
+    "algo",
+    "n_copies",
+    "n_steps",
+    "batch_size",
+    "n_epochs",
+    "learning_rate",
+    "gamma",
+    "smdp",
+    "gae_lambda",
+    "clip_range",
+    "ent_coef",
+    "net",
+    "shaping",
+    "reward_scale",
+    "geodesic",
+    "k",
+    "wait_s",
+)
 
 
 @dataclass
@@ -52,6 +82,10 @@ class Args:
     scenario: str = field(
         default="tiny",
         metadata={"help": "a name in envs/, a TOML path, or 'generated' (a new map per episode)"},
+    )
+    algo: Literal["MaskablePPO", "PPO"] = field(
+        default="MaskablePPO",
+        metadata={"help": "MaskablePPO (masks), or PPO (masked moves are no-ops; primitive)"},
     )
     set: list[str] = field(default_factory=list, metadata={"help": "FIELD=VALUE overrides"})
     action_mode: Literal["macro", "primitive"] = field(
@@ -95,11 +129,16 @@ class Args:
     wall_budget_s: float = field(default=0.0, metadata={"help": "stop after this many s (0 off)"})
     seed: int = field(default=1, metadata={"help": "training seed"})
     threads: int = field(default=1, metadata={"help": "torch threads"})
+    tensorboard: str = field(
+        default="", metadata={"help": "write TensorBoard logs into this folder (off if empty)"}
+    )
     out: str = field(default="runs/ppo", metadata={"help": "output folder"})
 
 
 def main(argv: list[str] | None = None) -> Path:
-    args = parse_args(Args, argv, description=__doc__.splitlines()[0])
+    args, hyper = parse_run_args(Args, argv, __doc__.splitlines()[0], HYPERPARAMS, HYPERPARAMETERS)
+    if args.algo == "PPO" and (args.action_mode != "primitive" or args.smdp):
+        raise ValueError("--algo PPO: only with --action-mode primitive (and without --smdp)")
     t_start = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -111,6 +150,7 @@ def main(argv: list[str] | None = None) -> Path:
 
     scenario = load_source(args.scenario, **dict(parse_override(t) for t in args.set))
     settings = PolicySettings(
+        algorithm=args.algo,
         action_mode=args.action_mode,
         scenario=scenario.name,
         macro=macro_settings(args.k, args.wait_s) if args.action_mode == "macro" else {},
@@ -130,10 +170,13 @@ def main(argv: list[str] | None = None) -> Path:
         model, _ = load_model(args.resume, trust=args.trust)
         if args.smdp != isinstance(model.rollout_buffer, SMDPRolloutBuffer):
             raise ValueError(f"--resume {args.resume!r}: pass --smdp as the run did, or leave it")
+        if type(model).__name__ != args.algo:
+            raise ValueError(f"--resume {args.resume!r}: a {type(model).__name__} run, not --algo")
         model.set_env(venv)
-        model.tensorboard_log = str(out / "tb")
+        model.tensorboard_log = args.tensorboard or None
     else:
-        model = MaskablePPO(
+        algo = {"MaskablePPO": MaskablePPO, "PPO": PPO}[args.algo]
+        model = algo(
             "MlpPolicy",
             venv,
             n_steps=args.n_steps,
@@ -145,7 +188,7 @@ def main(argv: list[str] | None = None) -> Path:
             clip_range=args.clip_range,
             ent_coef=args.ent_coef,
             policy_kwargs={"net_arch": [args.net, args.net]},
-            tensorboard_log=str(out / "tb"),
+            tensorboard_log=args.tensorboard or None,
             seed=args.seed,
             device="cpu",
             verbose=0,
@@ -169,7 +212,7 @@ def main(argv: list[str] | None = None) -> Path:
         base_file.write_text(json.dumps(base, indent=2) + "\n")
     print(f"baselines on seeds {seeds[0]}..{seeds[-1]}: {base}", flush=True)
 
-    title = f"MaskablePPO ({args.action_mode}) on {scenario.name}"
+    title = f"{args.algo} ({args.action_mode}) on {scenario.name}"
     evaluator = EvalCallback(scenario, settings, out, args.eval_every, seeds, base, title)
     remaining = max(args.total_steps - model.num_timesteps, 0)
     model.learn(
@@ -179,7 +222,7 @@ def main(argv: list[str] | None = None) -> Path:
             + ([ElapsedTime()] if args.smdp else [])
         ),
         reset_num_timesteps=not args.resume,
-        tb_log_name="ppo",
+        tb_log_name=args.algo.lower(),
     )
     wall = evaluator.wall_offset + time.perf_counter() - t_start
     run = write_run_record(
@@ -192,6 +235,8 @@ def main(argv: list[str] | None = None) -> Path:
         best_return=evaluator.best,
         eval_seeds=seeds,
         baselines=base,
+        algorithm=args.algo,
+        hyperparameters=hyper.record(args, HYPERPARAMETERS, root=HYPERPARAMS.parents[2]),
     )
     print(f"done: {run['env_steps']} agent-steps in {wall:.0f} s; best {evaluator.best:.3f}")
     return out / "best.zip"

@@ -9,10 +9,13 @@ progress line per iteration, checkpoints, and the policy directory that
 
     python train/rllib_ppo.py --scenario tiny --action-mode macro --iterations 40 --out runs/r
 
-Writes into ``--out``: ``checkpoint/`` (the full algorithm, RLlib's format, for ``--resume``:
-running the same command again continues from it), ``policy/`` (the RLModules, their settings
-and ``MANIFEST.sha256``: :mod:`gatherzoo.learning.rllib_policy`), ``progress.csv`` (one row per
-iteration) and ``run.json`` (arguments, machine, budget).
+Hyperparameters per scenario and mode come from ``train/hyperparams/rllib_ppo.yml`` (flags
+win); ``--tensorboard DIR`` writes each iteration's progress figures as TensorBoard scalars
+(off by default). Writes into ``--out``: ``checkpoint/`` (the full algorithm, RLlib's format,
+for ``--resume``: running the same command again continues from it), ``policy/`` (the
+RLModules, their settings and ``MANIFEST.sha256``: :mod:`gatherzoo.learning.rllib_policy`),
+``progress.csv`` (one row per iteration) and ``run.json`` (arguments, hyperparameters,
+machine, budget).
 
 Progress figures: ``return`` is the env's own return of the team (the shared reward summed
 over an episode, training rewards divided by ``--reward-scale`` again), ``length`` the
@@ -36,11 +39,26 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from gatherzoo.learning.hyperparams import add_hyperparams_flag, parse_with_hyperparams
 from gatherzoo.learning.rllib import ACTION_MODES, init_ray, progress, train_config
 from gatherzoo.learning.rllib_policy import RLlibSettings, export_policy
 from gatherzoo.scenario.config import load_scenario, parse_override
 from gatherzoo.utils.checks import integer
 
+HYPERPARAMS = Path(__file__).resolve().parent / "hyperparams" / "rllib_ppo.yml"
+#: The arguments train/hyperparams/rllib_ppo.yml may set.
+HYPERPARAMETERS = (
+    "train_batch",
+    "minibatch",
+    "epochs",
+    "lr",
+    "entropy",
+    "gamma",
+    "hidden",
+    "reward_scale",
+    "k",
+    "wait_s",
+)
 PROGRESS_FIELDS = (
     "iteration",
     "env_steps",
@@ -89,9 +107,12 @@ class Args:
     wall_budget_s: float = field(default=0.0, metadata={"help": "stop after this many s (0 off)"})
     num_cpus: int = field(default=0, metadata={"help": "local Ray CPUs (0: all of the machine)"})
     threads: int = field(default=1, metadata={"help": "torch threads of the learner"})
+    tensorboard: str = field(
+        default="", metadata={"help": "write TensorBoard scalars into this folder (off if empty)"}
+    )
 
 
-def parse_args(argv: list[str] | None) -> Args:
+def parse_args(argv: list[str] | None) -> tuple[Args, dict[str, Any]]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     for f in dataclasses.fields(Args):
         flag = "--" + f.name.replace("_", "-")
@@ -103,7 +124,11 @@ def parse_args(argv: list[str] | None) -> Args:
         else:
             kind = {"int": int, "float": float, "str": str}[str(f.type)]
             parser.add_argument(flag, type=kind, default=f.default, **meta)
-    args = Args(**vars(parser.parse_args(argv)))
+    add_hyperparams_flag(parser, HYPERPARAMS)
+    ns, hyper = parse_with_hyperparams(parser, argv, HYPERPARAMETERS)
+    fields = vars(ns)
+    fields.pop("hyperparams")
+    args = Args(**fields)
     try:
         for name in ("iterations", "train_batch", "minibatch", "epochs", "checkpoint_every"):
             integer("--" + name.replace("_", "-"), getattr(args, name), low=1)
@@ -111,11 +136,11 @@ def parse_args(argv: list[str] | None) -> Args:
         integer("--envs-per-runner", args.envs_per_runner, low=1)
     except ValueError as exc:
         parser.error(str(exc))
-    return args
+    return args, hyper.record(args, HYPERPARAMETERS, root=HYPERPARAMS.parents[2])
 
 
 def main(argv: list[str] | None = None) -> Path:
-    args = parse_args(argv)
+    args, hyper = parse_args(argv)
     t0 = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -176,6 +201,11 @@ def main(argv: list[str] | None = None) -> Path:
         export_policy(checkpoint, out / "policy", settings)
 
     before_run = json.loads(run_json.read_text()) if run_json.is_file() else {}
+    writer = None
+    if args.tensorboard:
+        from torch.utils.tensorboard import SummaryWriter
+
+        writer = SummaryWriter(args.tensorboard)
     row: dict[str, Any] = {}
     while algo.iteration < args.iterations:
         result = algo.train()
@@ -186,6 +216,10 @@ def main(argv: list[str] | None = None) -> Path:
             if new:
                 w.writeheader()
             w.writerow(row)
+        if writer is not None:
+            for key in PROGRESS_FIELDS[1:]:
+                if row.get(key) is not None:
+                    writer.add_scalar(f"train/{key}", float(row[key]), int(row["iteration"]))
         print(
             f"[{row['iteration']:4d}] return {row['return']:.3f} length {row['length']:.1f} "
             f"deliveries {row['deliveries']:.1f} agent-steps/s {row['agent_steps_per_s']:.0f} "
@@ -198,8 +232,11 @@ def main(argv: list[str] | None = None) -> Path:
             print(f"wall budget of {args.wall_budget_s:.0f} s reached", flush=True)
             break
     save()
+    if writer is not None:
+        writer.close()
     run = {
         "args": dataclasses.asdict(args),
+        "hyperparameters": hyper,
         "scenario": scenario.name,
         "reward_scale": scale,
         "iterations": int(algo.iteration),

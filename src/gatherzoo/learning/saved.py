@@ -1,9 +1,9 @@
 """Saved learned policies: SB3 ``.zip`` files with their settings and a model card, and a loader.
 
-A saved policy is ``NAME.zip`` (a MaskablePPO model saved by stable-baselines3, plus a
-``gatherzoo.json`` member with the :class:`PolicySettings` it needs to run: action mode, macro
-settings, the scenario it was trained on) next to ``NAME.md``, a model card in Hugging Face's
-form (YAML front matter, then prose).
+A saved policy is ``NAME.zip`` (a MaskablePPO model saved by stable-baselines3, or a PPO one,
+plus a ``gatherzoo.json`` member with the :class:`PolicySettings` it needs to run: algorithm,
+action mode, macro settings, the scenario it was trained on) next to ``NAME.md``, a model card
+in Hugging Face's form (YAML front matter, then prose).
 
 **Loading is code execution**: an SB3 zip holds pickled objects. :func:`load_policy` reads
 the card's ``sha256`` and compares it with the zip's before anything is unpickled; a missing
@@ -36,8 +36,10 @@ if TYPE_CHECKING:  # pragma: no cover
     from gatherzoo.scenario.config import Scenario
 
 __all__ = [
+    "ALGORITHMS",
     "SETTINGS_MEMBER",
     "ActionMode",
+    "Algorithm",
     "LearnedPolicy",
     "PolicySettings",
     "check_policy",
@@ -47,6 +49,11 @@ __all__ = [
 ]
 
 ActionMode = Literal["macro", "primitive"]
+#: SB3's algorithms for a masked discrete action: MaskablePPO reads the masks; PPO does not,
+#: and a masked move it picks is the env's counted no-op (``masked_action="stay"``; primitive
+#: mode only: the macro env refuses a masked choice).
+Algorithm = Literal["MaskablePPO", "PPO"]
+ALGORITHMS: tuple[Algorithm, ...] = ("MaskablePPO", "PPO")
 SETTINGS_MEMBER = "gatherzoo.json"
 
 
@@ -64,10 +71,18 @@ class PolicySettings:
     """Act by the most probable action; default: sample it, seeded by the episode seed."""
     geodesic: bool = False
     """Primitive mode: observations carry :mod:`gatherzoo.learning.geodesic` request features."""
+    algorithm: Algorithm = "MaskablePPO"
+    """The SB3 class that saved the model (files without the key: MaskablePPO)."""
 
     def __post_init__(self) -> None:
         one_of("policy settings action_mode", self.action_mode, ("macro", "primitive"))
         one_of("policy settings roles", self.roles, ("scenario", "workers"))
+        one_of("policy settings algorithm", self.algorithm, ALGORITHMS)
+        if self.algorithm == "PPO" and self.action_mode != "primitive":
+            raise ValueError(
+                "policy settings algorithm 'PPO': expected action_mode 'primitive' (the macro "
+                "env refuses a masked choice; use MaskablePPO)"
+            )
 
     def macro_config(self) -> MacroConfig:
         return MacroConfig(**self.macro)
@@ -141,9 +156,14 @@ def check_policy(path: str | Path, *, trust: bool = False) -> PolicySettings:
 
 
 def load_model(path: str | Path, *, trust: bool = False) -> tuple[Any, PolicySettings]:
-    """The MaskablePPO model and settings of a policy file (hash checked unless ``trust``)."""
+    """The SB3 model (MaskablePPO or PPO, by its settings) and settings of a policy file (hash
+    checked unless ``trust``)."""
     p = Path(path)
     settings = check_policy(p, trust=trust)
+    if settings.algorithm == "PPO":
+        from stable_baselines3 import PPO
+
+        return PPO.load(p, device="cpu", custom_objects=_own_classes(p)), settings
     from sb3_contrib import MaskablePPO
 
     return MaskablePPO.load(p, device="cpu", custom_objects=_own_classes(p)), settings
@@ -167,7 +187,7 @@ def _own_classes(path: Path) -> dict[str, Any]:
 
 
 class LearnedPolicy(Policy):
-    """A trained MaskablePPO model as a :class:`Policy` on the primitive env.
+    """A trained MaskablePPO (or PPO) model as a :class:`Policy` on the primitive env.
 
     In macro mode it runs :class:`gatherzoo.learning.macro.policy.MacroPolicy` with the model as the
     chooser; in primitive mode :class:`gatherzoo.learning.sb3.ModelPolicy`. By default actions are

@@ -1,7 +1,8 @@
 """Shared pieces of the training scripts in ``train/`` (the ``train`` extra: SB3, sb3-contrib).
 
 * :func:`parse_args` -- a dataclass of arguments as an ``argparse`` command line (``--help``
-  shows each field's ``help`` metadata and default);
+  shows each field's ``help`` metadata and default); :func:`parse_run_args` adds
+  ``--hyperparams FILE`` (:mod:`gatherzoo.learning.hyperparams`);
 * :func:`make_vec_env` -- copies of the env in primitive or macro mode (optionally with
   :class:`~gatherzoo.learning.shaping.PotentialShaping`) as one SB3 ``VecEnv`` with parameter
   sharing (:class:`gatherzoo.learning.sb3.ParallelVecEnv`); the role is a feature of the
@@ -45,6 +46,7 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvObs, VecEnvStepReturn
 
 from gatherzoo.experiments.evaluation import mean_ci
+from gatherzoo.learning.hyperparams import Hyperparams, add_hyperparams_flag, parse_with_hyperparams
 from gatherzoo.learning.macro.controller import MacroConfig
 from gatherzoo.learning.saved import LearnedPolicy, PolicySettings, save_model
 from gatherzoo.learning.sb3 import ParallelVecEnv
@@ -59,11 +61,13 @@ __all__ = [
     "EvalCallback",
     "ProgressCallback",
     "ScaleReward",
+    "arg_parser",
     "baselines",
     "evaluate_policy",
     "make_vec_env",
     "mean_ci",
     "parse_args",
+    "parse_run_args",
     "plot_curve",
     "write_run_record",
 ]
@@ -85,8 +89,8 @@ COMPARISON_COLUMNS = {
 }
 
 
-def parse_args(cls: type, argv: Sequence[str] | None = None, description: str = "") -> Any:
-    """Parse ``argv`` into an instance of the dataclass ``cls`` (``--field-name VALUE``)."""
+def arg_parser(cls: type, description: str = "") -> argparse.ArgumentParser:
+    """A dataclass of arguments as an ``argparse`` parser (``--field-name VALUE``)."""
     parser = argparse.ArgumentParser(description=description)
     hints = typing.get_type_hints(cls)
     for f in dataclasses.fields(cls):
@@ -109,8 +113,35 @@ def parse_args(cls: type, argv: Sequence[str] | None = None, description: str = 
             continue
         kind = next((a for a in args if a is not type(None)), hint) if args else hint
         parser.add_argument(flag, type=kind, default=default, help=helptext)
-    ns = parser.parse_args(argv)
-    return cls(**vars(ns))
+    return parser
+
+
+def parse_args(cls: type, argv: Sequence[str] | None = None, description: str = "") -> Any:
+    """Parse ``argv`` into an instance of the dataclass ``cls`` (``--field-name VALUE``)."""
+    return cls(**vars(arg_parser(cls, description).parse_args(argv)))
+
+
+def parse_run_args(
+    cls: type,
+    argv: Sequence[str] | None,
+    description: str,
+    hyperparams: str | Path,
+    names: Sequence[str],
+    mode: str | None = None,
+) -> tuple[Any, Hyperparams]:
+    """:func:`parse_args` with ``--hyperparams FILE`` (default ``hyperparams``): the file's
+    sections for the run's scenario and mode set the defaults of ``names``, flags win
+    (:mod:`gatherzoo.learning.hyperparams`). Returns the arguments and what the file gave."""
+    parser = arg_parser(cls, description)
+    parser.epilog = (
+        f"Defaults of {', '.join('--' + n.replace('_', '-') for n in names)} come from "
+        f"--hyperparams (sections default, SCENARIO, SCENARIO-MODE); a flag given wins."
+    )
+    add_hyperparams_flag(parser, hyperparams)
+    ns, hp = parse_with_hyperparams(parser, argv, names, mode=mode)
+    fields = vars(ns)
+    fields.pop("hyperparams")
+    return cls(**fields), hp
 
 
 class ScaleReward(VecEnvWrapper):
