@@ -224,7 +224,19 @@ def test_generalist_smoke_publish_on_several_scenarios_and_table(tmp_path):
             "--set", "t_mission=15"]  # fmt: skip
     for sc in scenarios:
         argv += ["--scenario", sc]
-    publish.main(argv)
+    card = publish.main(argv)
+    # The card: the one schema, a model-index of every scenario, the frame beside it.
+    from gatherzoo.policies.cards import check_card
+
+    meta = check_card(card)
+    assert [r["dataset"]["name"] for r in meta["model-index"][0]["results"]] == list(
+        meta["results"]
+    )
+    assert meta["algorithm"] == "MaskablePPO" and meta["hyperparameters"]["sections"] == [
+        "default", "generated-macro"
+    ]  # fmt: skip
+    assert (dest / "generalist.png").read_bytes().startswith(b"\x89PNG")
+    assert "](generalist.png)" in card.read_text()
     saved = json.loads((dest / "generalist.eval.json").read_text())["scenarios"]
     names = ["generated", "tiny"] + (["unseen-move_base_arena"] if have_shared_maps() else [])
     assert list(saved) == names

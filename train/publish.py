@@ -1,11 +1,14 @@
 """Publish a trained policy: copy it to ``policies/NAME.zip`` and write its model card.
 
-Reads top to bottom: the run's ``run.json`` (arguments, budget, machine), then the evaluation of
-the policy and of the expert, ``direct``, greedy, random and the scripted macro policy
-``macro-nearest`` on the same seeds through
-:func:`gatherzoo.experiments.evaluation.evaluate` (the env's own reward), then the card
-``policies/NAME.md`` (Hugging Face form: YAML front matter, then prose) with the zip's sha256,
-and ``NAME.eval.json`` beside it with every figure.
+Reads top to bottom: the run's ``run.json`` (arguments, hyperparameters, budget, machine),
+then the evaluation of the policy and of the expert, ``direct``, greedy, random and the
+scripted macro policy ``macro-nearest`` on the same seeds through
+:func:`gatherzoo.experiments.evaluation.evaluate` (the env's own reward), the last frame of
+the policy's episode on the first seed (``NAME.png``,
+:func:`gatherzoo.experiments.recording.record_frame`), then the card ``policies/NAME.md``
+(Hugging Face form, the schema of :mod:`gatherzoo.policies.cards`: YAML front matter with
+``license``, ``pipeline_tag`` and a ``model-index`` of every evaluated scenario, then prose)
+with the zip's sha256, and ``NAME.eval.json`` beside it with every figure.
 
     python train/publish.py --run runs/ppo-macro-tiny --name ppo-macro-tiny
 
@@ -13,8 +16,8 @@ and ``NAME.eval.json`` beside it with every figure.
 ``generated`` (the held-out generated maps of seeds 200000 ...), scenario files such as
 ``train/scenarios/unseen-1r5.toml``, or any name in ``envs/``; the default is the scenario the
 policy was trained on, with the run's ``--set`` overrides. ``NAME.eval.json`` holds
-``{"scenarios": {SCENARIO: {POLICY: figures}}}`` (``train/table.py`` reads it, and the flat
-``{POLICY: figures}`` of earlier files).
+``{"scenarios": {SCENARIO: {POLICY: figures}}}``, the shape of the card's ``results``
+(``train/table.py`` reads it).
 
 Evaluation seeds start at 200000 by default: disjoint from training (seeds ``1000 * s + c``
 and their own sequences) and from the evaluations during training (100000 ...).
@@ -28,11 +31,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from gatherzoo.experiments.evaluation import card_figures, evaluate
-from gatherzoo.learning.saved import read_settings
+from gatherzoo.experiments.recording import record_frame
+from gatherzoo.learning.saved import load_policy, read_settings
 from gatherzoo.learning.training import BASELINES, parse_args
-from gatherzoo.policies.cards import read_evaluations, sha256_of, write_card
+from gatherzoo.policies.cards import card_meta, check_card, read_evaluations, sha256_of, write_card
 from gatherzoo.scenario.config import parse_override
-from gatherzoo.scenario.generated import load_source
+from gatherzoo.scenario.generated import load_source, scenario_for
 
 
 @dataclass
@@ -52,7 +56,9 @@ class Args:
     seed: int = field(default=200_000, metadata={"help": "first evaluation seed"})
     processes: int = field(default=1, metadata={"help": "evaluation processes"})
     dest: str = field(default="policies", metadata={"help": "destination folder"})
-    algorithm: str = field(default="MaskablePPO", metadata={"help": "for the card"})
+    algorithm: str = field(
+        default="", metadata={"help": "for the card (default: the run's --algo, or BC)"}
+    )
     notes: str = field(default="", metadata={"help": "a paragraph for the card"})
     machine: str = field(default="", metadata={"help": "the training machine, in words"})
     reuse: bool = field(default=False, metadata={"help": "reuse NAME.eval.json (card only)"})
@@ -117,11 +123,14 @@ def main(argv: list[str] | None = None) -> Path:
             figures[key] = card_figures(ev.rows)
             print(source.name, key, figures[key], flush=True)
     seeds = f"{args.seed}..{args.seed + args.episodes - 1}"
-    meta = {
-        "library_name": "stable-baselines3",
-        "tags": ["gatherzoo", "multi-agent", "pettingzoo", "reinforcement-learning"],
+    # The picture beside the card: the last frame of the policy's episode on the first seed.
+    shown = scenario_for(sources[0], args.seed)
+    frame = dest / f"{args.name}.png"
+    record_frame(shown, load_policy(zip_path, trust=True), frame, seed=args.seed)
+    algorithm = args.algorithm or run.get("algorithm") or "MaskablePPO"
+    project = {
         "scenario": settings.scenario,
-        "algorithm": args.algorithm,
+        "algorithm": algorithm,
         "action_mode": settings.action_mode,
         "roles": settings.roles,
         "seed": run["args"]["seed"],
@@ -130,9 +139,11 @@ def main(argv: list[str] | None = None) -> Path:
         "machine": run["machine"],
         "sha256": sha256_of(zip_path),
         "command": run["command"],
+        **({"hyperparameters": run["hyperparameters"]} if run.get("hyperparameters") else {}),
         "evaluation_seeds": seeds,
-        "results": results,
     }
+    tags = ["gatherzoo", "multi-agent", "pettingzoo", "reinforcement-learning"]
+    meta = card_meta(args.name, "stable-baselines3", tags, project, results)
     mode = settings.action_mode
     reads = (
         "the macro observation of `gatherzoo.learning.macro`: its own telemetry, the OC's "
@@ -144,7 +155,7 @@ def main(argv: list[str] | None = None) -> Path:
     samples = (
         "PPO samples (one per agent per macro step, mid-macro 'continue' samples included)"
         if mode == "macro"
-        else ("demonstration samples" if args.algorithm.startswith("BC") else "agent-steps")
+        else ("demonstration samples" if algorithm.startswith("BC") else "agent-steps")
     )
     tables = []
     for sc, figures in results.items():
@@ -156,21 +167,31 @@ def main(argv: list[str] | None = None) -> Path:
             f"| policy | return | deliveries | refresh (s) |\n|---|---|---|---|\n{rows}"
         )
     table = "\n\n".join(tables)
+    hyper = run.get("hyperparameters") or {}
+    hyper_line = (
+        f"Hyperparameters from `{hyper['file']}` (sections {', '.join(hyper['sections'])}), "
+        "then the command line; the card's `hyperparameters` holds the values used."
+        if hyper
+        else ""
+    )
     body = f"""# {args.name}
 
-A {args.algorithm} policy for `gatherzoo/DataGathering-v0` on the `{settings.scenario}`
+![The last frame of its episode on {shown.name}, seed {args.seed}]({frame.name})
+
+A {algorithm} policy for `gatherzoo/DataGathering-v0` on the `{settings.scenario}`
 scenario, in **{mode}** mode, one network shared by every agent (the role is a feature).
 
 **What it reads.** Only {reads}. Nothing of the other agents' intents or of a plan.
 
 **How it was trained.** `{run["command"]}`: {run["env_steps"]:,} {samples} in
 {run["wall_seconds"]:.0f} s of wall time (evaluations included) on {run["machine"]}. The best
-checkpoint of the periodic evaluations (10 episodes, seeds 100000 ...) was kept.
+checkpoint of the periodic evaluations (10 episodes, seeds 100000 ...) was kept. {hyper_line}
 
 **Results** on evaluation seeds {seeds} (disjoint from training; on `generated`, each seed
 is a held-out map), env return with a 95% confidence interval, deliveries and mean tau per
-episode. Roles: the expert's are its plan's N_c, direct and greedy use workers only,
-macro-nearest (the scripted macro baseline) the scenario's.
+episode (the card's `model-index` also holds T_refresh). Roles: the expert's are its plan's
+N_c, direct and greedy use workers only, macro-nearest (the scripted macro baseline) the
+scenario's.
 
 {table}
 
@@ -181,6 +202,7 @@ Load it with `gatherzoo.policies.make_policy("{zip_path}")`, or
 checks the sha256 above first: an SB3 zip holds pickled objects.
 """
     card = write_card(dest / f"{args.name}.md", meta, body)
+    check_card(card)  # the schema every committed card follows
     saved.write_text(json.dumps({"scenarios": results}, indent=2) + "\n")
     print(f"wrote {zip_path} and {card}")
     return card

@@ -4,8 +4,11 @@ Reads top to bottom: the run's ``run.json`` and ``progress.csv`` (arguments, bud
 the copy of ``policy/`` (RLModules, settings, ``MANIFEST.sha256``) checked against its
 manifest, the evaluation of the policy and of the expert, ``direct``, greedy and random on the
 same seeds through :func:`gatherzoo.experiments.evaluation.evaluate` (the env's own reward),
-then the card ``policies/NAME.md`` (Hugging Face form: YAML front matter, then prose) whose
-``sha256`` is the manifest's, and ``NAME.eval.json`` beside it with every figure.
+the last frame of the policy's episode on the first seed (``NAME.png``), then the card
+``policies/NAME.md`` (Hugging Face form, the schema of :mod:`gatherzoo.policies.cards`: YAML
+front matter with ``license``, ``pipeline_tag`` and a ``model-index``, then prose) whose
+``sha256`` is the manifest's, and ``NAME.eval.json`` beside it with every figure, as
+``{"scenarios": {SCENARIO: {POLICY: figures}}}``.
 
     python train/rllib_publish.py --run runs/rllib-tiny --name rllib-ppo-macro-tiny
 
@@ -23,8 +26,9 @@ from pathlib import Path
 from typing import Any
 
 from gatherzoo.experiments.evaluation import card_figures, evaluate
-from gatherzoo.learning.rllib_policy import check_manifest, read_settings
-from gatherzoo.policies.cards import write_card
+from gatherzoo.experiments.recording import record_frame
+from gatherzoo.learning.rllib_policy import check_manifest, load_policy, read_settings
+from gatherzoo.policies.cards import card_meta, check_card, write_card
 from gatherzoo.scenario.config import load_scenario, parse_override
 
 BASELINES = ("expert", "direct", "greedy", "random")
@@ -72,10 +76,10 @@ def main(argv: list[str] | None = None) -> Path:
         results[key] = card_figures(ev.rows)
         print(key, results[key], flush=True)
     seeds = f"{args.seed}..{args.seed + args.episodes - 1}"
+    frame = dest / f"{args.name}.png"
+    record_frame(scenario, load_policy(target), frame, seed=args.seed)
     ids = sorted(set(settings.policies.values()))
-    meta = {
-        "library_name": "rllib",
-        "tags": ["gatherzoo", "multi-agent", "pettingzoo", "reinforcement-learning", "ray"],
+    project = {
         "scenario": settings.scenario,
         "algorithm": "PPO (RLlib 2.60, new API stack, ActionMaskingTorchRLModule)",
         "action_mode": settings.action_mode,
@@ -90,9 +94,11 @@ def main(argv: list[str] | None = None) -> Path:
         "sha256": digest,
         "manifest": "MANIFEST.sha256",
         "command": run["command"],
+        **({"hyperparameters": run["hyperparameters"]} if run.get("hyperparameters") else {}),
         "evaluation_seeds": seeds,
-        "results": results,
     }
+    tags = ["gatherzoo", "multi-agent", "pettingzoo", "reinforcement-learning", "ray"]
+    meta = card_meta(args.name, "rllib", tags, project, {settings.scenario: results})
     mine, greedy = results["this policy"], results["greedy"]
     beats = mine["return"] > greedy["return"]
     apart = mine["return"] - mine["return_ci95"] > greedy["return"] + greedy["return_ci95"]
@@ -121,6 +127,8 @@ def main(argv: list[str] | None = None) -> Path:
     a = run["args"]
     body = f"""# {args.name}
 
+![The last frame of its episode on {settings.scenario}, seed {args.seed}]({frame.name})
+
 PPO policies trained with RLlib for `gatherzoo/DataGathering-v0` on the `{settings.scenario}`
 scenario, in **{mode}** mode: one RLModule per role ({modules}),
 each agent mapped to its role's module by the scenario's `n_collectors` (the last agents are
@@ -140,7 +148,8 @@ two hidden layers of {a["hidden"]}. The last iteration's training return (sample
 
 **Results** on evaluation seeds {seeds} (disjoint from training), deterministic (the masked
 logits' argmax), under the env's own reward: mean return with a 95% confidence interval,
-deliveries and mean refresh time per episode. It is {verdict}.
+deliveries and mean refresh time (tau) per episode (the card's `model-index` also holds
+T_refresh). It is {verdict}.
 
 | policy | return | deliveries | refresh (s) |
 |---|---|---|---|
@@ -155,7 +164,9 @@ Loading checks every file against `{target}/MANIFEST.sha256` and that manifest a
 """
     card = write_card(dest / f"{args.name}.md", meta, body)
     check_manifest(target)  # the card and the copy agree
-    (dest / f"{args.name}.eval.json").write_text(json.dumps(results, indent=2) + "\n")
+    check_card(card)  # the schema every committed card follows
+    evaluations = {"scenarios": {settings.scenario: results}}
+    (dest / f"{args.name}.eval.json").write_text(json.dumps(evaluations, indent=2) + "\n")
     print(f"wrote {target}/ and {card}")
     return card
 

@@ -190,15 +190,19 @@ def mean_ci(values: Sequence[float]) -> tuple[float, float]:
 
 
 def card_figures(rows: Sequence[dict[str, Any]]) -> dict[str, float | None]:
-    """What a model card reports of a set of episodes: mean return with its 95% interval,
-    deliveries and mean tau (over the episodes that delivered)."""
+    """What a model card reports of a set of episodes (:data:`gatherzoo.policies.cards.FIGURES`):
+    mean return with its 95% interval, deliveries, mean tau (``refresh_s``, over the episodes
+    that delivered) and mean ``T_refresh`` (``t_refresh_s``, over the episodes with an
+    uploader)."""
     ret, ci = mean_ci([r["return"] for r in rows])
     tau = [float(r["mean_tau"]) for r in rows if r["mean_tau"] is not None]
+    refresh = [float(r["t_refresh"]) for r in rows if r["t_refresh"] is not None]
     return {
         "return": round(ret, 4),
         "return_ci95": round(ci, 4),
         "deliveries": round(sum(float(r["deliveries"]) for r in rows) / len(rows), 2),
         "refresh_s": round(sum(tau) / len(tau), 2) if tau else None,
+        "t_refresh_s": round(sum(refresh) / len(refresh), 2) if refresh else None,
     }
 
 

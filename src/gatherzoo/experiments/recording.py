@@ -10,6 +10,8 @@ step and after the last step.
 
 :func:`write_video` writes frames as a GIF (Pillow, quantised to the renderer's fixed palette
 so colours do not flicker) or an MP4 (imageio with its ffmpeg plugin, extra ``video``).
+:func:`record_frame` keeps only the last frame of an episode as a PNG: the picture beside a
+model card (``train/publish.py``), small enough to ship with the policy.
 """
 
 from __future__ import annotations
@@ -30,8 +32,17 @@ if TYPE_CHECKING:  # pragma: no cover
     from PIL import Image
 
     from gatherzoo.mission.data_gathering import DataGatheringEnv
+    from gatherzoo.scenario.config import Scenario
 
-__all__ = ["VIDEO_FORMATS", "Recording", "plan_of", "record_episode", "write_gif", "write_video"]
+__all__ = [
+    "VIDEO_FORMATS",
+    "Recording",
+    "plan_of",
+    "record_episode",
+    "record_frame",
+    "write_gif",
+    "write_video",
+]
 
 VIDEO_FORMATS = (".gif", ".mp4")
 
@@ -134,3 +145,22 @@ def write_video(frames: Sequence[np.ndarray], out: Path, fps: float) -> None:
         raise ValueError(f"{out}: no frames to write")
     out.parent.mkdir(parents=True, exist_ok=True)
     (write_gif if suffix == ".gif" else write_mp4)(frames, out, fps)
+
+
+def record_frame(
+    scenario: Scenario, policy: Policy, out: Path, *, seed: int, scale: int | None = None
+) -> RunSummary:
+    """Run one episode of ``policy`` on ``scenario`` from ``seed`` and write its last frame to
+    ``out`` (a PNG; its folder is created); returns the episode's summary."""
+    from PIL import Image
+
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
+
+    if out.suffix.lower() != ".png":
+        raise ValueError(f"{out}: expected a file ending in .png")
+    env = DataGatheringEnv(scenario, render_mode="rgb_array", render_scale=scale)
+    # A step count no episode reaches: the frames are the first and the last.
+    rec = record_episode(env, policy, seed=seed, every=2**62)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(rec.frames[-1]).save(out, optimize=True)
+    return rec.summary
