@@ -1,10 +1,12 @@
 """Build configuration that pyproject.toml cannot state: the package list.
 
-The packages under ``src/`` are found (a new subpackage needs no edit here), and the two
-data-only subpackages that ``[tool.setuptools.package-dir]`` maps onto the top-level ``envs/``
-and ``maps/`` folders are added. Everything else lives in pyproject.toml.
+The packages under ``src/`` are found (a new subpackage needs no edit here), and the three
+data-only subpackages that ``[tool.setuptools.package-dir]`` maps onto the top-level ``envs/``,
+``maps/`` and ``policies/`` folders are added. Everything else lives in pyproject.toml.
 """
 
 from setuptools import find_packages, setup
 
-setup(packages=[*find_packages("src"), "gatherzoo.project_envs", "gatherzoo.project_maps"])
+DATA_PACKAGES = ["gatherzoo.project_envs", "gatherzoo.project_maps", "gatherzoo.project_policies"]
+
+setup(packages=[*find_packages("src"), *DATA_PACKAGES])

@@ -1,5 +1,6 @@
-"""The built package: a wheel and an sdist carry envs/ and maps/, and an installed wheel works
-from outside the repository (scenarios and maps found inside the package)."""
+"""The built package: a wheel and an sdist carry envs/, maps/ and the published policies, and an
+installed wheel works from outside the repository (scenarios, maps and policies found inside the
+package)."""
 
 from __future__ import annotations
 
@@ -20,12 +21,41 @@ from gatherzoo.utils import project_files
 
 ROOT = Path(__file__).resolve().parents[1]
 #: What the build reads: pyproject.toml names README.md and LICENSE; setup.py lists packages.
-BUILD_INPUTS = ("pyproject.toml", "setup.py", "README.md", "LICENSE", "src", "envs", "maps")
+BUILD_INPUTS = (
+    "pyproject.toml",
+    "setup.py",
+    "README.md",
+    "LICENSE",
+    "src",
+    "envs",
+    "maps",
+    "policies",
+)
 SKIP = shutil.ignore_patterns("__pycache__", "*.egg-info", "*.pyc")
 
 
 def _project_files(folder: str) -> set[str]:
     return {p.name for p in (ROOT / folder).iterdir() if p.is_file()}
+
+
+def _published() -> list[str]:
+    """The files of policies/ that pyproject.toml ships (its package-data)."""
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    meta = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    files: list[str] = meta["tool"]["setuptools"]["package-data"]["gatherzoo.project_policies"]
+    return files
+
+
+def test_the_published_policies_are_the_generalist_and_the_best_on_tiny():
+    files = _published()
+    assert all((ROOT / "policies" / f).is_file() for f in files)
+    names = sorted({f.split(".")[0] for f in files})
+    assert names == ["generalist", "ppo-macro-smdp-tiny-workers"]
+    for name in names:  # each with its card, its figures and its frame
+        assert {f"{name}.{ext}" for ext in ("zip", "md", "eval.json", "png")} <= set(files)
 
 
 def _modules() -> set[str]:
@@ -77,6 +107,9 @@ def test_wheel_and_sdist_carry_every_scenario_map_and_module(dist: Path):
     assert in_wheel == envs
     in_wheel = {n.rsplit("/", 1)[-1] for n in names if n.startswith("gatherzoo/project_maps/")}
     assert in_wheel == maps
+    prefix = "gatherzoo/project_policies/"
+    in_wheel = {n.removeprefix(prefix) for n in names if n.startswith(prefix)}
+    assert in_wheel == set(_published())  # only those: the other policies stay in the checkout
     missing = _modules() - names
     assert not missing, f"modules missing from the wheel: {sorted(missing)}"
     entry = next(n for n in names if n.endswith(".dist-info/entry_points.txt"))
@@ -87,6 +120,7 @@ def test_wheel_and_sdist_carry_every_scenario_map_and_module(dist: Path):
         members = {m.name.split("/", 1)[1] for m in t.getmembers() if "/" in m.name}
     assert {f"envs/{n}" for n in envs} <= members and {f"maps/{n}" for n in maps} <= members
     assert {f"src/{m}" for m in _modules()} <= members
+    assert {f"policies/{n}" for n in _published()} <= members
 
 
 INSTALLED = textwrap.dedent(
@@ -144,6 +178,21 @@ def test_installed_wheel_works_from_another_folder(dist: Path, tmp_path: Path):
     plan = json.loads(res.stdout)
     assert plan["chosen"]["partition"] in ("BAP", "PAP", "RAP")
     assert (cwd / "D" / "plan.json").is_file() and (cwd / "D" / "segments.npy").is_file()
+
+    # The published policies by name, from the package (the train extra is in this venv).
+    res = run([str(target / "bin" / "gatherzoo"), "policies", "--json"])
+    assert res.returncode == 0, res.stderr[-3000:]
+    rows = json.loads(res.stdout)
+    assert [r["name"] for r in rows] == ["generalist", "ppo-macro-smdp-tiny-workers"]
+    assert rows[0]["policy"] == str(package / "project_policies" / "generalist.zip")
+    evaluate = ["evaluate", "--scenario", "tiny", "--set", "t_mission=20", "--policy",
+                "generalist", "--episodes", "1", "--processes", "1", "--out", "E",
+                "--json"]  # fmt: skip
+    res = run([str(target / "bin" / "gatherzoo"), *evaluate])
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert json.loads(res.stdout)["policy"] == "generalist"
+    res = run([str(target / "bin" / "gatherzoo"), "--version"])
+    assert res.returncode == 0 and res.stdout.startswith("gatherzoo ")
 
     res = run([sys.executable, "-m", "gatherzoo.grid.mapgen"])
     assert res.returncode == 2 and "not run from a source checkout" in res.stderr

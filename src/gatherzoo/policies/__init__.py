@@ -1,7 +1,8 @@
 """Policies for ``DataGathering-v0``: one interface (:class:`Policy`), baselines, a registry.
 
-Commands (``gatherzoo record --policy NAME``) resolve policies by name, or saved ones by
-their ``FILE.zip`` path or ``rllib:DIR``, through :func:`make_policy`; a policy joins with
+Commands (``gatherzoo record --policy NAME``) resolve policies by name, saved ones by
+their ``FILE.zip`` path or ``rllib:DIR``, or a published one of ``policies/`` by its bare name
+(``generalist``), through :func:`make_policy`; a policy joins with
 :func:`register_policy`, as a factory or a ``"module:attr"`` entry point loaded on first use
 (:mod:`gatherzoo.policies.registry`).
 """
@@ -17,8 +18,10 @@ from gatherzoo.policies.registry import (
     SAVED_FORMATS,
     factory,
     load_entry,
+    published_policies,
     register_policy,
     saved_format,
+    saved_path,
 )
 from gatherzoo.utils.checks import one_of
 
@@ -31,13 +34,15 @@ __all__ = [
     "is_saved_policy",
     "make_policy",
     "policy_names",
+    "published_policies",
     "register_policy",
     "run_episode",
 ]
 
 
 def is_saved_policy(name: str) -> bool:
-    """Whether ``name`` names a saved policy (``FILE.zip``, ``rllib:DIR``), not a registered one."""
+    """Whether ``name`` names a saved policy (``FILE.zip``, ``rllib:DIR``, a published
+    ``NAME``), not a registered one."""
     return saved_format(name) is not None
 
 
@@ -50,8 +55,8 @@ def check_saved_policy(name: str, *, trust: bool = False) -> None:
     be refused when loaded (a missing file, a hash that does not match unless ``trust``)."""
     kind = saved_format(name)
     if kind is None:
-        raise ValueError(f"policy {name!r}: not a saved policy (FILE.zip or rllib:DIR)")
-    load_entry(SAVED_FORMATS[kind].check)(name, trust=trust)
+        raise ValueError(f"policy {name!r}: not a saved policy (FILE.zip, rllib:DIR or NAME)")
+    load_entry(SAVED_FORMATS[kind].check)(saved_path(name), trust=trust)
 
 
 def make_policy(name: str, *, trust: bool = False, **kwargs: Any) -> Policy:
@@ -60,7 +65,9 @@ def make_policy(name: str, *, trust: bool = False, **kwargs: Any) -> Policy:
     A name ending in ``.zip`` is a policy file (``policies/NAME.zip``), loaded by
     :func:`gatherzoo.learning.saved.load_policy`, which checks the sha256 in its model card
     first unless ``trust`` is True; ``rllib:DIR`` is an RLlib policy directory, loaded by
-    :func:`gatherzoo.learning.rllib_policy.load_policy` under the same rule (its manifest).
+    :func:`gatherzoo.learning.rllib_policy.load_policy` under the same rule (its manifest); a
+    published name (``make_policy("generalist")``) is the saved policy of ``policies/`` it
+    names (:func:`gatherzoo.policies.registry.published_policy`), from any working folder.
     """
     kind = saved_format(name)
     if kind is not None:
@@ -68,7 +75,7 @@ def make_policy(name: str, *, trust: bool = False, **kwargs: Any) -> Policy:
             raise ValueError(
                 f"policy {name!r}: a saved policy takes no options, got {sorted(kwargs)}"
             )
-        policy: Policy = load_entry(SAVED_FORMATS[kind].load)(name, trust=trust)
+        policy: Policy = load_entry(SAVED_FORMATS[kind].load)(saved_path(name), trust=trust)
         return policy
     one_of("policy", name, policy_names())
     return factory(name)(**kwargs)

@@ -9,17 +9,27 @@ reads it.
 Saved policies are told apart by name: ``FILE.zip`` (an SB3 zip) or ``rllib:DIR`` (an RLlib
 policy directory). :data:`SAVED_FORMATS` names, for each, the loader and the check that reads
 the file's card or manifest without loading it.
+
+**Published policies** are named by their bare ``NAME`` (``make_policy("generalist")``): a
+saved policy of the project's ``policies/`` folder (:func:`gatherzoo.utils.project_files.
+project_folder`; in a source checkout every committed one, in an installed wheel those it
+ships), ``NAME.zip`` or the RLlib directory ``NAME/``, with its card ``NAME.md`` beside it.
+:func:`saved_path` gives the saved spelling of such a name, which is then loaded and checked as
+that file, its sha256 against its card as for any other. A registered name wins over a
+published one of the same name.
 """
 
 from __future__ import annotations
 
 import importlib
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal
 
 from gatherzoo.policies.base import Policy
 from gatherzoo.policies.baselines import GreedyPolicy, RandomPolicy
+from gatherzoo.utils.project_files import project_folder
 
 __all__ = [
     "POLICIES",
@@ -27,8 +37,11 @@ __all__ = [
     "SavedFormat",
     "factory",
     "load_entry",
+    "published_policies",
+    "published_policy",
     "register_policy",
     "saved_format",
+    "saved_path",
 ]
 
 Factory = Callable[..., Policy]
@@ -66,14 +79,53 @@ SAVED_FORMATS: dict[SavedKind, SavedFormat] = {
 }
 
 
-def saved_format(name: str) -> SavedKind | None:
-    """The kind of saved policy ``name`` names (``FILE.zip``, ``rllib:DIR``), or None."""
-    text = str(name)
+#: What a published policy's bare name may be: no path separator, no leading dot.
+_PUBLISHED_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
+
+
+def _spelled_format(text: str) -> SavedKind | None:
     if text.startswith("rllib:"):
         return "rllib"
     if text.endswith(".zip"):
         return "zip"
     return None
+
+
+def published_policy(name: str) -> str | None:
+    """The saved spelling of the published policy ``name`` (``DIR/NAME.zip`` or
+    ``rllib:DIR/NAME``), or None when ``name`` is registered, spelled as a saved policy, or not
+    a policy of the project's ``policies/`` folder with a card."""
+    text = str(name)
+    if text in POLICIES or _spelled_format(text) or not _PUBLISHED_NAME.fullmatch(text):
+        return None
+    folder = project_folder("policies")
+    if not (folder / f"{text}.md").is_file():
+        return None
+    if (folder / f"{text}.zip").is_file():
+        return str(folder / f"{text}.zip")
+    if (folder / text / "gatherzoo.json").is_file():
+        return f"rllib:{folder / text}"
+    return None
+
+
+def published_policies() -> dict[str, str]:
+    """Every published policy: its name -> its saved spelling, sorted by name."""
+    folder = project_folder("policies")
+    cards = sorted(folder.glob("*.md")) if folder.is_dir() else []
+    found = {c.stem: published_policy(c.stem) for c in cards}
+    return {name: path for name, path in found.items() if path is not None}
+
+
+def saved_path(name: str) -> str:
+    """``name`` as the saved policy's spelling: a published name's file, else ``name`` itself."""
+    return published_policy(name) or str(name)
+
+
+def saved_format(name: str) -> SavedKind | None:
+    """The kind of saved policy ``name`` names (``FILE.zip``, ``rllib:DIR`` or a published
+    ``NAME``), or None."""
+    text = str(name)
+    return _spelled_format(text) or _spelled_format(published_policy(text) or "")
 
 
 def load_entry(entry: str) -> Any:

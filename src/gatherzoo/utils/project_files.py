@@ -1,18 +1,22 @@
 """Where the project's scenario files and maps are found (the scenarios of paper Sect. 7).
 
-The repository keeps them in two top-level folders, ``envs/`` (``NAME.toml``, read by
-:mod:`gatherzoo.scenario.config`) and ``maps/`` (``NAME.map``, read by :mod:`gatherzoo.grid.maps`,
-written by ``python -m gatherzoo.grid.mapgen``). Which copy is used, in this order:
+The repository keeps them in top-level folders: ``envs/`` (``NAME.toml``, read by
+:mod:`gatherzoo.scenario.config`), ``maps/`` (``NAME.map``, read by :mod:`gatherzoo.grid.maps`,
+written by ``python -m gatherzoo.grid.mapgen``) and ``policies/`` (saved learned policies with
+their model cards, named by :mod:`gatherzoo.policies.registry`). Which copy is used, in this
+order:
 
 1. **A source checkout** -- this package lies in ``src/gatherzoo`` beside a ``pyproject.toml``
    whose project is ``gatherzoo`` (an editable install, or ``PYTHONPATH=src``): the checkout's
-   own ``envs/`` and ``maps/``. A worktree thus always reads (and ``mapgen`` writes) its own
-   files, whatever else is installed in the interpreter.
+   own folders (every committed policy among them). A worktree thus always reads (and
+   ``mapgen`` writes) its own files, whatever else is installed in the interpreter.
 2. **An installed wheel or sdist** -- the copies the build put inside the package. In
    ``pyproject.toml``, setuptools' ``package-dir`` maps the top-level folders onto the
-   data-only subpackages ``gatherzoo.project_envs`` and ``gatherzoo.project_maps``, and
-   ``package-data`` carries their files; they are located with :mod:`importlib.resources`
-   (as folders on disk: the package does not run from a zip archive).
+   data-only subpackages ``gatherzoo.project_envs``, ``gatherzoo.project_maps`` and
+   ``gatherzoo.project_policies``, and ``package-data`` carries their files (of ``policies/``,
+   only the published ones that ``pyproject.toml`` names: the wheel stays small); they are
+   located with :mod:`importlib.resources` (as folders on disk: the package does not run from
+   a zip archive).
 
 The choice of a mapping over a copying build step keeps one copy of each file in the
 repository and needs no code at build time.
@@ -35,10 +39,14 @@ else:  # pragma: no cover
 
 __all__ = ["PACKAGED", "ProjectFolder", "checkout_root", "project_folder"]
 
-ProjectFolder = Literal["envs", "maps"]
+ProjectFolder = Literal["envs", "maps", "policies"]
 
 #: The subpackage of ``gatherzoo`` that carries each top-level folder in a built package.
-PACKAGED: dict[ProjectFolder, str] = {"envs": "project_envs", "maps": "project_maps"}
+PACKAGED: dict[ProjectFolder, str] = {
+    "envs": "project_envs",
+    "maps": "project_maps",
+    "policies": "project_policies",
+}
 
 
 @functools.cache
@@ -56,7 +64,8 @@ def checkout_root() -> Path | None:
 
 
 def project_folder(kind: ProjectFolder) -> Path:
-    """The folder holding the project's ``envs/`` or ``maps/`` files (see the module doc)."""
+    """The folder holding the project's ``envs/``, ``maps/`` or ``policies/`` files (see the
+    module doc)."""
     one_of("project folder", kind, sorted(PACKAGED))
     root = checkout_root()
     if root is not None:
