@@ -32,6 +32,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "evaluate": ("gatherzoo.commands.evaluate", "evaluate a policy over seeded episodes"),
     "reproduce": ("gatherzoo.commands.reproduce", "run the paper's experiment (Sect. 7)"),
     "bench": ("gatherzoo.commands.bench", "print benchmark figures"),
+    "policies": ("gatherzoo.commands.policies", "list the published learned policies"),
 }
 
 #: The commands that run Alg. 3 (``bench`` only for ``bench plan``). With local processes
@@ -96,7 +97,10 @@ def _load(module: str) -> ModuleType | BrokenCommand:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from gatherzoo import __version__
+
     parser = argparse.ArgumentParser(prog="gatherzoo", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module, help_text) in COMMANDS.items():
         mod = _load(module)
