@@ -180,3 +180,25 @@ def test_rllib_masked_ppo_one_iteration_on_the_new_api_stack():
     assert SHARED_POLICY in result["learners"]
     assert not summary["ended"] and summary["steps"] >= STEPS
     assert summary["masked_actions_total"] == 0
+
+
+def test_terminate_illegal_wrapper_fails_at_the_first_masked_move_as_documented():
+    """The limit the env's page states ("Wrappers"): the AEC env runs under PettingZoo's
+    TerminateIllegalWrapper until a masked move, which needs ``_cumulative_rewards``."""
+    from pettingzoo.utils.wrappers import TerminateIllegalWrapper
+
+    env = TerminateIllegalWrapper(gatherzoo.env("tiny"), illegal_reward=-1)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(4000):
+        obs, _, term, trunc, _ = env.last()
+        if term or trunc:
+            env.step(None)
+            continue
+        masked = np.flatnonzero(obs["action_mask"] == 0)
+        if len(masked):
+            with pytest.raises(AttributeError, match="_cumulative_rewards"):
+                env.step(int(masked[0]))
+            return
+        env.step(int(rng.choice(np.flatnonzero(obs["action_mask"]))))
+    pytest.fail("no masked move came up")

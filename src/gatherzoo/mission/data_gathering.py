@@ -253,7 +253,10 @@ before ``reset`` is an error). The usual wrappers that do not apply:
 * ``TerminateIllegalWrapper`` reads ``_cumulative_rewards`` and the legal moves of the
   agent selected, and ends the game on an illegal move: an AEC-native board game's rule.
   Here the team acts in parallel, a masked move is a counted no-op (``masked_action``), and
-  the converted env keeps no ``_cumulative_rewards`` of its own.
+  the converted env keeps no ``_cumulative_rewards`` of its own: wrapped, ``env()`` runs until
+  the first masked move, which ends in an ``AttributeError`` (pettingzoo 1.28). For the strict
+  rule, ``masked_action="raise"`` refuses a masked move with an
+  :class:`ActionError` and leaves the state as it was.
 * ``CaptureStdoutWrapper`` turns a ``"human"`` render that prints text into ``"ansi"``; the
   env renders ``"ansi"`` itself and its ``"human"`` mode opens a window.
 * ``ClipOutOfBoundsWrapper`` is for ``Box`` actions.
