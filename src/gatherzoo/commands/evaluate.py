@@ -1,7 +1,7 @@
 """``gatherzoo evaluate``: K seeded episodes of a policy, a per-episode CSV and a summary.
 
 ``gatherzoo evaluate --scenario S|generated
---policy expert|direct|greedy|random|FILE.zip|rllib:DIR [--trust] [--episodes K] [--seed X]
+--policy expert|direct|greedy|random|NAME|FILE.zip|rllib:DIR [--trust] [--episodes K] [--seed X]
 [--set FIELD=VALUE ...] [--processes P] [--backend local|ray] --out DIR [--json]``
 
 Writes ``DIR/episodes.csv`` and ``DIR/summary.json`` (:mod:`gatherzoo.experiments.evaluation`);
@@ -31,12 +31,16 @@ POLICY_CHOICES = ("expert", "direct", "greedy", "random")
 
 
 def policy_arg(text: str) -> str:
-    """A registered policy name or a saved policy (``FILE.zip``, ``rllib:DIR``)."""
+    """A registered policy name or a saved policy (``FILE.zip``, ``rllib:DIR``, or a published
+    ``NAME`` of ``gatherzoo policies``)."""
     from gatherzoo.policies import is_saved_policy, policy_names
 
     if is_saved_policy(text) or text in policy_names():
         return text
-    what = f"one of {policy_names()}, a policy file FILE.zip or rllib:DIR"
+    what = (
+        f"one of {policy_names()}, a policy file FILE.zip or rllib:DIR, or a published NAME "
+        "(gatherzoo policies)"
+    )
     fail("", text, what, argparse.ArgumentTypeError)
 
 
@@ -46,7 +50,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "--policy",
         required=True,
         type=policy_arg,
-        help=f"{', '.join(POLICY_CHOICES)}, another registered name, FILE.zip or rllib:DIR",
+        help=f"{', '.join(POLICY_CHOICES)}, another registered name, a published NAME "
+        "(gatherzoo policies), FILE.zip or rllib:DIR",
     )
     parser.add_argument("--trust", action="store_true", help="load a saved policy unchecked")
     parser.add_argument("--episodes", type=positive_int, default=20, help="episodes (20)")

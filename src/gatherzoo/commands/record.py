@@ -27,7 +27,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--policy",
         default="greedy",
-        help="a registered policy: random, greedy, expert ..., FILE.zip, rllib:DIR (greedy)",
+        help="a registered policy: random, greedy, expert ..., a published NAME (gatherzoo "
+        "policies), FILE.zip, rllib:DIR (greedy)",
     )
     parser.add_argument("--trust", action="store_true", help="load a saved policy unchecked")
     parser.add_argument("--seed", type=int, default=None, help="episode seed (default: scenario)")
