@@ -37,7 +37,8 @@ def test_the_package_has_its_layers_and_nothing_loose_at_the_top():
         assert f"gatherzoo.{layer}" in MODULES
     packages = {m.name for m in pkgutil.iter_modules(gatherzoo.__path__) if m.ispkg}
     loose = {m.name for m in pkgutil.iter_modules(gatherzoo.__path__)} - packages
-    assert loose == {"data_gathering_v0"}, loose
+    # __main__ is Python's entry of ``python -m gatherzoo`` (the CLI), not a module of its own
+    assert loose == {"data_gathering_v0", "__main__"}, loose
 
 
 @pytest.mark.slow

@@ -83,6 +83,12 @@ def test_bc_loss_falls_agreement_and_ppo_init(tmp_path):
          "--no-baselines", "--set", "t_mission=60", "--out", str(out)]
     )  # fmt: skip
     run = json.loads((out / "run.json").read_text())
+    # train/hyperparams/bc.yml's tiny section (episodes 60, epochs 40) under the flags given
+    hyper = run["hyperparameters"]
+    assert hyper["sections"] == ["default", "tiny"] and run["algorithm"] == "BC"
+    assert (hyper["values"]["episodes"], hyper["values"]["epochs"]) == (4, 6)
+    assert hyper["values"]["learning_rate"] == 1e-3
+    assert not list(tmp_path.rglob("events.out.tfevents*"))  # no --tensorboard, no logs
     losses = [r["loss"] for r in run["bc"]]
     assert losses[-1] < losses[0]
     # Held-out agreement with the expert's actions: measured 0.56 on this budget (seeded); an
