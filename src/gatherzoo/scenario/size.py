@@ -25,10 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:  # pragma: no cover
-    from gatherzoo.scenario.config import Scenario
+from typing import Protocol
 
 __all__ = [
     "ALG3_BASE_MIB",
@@ -39,6 +36,7 @@ __all__ = [
     "ENV_BYTES_PER_CELL",
     "ENV_US_PER_CELL",
     "SizeEstimate",
+    "Sized",
     "coarser_factor",
     "estimate",
     "refusal",
@@ -60,6 +58,31 @@ ALG3_BASE_MIB = 245.0
 """The peak of Alg. 3's calling process on an empty map (the env's modules and the planner's)."""
 ALG3_BYTES_PER_CELL = 4580.0
 """Its growth per mission cell (the distance fields and segmentations of 33 configurations)."""
+
+
+class Sized(Protocol):
+    """The fields of a :class:`gatherzoo.scenario.config.Scenario` that a refusal names."""
+
+    @property
+    def map(self) -> str: ...
+
+    @property
+    def oc(self) -> tuple[int, int]: ...
+
+    @property
+    def n_agents(self) -> int: ...
+
+    @property
+    def speed(self) -> float: ...
+
+    @property
+    def d_com(self) -> float: ...
+
+    @property
+    def downsample(self) -> int: ...
+
+    @property
+    def max_mission_cells(self) -> int: ...
 
 
 @dataclass(frozen=True)
@@ -114,7 +137,7 @@ def coarser_factor(mission_cells: int, limit: int, downsample: int) -> int:
     return downsample * math.ceil(math.sqrt(mission_cells / limit))
 
 
-def refusal(scenario: Scenario, mission_cells: int, factor: int, oc: tuple[int, int] | None) -> str:
+def refusal(scenario: Sized, mission_cells: int, factor: int, oc: tuple[int, int] | None) -> str:
     """The message of a scenario whose ``mission_cells`` exceed its ``max_mission_cells``:
     the estimate, the way out by ``factor`` (:func:`coarser_factor`) with ``oc``, the free
     cell nearest the OC on that coarser map (None: the caller found none), and ``speed``
