@@ -1,9 +1,11 @@
-"""Command-line conventions: ``gatherzoo --version``, and ``--help`` exits 0 for every command,
-every subcommand and every module that runs with ``python -m``."""
+"""Command-line conventions: ``gatherzoo --version``, ``--help`` exits 0 for every command,
+every subcommand and every module that runs with ``python -m``, and a closed output pipe ends a
+command quietly."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import subprocess
 import sys
@@ -92,3 +94,20 @@ def test_python_m_help_exits_0(module):
     )
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.startswith("usage:")
+
+
+def test_a_reader_that_goes_away_ends_the_command_quietly():
+    read, write = os.pipe()
+    os.close(read)  # every write of the child now fails with EPIPE
+    try:
+        run = subprocess.run(
+            [sys.executable, "-m", "gatherzoo", "policies"],
+            stdout=write,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=300,
+        )
+    finally:
+        os.close(write)
+    assert run.returncode == cli.BROKEN_PIPE_EXIT, run.stderr
+    assert "Traceback" not in run.stderr and "BrokenPipeError" not in run.stderr

@@ -12,7 +12,8 @@ Each command lives in ``gatherzoo.commands.<name>`` with ``configure(parser)`` a
 * 1 -- the command's module could not be imported. The other commands stay usable; ``--help``
   marks the broken one, and running it says why (with the traceback, unless the cause is a
   missing third-party package);
-* 130 -- stopped by SIGINT (Ctrl-C), 143 -- stopped by SIGTERM: one line, no traceback.
+* 130 -- stopped by SIGINT (Ctrl-C), 143 -- stopped by SIGTERM: one line, no traceback;
+* 141 -- its standard output was closed by the reader (a pipe into ``head``): silently.
 
 On either signal the command stops at once (:func:`_stop_now`) rather than unwinding by an
 exception: it terminates its worker processes, removes the temporary files of the writes in
@@ -140,6 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Exit status of a command whose output pipe closed early: 128 + SIGPIPE, as a shell reports.
+BROKEN_PIPE_EXIT = 141
 #: Exit status of a command stopped by a signal: 128 + the signal's number, as a shell reports.
 STOPPED_EXIT: dict[int, int] = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
@@ -189,7 +192,13 @@ def main(argv: list[str] | None = None) -> int:
     words = sys.argv[1:] if argv is None else argv
     command = next((w for w in words if not w.startswith("-")), "")
     with _stop_on_signals(command):
-        return _main(argv)
+        try:
+            return _main(argv)
+        except BrokenPipeError:  # the reader went away (``gatherzoo policies | head``)
+            # Python's own recipe: point stdout at devnull so that its flush at exit
+            # raises nothing more, and exit as a shell reports a SIGPIPE.
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return BROKEN_PIPE_EXIT
 
 
 def _main(argv: list[str] | None) -> int:
@@ -204,8 +213,8 @@ def _main(argv: list[str] | None) -> int:
     try:
         return int(args._run(args) or 0)
     except Exception as exc:
-        if not isinstance(exc, input_errors()):
-            raise
+        if isinstance(exc, BrokenPipeError) or not isinstance(exc, input_errors()):
+            raise  # a closed output pipe is not bad input (main); anything else is a bug
         print(f"gatherzoo {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return 2
 
