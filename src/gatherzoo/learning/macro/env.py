@@ -28,14 +28,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from gatherzoo.grid.arrays import Float32Array
+from gatherzoo.grid.arrays import BoolArray, Float32Array, Int8Array, IntArray
 from gatherzoo.learning.macro.controller import Macro, MacroConfig, MacroController
 from gatherzoo.mission.data_gathering import DataGatheringEnv
 from gatherzoo.mission.errors import ActionError, EpisodeEndedError
@@ -46,6 +46,7 @@ from gatherzoo.mission.records import (
     EnvArguments,
     EpisodeSummary,
     Info,
+    Infos,
     Observations,
     RenderMode,
 )
@@ -56,7 +57,7 @@ from gatherzoo.utils.checks import integer
 if TYPE_CHECKING:  # typing.Unpack is 3.11+; the checker reads typing_extensions for 3.10
     from typing_extensions import Unpack
 
-__all__ = ["MacroEnv", "MacroInfo", "macro_env"]
+__all__ = ["MacroEnv", "MacroInfo", "MacroStep", "macro_env"]
 
 
 class MacroInfo(Info):
@@ -66,6 +67,23 @@ class MacroInfo(Info):
     elapsed_steps: int
     elapsed_s: float
     deciding: bool
+
+
+class MacroStep(NamedTuple):
+    """One step of :meth:`MacroEnv.step_arrays` (or :meth:`MacroEnv.reset_arrays`)."""
+
+    obs: Float32Array
+    """``(N, obs_size)`` every agent's observation."""
+    masks: Int8Array
+    """``(N, n_actions)`` every agent's mask (only ``continue`` for an agent not deciding)."""
+    reward: float
+    """The env's shared reward summed over the inner steps."""
+    truncated: bool
+    """The mission's end (every agent ends together)."""
+    steps: int
+    """Inner steps the wrapper step took (``steps * dt`` seconds)."""
+    deciding: BoolArray
+    """``(N,)`` agents at a decision point."""
 
 
 class MacroEnv(ParallelEnv[str, AgentObservation, np.int64]):
@@ -139,6 +157,14 @@ class MacroEnv(ParallelEnv[str, AgentObservation, np.int64]):
     def reset(  # type: ignore[override]
         self, seed: int | None = None, options: Mapping[str, object] | None = None
     ) -> tuple[Observations, dict[str, MacroInfo]]:
+        infos = self._reset(seed, options)
+        dec = self.controller.deciding()
+        out: dict[str, MacroInfo] = {}
+        for i, a in enumerate(self.possible_agents):
+            out[a] = {**infos[a], "elapsed_steps": 0, "elapsed_s": 0.0, "deciding": bool(dec[i])}
+        return self._observe(), out
+
+    def _reset(self, seed: int | None, options: Mapping[str, object] | None) -> Infos:
         _, infos = self.inner.reset(seed=seed, options=options)
         if seed is not None:
             for i, a in enumerate(self.possible_agents):
@@ -146,11 +172,15 @@ class MacroEnv(ParallelEnv[str, AgentObservation, np.int64]):
                 self._obs_spaces[a].seed(int(seed) * 7919 + 2 * i + 1)
         self.controller.reset(self.inner)
         self.agents = list(self.inner.agents)
-        dec = self.controller.deciding()
-        out: dict[str, MacroInfo] = {}
-        for i, a in enumerate(self.possible_agents):
-            out[a] = {**infos[a], "elapsed_steps": 0, "elapsed_s": 0.0, "deciding": bool(dec[i])}
-        return self._observe(), out
+        return infos
+
+    def reset_arrays(
+        self, seed: int | None = None, options: Mapping[str, object] | None = None
+    ) -> MacroStep:
+        """:meth:`reset` as arrays (no dicts): the same episode as ``reset`` for the same seed."""
+        self._reset(seed, options)
+        obs, self._masks = self.controller.observe()
+        return MacroStep(obs, self._masks, 0.0, False, 0, self.controller.deciding())
 
     def step(  # type: ignore[override]
         self, actions: Mapping[str, ActionLike]
@@ -159,28 +189,60 @@ class MacroEnv(ParallelEnv[str, AgentObservation, np.int64]):
     ]:
         if not self.agents:
             raise EpisodeEndedError("MacroEnv.step() after the episode ended; call reset()")
-        ctl = self.controller
         n_act = self.config.n_actions
+        acts = np.zeros(len(self.possible_agents), dtype=np.int64)
         for i, a in enumerate(self.possible_agents):
             if a not in actions:
                 raise ActionError(f"actions: no macro for live agent {a!r}")
             v = actions[a]
             if isinstance(v, np.ndarray) and v.shape == ():
                 v = v.item()
-            v = integer(f"actions[{a!r}] =", v, low=0, high=n_act - 1, error=ActionError)
-            if not self._masks[i, v]:
-                raise ActionError(
-                    f"actions[{a!r}] = {v} ({self._name(v)}) is masked: allowed "
-                    f"{np.flatnonzero(self._masks[i]).tolist()}"
-                    + ("" if self._masks[i, 0] == 0 else " (not at a decision point)")
-                )
-        dec = ctl.deciding()
-        for i, a in enumerate(self.possible_agents):
-            if dec[i]:
-                ctl.assign(i, int(actions[a]))
-                self.decisions += 1
-        inner = self.inner
+            acts[i] = integer(f"actions[{a!r}] =", v, low=0, high=n_act - 1, error=ActionError)
         agents = self.agents
+        res = self.step_arrays(acts)
+        infos = self.inner.infos(agents)
+        dec = res.deciding
+        steps, dt = res.steps, self.inner.world.dt
+        out_infos: dict[str, MacroInfo] = {
+            a: {**infos[a], "elapsed_steps": steps, "elapsed_s": steps * dt,
+                "deciding": bool(dec[i])}
+            for i, a in enumerate(agents)
+        }  # fmt: skip
+        obs = {
+            a: {"observation": o, "action_mask": m}
+            for a, o, m in zip(self.possible_agents, list(res.obs), list(res.masks))
+        }
+        rewards = dict.fromkeys(agents, res.reward)
+        trunc = res.truncated
+        return (
+            obs, rewards, dict.fromkeys(agents, False), dict.fromkeys(agents, trunc), out_infos
+        )  # fmt: skip
+
+    def step_arrays(self, actions: IntArray) -> MacroStep:
+        """:meth:`step` on an ``(N,)`` int64 array of macros, in and out: no dicts and no
+        infos (:meth:`DataGatheringEnv.infos` gives them). The same rules, checks and episode
+        as ``step``; used by the batched envs of :mod:`gatherzoo.learning.batched`."""
+        if not self.agents:
+            raise EpisodeEndedError("MacroEnv.step() after the episode ended; call reset()")
+        acts = np.asarray(actions, dtype=np.int64).reshape(len(self.possible_agents))
+        n_act = self.config.n_actions
+        ok = (acts >= 0) & (acts < n_act)
+        ok[ok] = self._masks[np.flatnonzero(ok), acts[ok]] != 0
+        if not ok.all():
+            i = int(np.flatnonzero(~ok)[0])
+            a, v = self.possible_agents[i], int(acts[i])
+            v = integer(f"actions[{a!r}] =", v, low=0, high=n_act - 1, error=ActionError)
+            raise ActionError(
+                f"actions[{a!r}] = {v} ({self._name(v)}) is masked: allowed "
+                f"{np.flatnonzero(self._masks[i]).tolist()}"
+                + ("" if self._masks[i, 0] == 0 else " (not at a decision point)")
+            )
+        ctl = self.controller
+        dec = ctl.deciding()
+        for i in np.flatnonzero(dec).tolist():
+            ctl.assign(i, int(acts[i]))
+            self.decisions += 1
+        inner = self.inner
         total = 0.0
         steps = 0
         while True:
@@ -188,22 +250,12 @@ class MacroEnv(ParallelEnv[str, AgentObservation, np.int64]):
             total += reward
             steps += 1
             ctl.after_step()
-            if trunc or ctl.deciding().any():
+            dec = ctl.deciding()
+            if trunc or dec.any():
                 break
-        infos = inner.infos(agents)
-        obs = self._observe()
-        dec = ctl.deciding()
-        dt = inner.world.dt
-        out_infos: dict[str, MacroInfo] = {
-            a: {**infos[a], "elapsed_steps": steps, "elapsed_s": steps * dt,
-                "deciding": bool(dec[i])}
-            for i, a in enumerate(agents)
-        }  # fmt: skip
-        rewards = dict.fromkeys(agents, total)
+        obs, self._masks = ctl.observe()
         self.agents = list(inner.agents)
-        return (
-            obs, rewards, dict.fromkeys(agents, False), dict.fromkeys(agents, trunc), out_infos
-        )  # fmt: skip
+        return MacroStep(obs, self._masks, total, bool(trunc), steps, dec)
 
     def _name(self, v: int) -> str:
         return Macro(v).name.lower() if v < Macro.TARGET else f"target {v - Macro.TARGET}"
