@@ -63,6 +63,7 @@ __all__ = [
     "Backend",
     "StartMethod",
     "parallel_map",
+    "watch_parent",
 ]
 
 T = TypeVar("T")
@@ -200,7 +201,7 @@ _CLAIMS: Any = None
 def _init_worker(parent: int | None, claims: Any) -> None:
     global _CLAIMS
     _CLAIMS = claims
-    _watch_parent(parent)
+    watch_parent(parent)
 
 
 def _claim(claims: Any, i: int) -> bool:
@@ -255,8 +256,9 @@ def _stop_on_sigterm(pool: ProcessPoolExecutor) -> Iterator[None]:
             signal.signal(signal.SIGTERM, previous)
 
 
-def _watch_parent(parent: int | None) -> None:
-    """Worker initializer: exit when the parent process is gone (see the module docstring)."""
+def watch_parent(parent: int | None) -> None:
+    """Exit this process when its parent (``parent``, default the current one) is gone: the
+    worker initializer of the local pool, and of other worker processes of the package."""
     watched = os.getppid() if parent is None else parent
     if os.getppid() != watched:  # the parent died before this worker started
         os._exit(1)

@@ -147,6 +147,9 @@ class MacroEnv(ParallelEnv[str, AgentObservation, np.int64]):
     def _observe(self) -> Observations:
         obs, masks = self.controller.observe()
         self._masks = masks
+        return self._as_dicts(obs, masks)
+
+    def _as_dicts(self, obs: Float32Array, masks: Int8Array) -> Observations:
         return {
             a: {"observation": o, "action_mask": m}
             for a, o, m in zip(self.possible_agents, list(obs), list(masks))
@@ -208,10 +211,7 @@ class MacroEnv(ParallelEnv[str, AgentObservation, np.int64]):
                 "deciding": bool(dec[i])}
             for i, a in enumerate(agents)
         }  # fmt: skip
-        obs = {
-            a: {"observation": o, "action_mask": m}
-            for a, o, m in zip(self.possible_agents, list(res.obs), list(res.masks))
-        }
+        obs = self._as_dicts(res.obs, res.masks)
         rewards = dict.fromkeys(agents, res.reward)
         trunc = res.truncated
         return (
