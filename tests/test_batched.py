@@ -185,3 +185,24 @@ def test_decision_buffer_gae_follows_each_agents_own_decisions():
     np.testing.assert_allclose(buf.returns, buf.advantages + np.array([1.0, 2.0, 3.0]), rtol=1e-6)
     np.testing.assert_array_equal(buf.actions, [1, 2, 3])
     assert buf.pos == 3
+
+
+def test_ppo_script_trains_and_resumes_on_decisions(tmp_path):
+    from gatherzoo.learning.saved import load_model
+    from gatherzoo.learning.sb3_batched import DecisionPPO
+    from test_train import PPO_EVAL, curve, script
+
+    ppo = script("ppo")
+    out = tmp_path / "run"
+    args = ["--rollouts", "decisions", "--processes", "2", "--n-copies", "2", "--n-steps", "8",
+            "--batch-size", "32", "--n-epochs", "1", *PPO_EVAL, "--out", str(out)]  # fmt: skip
+    best = ppo.main([*args, "--total-steps", "64", "--eval-every", "32"])
+    model, settings = load_model(best, trust=True)
+    assert isinstance(model, DecisionPPO) and settings.action_mode == "macro"
+    first = curve(out)
+    ppo.main([*args, "--total-steps", "160", "--eval-every", "64", "--resume",
+              str(out / "last.zip"), "--trust"])  # fmt: skip
+    assert float(curve(out)[-1]["agent_steps"]) >= 160 and len(curve(out)) > len(first)
+    with pytest.raises(ValueError, match="--rollouts"):
+        plain = [a for a in args if a not in ("decisions", "--rollouts")]
+        ppo.main([*plain, "--total-steps", "200", "--resume", str(out / "last.zip"), "--trust"])

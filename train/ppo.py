@@ -14,9 +14,15 @@ evaluation episode on the held-out map of its seed (100000 ...).
 
 Writes into ``--out``: ``best.zip`` / ``last.zip`` (policy files of ``gatherzoo.learning.saved``),
 ``curve.csv``, ``curve.png``, ``baselines.json``, TensorBoard logs in ``tb/``, ``run.json``.
-The macro mode discounts per decision (SB3's fixed ``gamma``) by default; ``--smdp`` discounts
-each decision by ``gamma ** elapsed seconds`` instead (:mod:`gatherzoo.learning.smdp`; ``--gamma``
-is then per second of mission time).
+In macro mode ``--rollouts decisions`` keeps only the samples of deciding agents
+(:class:`gatherzoo.learning.sb3_batched.DecisionPPO` on the copies batched over ``--processes``
+processes, discounted by ``gamma ** elapsed seconds``; ``--gamma`` is then per second of mission
+time, ``--total-steps`` counts decisions). ``--rollouts all`` (the default, the mode of the
+committed policies' recorded commands) is MaskablePPO on every agent's sample of every wrapper
+step, "continue" included; it discounts per sample (SB3's fixed ``gamma``), or with ``--smdp``
+by ``gamma ** elapsed seconds`` (:mod:`gatherzoo.learning.smdp`). Shaping (``--shaping``) and
+``--scenario generated`` take ``--rollouts all``. In macro mode ``run.json`` records the
+decisions made (``decisions``) beside the samples trained on (``env_steps``).
 """
 
 from __future__ import annotations
@@ -33,18 +39,20 @@ from sb3_contrib import MaskablePPO
 from stable_baselines3.common.callbacks import CallbackList
 
 from gatherzoo.learning.saved import PolicySettings, load_model
+from gatherzoo.learning.sb3_batched import DecisionPPO
 from gatherzoo.learning.smdp import ElapsedTime, SMDPRolloutBuffer
 from gatherzoo.learning.training import (
     EvalCallback,
     ProgressCallback,
     baselines,
     macro_settings,
+    make_batched_env,
     make_vec_env,
     parse_args,
     write_run_record,
 )
 from gatherzoo.scenario.config import parse_override
-from gatherzoo.scenario.generated import load_source, scenario_for
+from gatherzoo.scenario.generated import ScenarioFamily, load_source, scenario_for
 
 
 @dataclass
@@ -60,7 +68,9 @@ class Args:
     roles: Literal["scenario", "workers"] = field(
         default="scenario", metadata={"help": "the scenario's n_collectors, or all workers"}
     )
-    total_steps: int = field(default=300_000, metadata={"help": "agent-steps to train"})
+    total_steps: int = field(
+        default=300_000, metadata={"help": "samples to train (agent-steps, or decisions)"}
+    )
     n_copies: int = field(default=16, metadata={"help": "env copies (x N agents sub-envs)"})
     n_steps: int = field(default=64, metadata={"help": "rollout steps per sub-env"})
     batch_size: int = field(default=512, metadata={"help": "minibatch size"})
@@ -71,6 +81,16 @@ class Args:
     )
     smdp: bool = field(
         default=False, metadata={"help": "macro mode: discount by gamma ** elapsed seconds"}
+    )
+    rollouts: Literal["all", "decisions"] = field(
+        default="all",
+        metadata={
+            "help": "macro mode: samples of deciding agents only (batched, SMDP) or of every "
+            "agent each wrapper step, 'continue' included"
+        },
+    )
+    processes: int = field(
+        default=2, metadata={"help": "--rollouts decisions: processes stepping the copies"}
     )
     gae_lambda: float = field(default=0.95, metadata={"help": "GAE lambda"})
     clip_range: float = field(default=0.2, metadata={"help": "PPO clip range"})
@@ -118,22 +138,34 @@ def main(argv: list[str] | None = None) -> Path:
         geodesic=args.geodesic and args.action_mode == "primitive",
     )
     scale = args.reward_scale or float(scenario_for(scenario, args.eval_seed).n_goals)
-    venv = make_vec_env(
-        scenario, settings, args.n_copies, args.seed, args.shaping, args.gamma, scale
-    )
-    venv.seed(1000 * args.seed)
+    decisions = args.action_mode == "macro" and args.rollouts == "decisions"
+    if decisions:
+        if args.shaping > 0 or isinstance(scenario, ScenarioFamily):
+            raise ValueError(
+                "--rollouts decisions: one scenario without --shaping (else --rollouts all)"
+            )
+        venv = make_batched_env(scenario, settings, args.n_copies, args.seed, scale, args.processes)
+    else:
+        venv = make_vec_env(
+            scenario, settings, args.n_copies, args.seed, args.shaping, args.gamma, scale
+        )
+        venv.seed(1000 * args.seed)
 
     if args.smdp and args.action_mode != "macro":
         raise ValueError("--smdp: only for --action-mode macro (primitive steps all last dt)")
     smdp: dict[str, Any] = {"rollout_buffer_class": SMDPRolloutBuffer} if args.smdp else {}
+    if decisions:
+        smdp = {}  # DecisionPPO discounts by elapsed seconds anyway
     if args.resume:
         model, _ = load_model(args.resume, trust=args.trust)
-        if args.smdp != isinstance(model.rollout_buffer, SMDPRolloutBuffer):
-            raise ValueError(f"--resume {args.resume!r}: pass --smdp as the run did, or leave it")
+        if decisions != isinstance(model, DecisionPPO) or (
+            not decisions and args.smdp != isinstance(model.rollout_buffer, SMDPRolloutBuffer)
+        ):
+            raise ValueError(f"--resume {args.resume!r}: pass --rollouts and --smdp as the run did")
         model.set_env(venv)
         model.tensorboard_log = str(out / "tb")
     else:
-        model = MaskablePPO(
+        model = (DecisionPPO if decisions else MaskablePPO)(
             "MlpPolicy",
             venv,
             n_steps=args.n_steps,
@@ -176,12 +208,14 @@ def main(argv: list[str] | None = None) -> Path:
         total_timesteps=remaining,
         callback=CallbackList(
             [evaluator, ProgressCallback(args.total_steps, args.wall_budget_s)]
-            + ([ElapsedTime()] if args.smdp else [])
+            + ([ElapsedTime()] if args.smdp and not decisions else [])
         ),
         reset_num_timesteps=not args.resume,
         tb_log_name="ppo",
     )
     wall = evaluator.wall_offset + time.perf_counter() - t_start
+    made = _decisions(venv)
+    venv.close()
     run = write_run_record(
         out,
         "ppo.py",
@@ -192,9 +226,18 @@ def main(argv: list[str] | None = None) -> Path:
         best_return=evaluator.best,
         eval_seeds=seeds,
         baselines=base,
+        **({"decisions": made} if args.action_mode == "macro" else {}),
     )
     print(f"done: {run['env_steps']} agent-steps in {wall:.0f} s; best {evaluator.best:.3f}")
     return out / "best.zip"
+
+
+def _decisions(venv: Any) -> int:
+    """Choices made by deciding agents in the training copies (this run's share)."""
+    inner = getattr(venv, "parallel", venv)  # ScaleReward wraps a ParallelVecEnv
+    if hasattr(inner, "decisions"):
+        return int(inner.decisions)
+    return sum(int(getattr(getattr(e, "unwrapped", e), "decisions", 0)) for e in inner.envs)
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ for any name that ends in ``.zip``.
 
 from __future__ import annotations
 
+import base64
 import json
 import zipfile
 from collections.abc import Mapping
@@ -138,25 +139,40 @@ def check_policy(path: str | Path, *, trust: bool = False) -> PolicySettings:
 
 
 def load_model(path: str | Path, *, trust: bool = False) -> tuple[Any, PolicySettings]:
-    """The MaskablePPO model and settings of a policy file (hash checked unless ``trust``)."""
+    """The model and settings of a policy file (hash checked unless ``trust``): a MaskablePPO,
+    or a :class:`~gatherzoo.learning.sb3_batched.DecisionPPO` for one trained with it."""
     p = Path(path)
     settings = check_policy(p, trust=trust)
+    own = _own_classes(p)
+    if own.get("rollout_buffer_class") is not None and (
+        own["rollout_buffer_class"].__name__ == "DecisionBuffer"
+    ):
+        from gatherzoo.learning.sb3_batched import DecisionPPO
+
+        return DecisionPPO.load(p, device="cpu", custom_objects=own), settings
     from sb3_contrib import MaskablePPO
 
-    return MaskablePPO.load(p, device="cpu", custom_objects=_own_classes(p)), settings
+    return MaskablePPO.load(p, device="cpu", custom_objects=own), settings
 
 
 def _own_classes(path: Path) -> dict[str, Any]:
     """This package's classes that SB3 pickled by module path, given by their current home.
 
     SB3 saves a model's ``rollout_buffer_class`` by reference; a zip trained with
-    :class:`~gatherzoo.learning.smdp.SMDPRolloutBuffer` names the module that held it then. The
-    ``data`` member is JSON: reading it unpickles nothing.
+    :class:`~gatherzoo.learning.smdp.SMDPRolloutBuffer` may name the module that held it then,
+    one trained by :class:`~gatherzoo.learning.sb3_batched.DecisionPPO` names
+    ``DecisionBuffer``. The ``data`` member is JSON and the class's pickle is read as bytes:
+    nothing is unpickled here.
     """
     with zipfile.ZipFile(path) as z:
         data = json.loads(z.read("data")) if "data" in z.namelist() else {}
     item = data.get("rollout_buffer_class") if isinstance(data, dict) else None
     if isinstance(item, dict) and str(item.get("__module__", "")).startswith("gatherzoo."):
+        raw = base64.b64decode(str(item.get(":serialized:", "")))
+        if b"DecisionBuffer" in raw:
+            from gatherzoo.learning.sb3_batched import DecisionBuffer
+
+            return {"rollout_buffer_class": DecisionBuffer}
         from gatherzoo.learning.smdp import SMDPRolloutBuffer
 
         return {"rollout_buffer_class": SMDPRolloutBuffer}

@@ -275,12 +275,11 @@ class DecisionPPO(MaskablePPO):
 
     rollout_buffer: DecisionBuffer
 
-    def __init__(self, policy: Any, env: MacroVecEnv, **kw: Any) -> None:
-        if not isinstance(env, MacroVecEnv):
+    def __init__(self, policy: Any, env: MacroVecEnv | None, **kw: Any) -> None:
+        if env is not None and not isinstance(env, MacroVecEnv):  # None: SB3's ``load``
             raise TypeError(f"DecisionPPO: env must be a MacroVecEnv, got {type(env).__name__}")
         kw["rollout_buffer_class"] = DecisionBuffer
-        super().__init__(policy, env, **kw)
-        self._streams: dict[str, np.ndarray] = {}
+        super().__init__(policy, env, **kw)  # type: ignore[arg-type]
 
     def _act(self, obs: np.ndarray, masks: np.ndarray) -> tuple[np.ndarray, ...]:
         with th.no_grad():
@@ -301,8 +300,10 @@ class DecisionPPO(MaskablePPO):
         n_rollout_steps: int,
         use_masking: bool = True,
     ) -> bool:
-        if not isinstance(env, MacroVecEnv):  # pragma: no cover - __init__ checks it
-            raise TypeError("DecisionPPO.collect_rollouts: env must be a MacroVecEnv")
+        if not isinstance(env, MacroVecEnv):
+            raise TypeError(
+                f"DecisionPPO: its env must be a MacroVecEnv, got {type(env).__name__}"
+            )
         self.policy.set_training_mode(False)
         buf = rollout_buffer
         buf.reset()

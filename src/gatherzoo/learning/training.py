@@ -61,6 +61,7 @@ __all__ = [
     "ScaleReward",
     "baselines",
     "evaluate_policy",
+    "make_batched_env",
     "make_vec_env",
     "mean_ci",
     "parse_args",
@@ -173,6 +174,33 @@ def make_vec_env(
 
     venv = ParallelVecEnv(build, n_copies=n_copies, base_seed=1000 * seed)
     return venv if reward_scale == 1.0 else ScaleReward(venv, reward_scale)
+
+
+def make_batched_env(
+    scenario: Scenario,
+    settings: PolicySettings,
+    n_copies: int,
+    seed: int,
+    reward_scale: float = 1.0,
+    processes: int = 2,
+) -> Any:
+    """``n_copies`` macro-mode copies of ``scenario`` as one batched
+    :class:`~gatherzoo.learning.sb3_batched.MacroVecEnv` over ``processes`` processes, for
+    :class:`~gatherzoo.learning.sb3_batched.DecisionPPO` (copy ``c`` first reset with seed
+    ``1000 * seed + c``, as :func:`make_vec_env`)."""
+    from gatherzoo.learning.batched import CopySpec
+    from gatherzoo.learning.sb3_batched import MacroVecEnv
+
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"batched rollouts: a scenario, not a family ({scenario!r})")
+    if settings.action_mode != "macro":
+        raise ValueError("batched rollouts: macro mode only")
+    source = load_source(scenario, n_collectors=0) if settings.roles == "workers" else scenario
+    if not isinstance(source, Scenario):  # pragma: no cover - a scenario stays one
+        raise TypeError("batched rollouts: the scenario became a family")
+    spec = CopySpec(source, settings.macro_config())
+    processes = min(processes, n_copies)
+    return MacroVecEnv(spec, n_copies, 1000 * seed, processes, reward_scale)
 
 
 def evaluate_policy(
