@@ -106,7 +106,7 @@ def test_ppo_script_trains_and_resumes_with_smdp(tmp_path):
     assert ppo.main([*args, "--total-steps", "64", "--eval-every", "32"]).exists()
     resume = ["--total-steps", "128", "--resume", str(out / "last.zip"), "--trust"]
     ppo.main([*args, *resume])
-    with pytest.raises(ValueError, match="pass --smdp as the run did"):
+    with pytest.raises(ValueError, match="pass --smdp and --rollouts as the run did"):
         ppo.main([a for a in args if a != "--smdp"] + resume)
     with pytest.raises(ValueError, match="--smdp: only for --action-mode macro"):
         ppo.main(["--action-mode", "primitive", "--smdp", *PPO_SMALL, *PPO_EVAL, "--out",

@@ -161,7 +161,7 @@ def main(argv: list[str] | None = None) -> Path:
         if decisions != isinstance(model, DecisionPPO) or (
             not decisions and args.smdp != isinstance(model.rollout_buffer, SMDPRolloutBuffer)
         ):
-            raise ValueError(f"--resume {args.resume!r}: pass --rollouts and --smdp as the run did")
+            raise ValueError(f"--resume {args.resume!r}: pass --smdp and --rollouts as the run did")
         model.set_env(venv)
         model.tensorboard_log = str(out / "tb")
     else:
