@@ -236,6 +236,7 @@ class RLlibPolicy(Policy):
             from gatherzoo.learning.macro.policy import MacroPolicy
 
             self._inner = MacroPolicy(self._choose, saved_config(settings.macro))
+            self.observes = False
 
     def _logits(self, pid: str, obs: np.ndarray, masks: np.ndarray) -> np.ndarray:
         torch = self._torch

@@ -15,9 +15,10 @@ for any name that ends in ``.zip``.
 from __future__ import annotations
 
 import base64
+import contextlib
 import json
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -207,14 +208,32 @@ class LearnedPolicy(Policy):
             from gatherzoo.learning.sb3 import ModelPolicy
 
             self._inner = ModelPolicy(model, deterministic=det)
+        self.observes = self._inner.observes
         self._geodesic: GeodesicFeatures | None = None
         self._rng_state = torch.get_rng_state()
 
+    @contextlib.contextmanager
+    def _own_rng(self) -> Iterator[None]:
+        """Run the model on this policy's torch RNG state; the global one is left as it was."""
+        import torch
+
+        with torch.random.fork_rng(devices=[]):
+            torch.set_rng_state(self._rng_state)
+            yield
+            self._rng_state = torch.get_rng_state()
+
     def _choose(self, obs: np.ndarray, masks: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        acts, _ = self.model.predict(
-            obs, deterministic=self.settings.deterministic, action_masks=masks.astype(bool)
-        )
-        return np.asarray(acts, dtype=np.int64)
+        """One forward pass for all deciding agents: the masked distribution of the model's
+        policy, sampled (or its mode), as ``model.predict`` computes it without its checks."""
+        import torch
+
+        policy = self.model.policy
+        with self._own_rng(), torch.no_grad():
+            dist = policy.get_distribution(
+                torch.as_tensor(obs, device=policy.device), action_masks=masks.astype(bool)
+            )
+            acts = dist.get_actions(deterministic=self.settings.deterministic)
+        return np.asarray(acts.cpu().numpy(), dtype=np.int64)
 
     def reset_options(self, scenario: Scenario) -> dict[str, Any]:
         if self.settings.roles == "workers":
@@ -235,15 +254,12 @@ class LearnedPolicy(Policy):
         self._inner.reset(env, seed)
 
     def act(self, observations: Observations, infos: Mapping[str, Any]) -> dict[str, int]:
-        import torch
-
-        with torch.random.fork_rng(devices=[]):
-            torch.set_rng_state(self._rng_state)
+        if self.settings.action_mode == "macro":  # the chooser keeps to the policy's RNG
+            return self._inner.act(observations, infos)
+        with self._own_rng():
             if self._geodesic is not None and observations:
                 observations = self._augment(self._geodesic, observations)
-            out = self._inner.act(observations, infos)
-            self._rng_state = torch.get_rng_state()
-        return out
+            return self._inner.act(observations, infos)
 
     @staticmethod
     def _augment(geo: GeodesicFeatures, observations: Observations) -> dict[str, AgentObservation]:

@@ -301,9 +301,7 @@ class DecisionPPO(MaskablePPO):
         use_masking: bool = True,
     ) -> bool:
         if not isinstance(env, MacroVecEnv):
-            raise TypeError(
-                f"DecisionPPO: its env must be a MacroVecEnv, got {type(env).__name__}"
-            )
+            raise TypeError(f"DecisionPPO: its env must be a MacroVecEnv, got {type(env).__name__}")
         self.policy.set_training_mode(False)
         buf = rollout_buffer
         buf.reset()

@@ -480,6 +480,10 @@ class DataGatheringEnv(ParallelEnv[str, AgentObservation, np.int64]):
             self.render()
         return reward, trunc
 
+    def observations(self) -> Observations:
+        """The observations ``step()`` would return now (built afresh; after :meth:`advance`)."""
+        return self._observe()
+
     def infos(self, agents: list[str]) -> Infos:
         """The infos ``step()`` would give ``agents`` now (after :meth:`advance`)."""
         if self._stale and self.mask_in_infos:

@@ -14,6 +14,13 @@ Hooks: :meth:`Policy.act` is compulsory; :meth:`Policy.reset_options` (choose th
 reset options in general) and :meth:`Policy.reset` (read the scenario, plan, seed an RNG) are
 optional.
 
+A policy whose ``observes`` is False reads only the keys of ``observations`` (the live agents),
+never their values: the macro policies, which keep their own news and candidates in a
+controller. :func:`run_episode` then steps the env with
+:meth:`~gatherzoo.mission.data_gathering.DataGatheringEnv.advance` and builds no observation
+(a value read anyway is built on demand); such a policy's actions must be allowed by the masks,
+and the episode is the one ``step()`` plays.
+
 What a policy may read
 ----------------------
 * **Observation** -- ``obs[agent]["observation"]`` and ``["action_mask"]``: each agent's own
@@ -37,8 +44,10 @@ A learned model fits the same interface through a small wrapper (for SB3 models:
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from typing import TYPE_CHECKING, ClassVar
+
+import numpy as np
 
 from gatherzoo.mission.records import AgentObservation, EpisodeSummary, Info
 
@@ -63,6 +72,8 @@ class Policy(ABC):
     """Maps the agents' observations (and infos) to one action per live agent."""
 
     name: ClassVar[str] = "policy"
+    observes: bool = True
+    """Whether :meth:`act` reads the observations' values (module docstring)."""
 
     def reset_options(self, scenario: Scenario) -> dict[str, object]:
         """Reset options this policy needs (e.g. ``{"roles": [...]}``); default none."""
@@ -74,6 +85,31 @@ class Policy(ABC):
     @abstractmethod
     def act(self, observations: Observations, infos: Mapping[str, Info]) -> dict[str, int]:
         """One action (an int in 0..8 allowed by the agent's mask) per live agent."""
+
+
+class _Unobserved(Mapping[str, AgentObservation]):
+    """The live agents of ``env`` as observation keys; a value is built only when read."""
+
+    def __init__(self, env: DataGatheringEnv) -> None:
+        self._env = env
+        self._keys = tuple(env.agents)
+        self._built: Mapping[str, AgentObservation] | None = None
+
+    def __getitem__(self, agent: str) -> AgentObservation:
+        if agent not in self._keys:
+            raise KeyError(agent)
+        if self._built is None:
+            self._built = self._env.observations()
+        return self._built[agent]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._keys)
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+    def __contains__(self, agent: object) -> bool:
+        return agent in self._keys
 
 
 def run_episode(
@@ -98,16 +134,26 @@ def run_episode(
     """
     opts = dict(policy.reset_options(env.scenario))
     opts.update(options or {})
+    obs: Observations
     obs, infos = env.reset(seed=seed, options=opts)
     policy.reset(env, seed)
     if on_step is not None:
         on_step(env)
     total = 0.0
     steps = 0
+    quiet = not policy.observes
+    names = env.possible_agents
     while env.agents and (max_steps is None or steps < max_steps):
         actions = policy.act(obs, infos)
-        obs, rewards, _, _, infos = env.step(actions)
-        total += next(iter(rewards.values()))
+        if quiet:
+            agents = env.agents
+            reward, _ = env.advance(np.array([actions.get(a, 0) for a in names], np.int64))
+            infos = env.infos(agents)
+            obs = _Unobserved(env)
+            total += reward
+        else:
+            obs, rewards, _, _, infos = env.step(actions)
+            total += next(iter(rewards.values()))
         steps += 1
         if check_invariants:
             env.world.check_invariants()

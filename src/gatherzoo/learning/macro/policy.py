@@ -39,6 +39,7 @@ class MacroPolicy(Policy):
     """Primitive actions from a chooser of macros (see the module docstring)."""
 
     name = "macro"
+    observes = False  # it reads its controller, not the env's observations
 
     def __init__(self, chooser: Chooser, config: MacroConfig | None = None) -> None:
         self.chooser = chooser
