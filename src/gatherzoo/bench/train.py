@@ -12,10 +12,22 @@ on ``paper-a`` too):
   ``macro_random_paper_a`` with ``"grid"`` (the default), the same keys with ``_fmm`` after
   them with ``"fmm"`` (the saved policies' mode);
 * MaskablePPO training (rollouts and updates) in primitive mode, agent-steps/s, and in macro
-  mode, decisions/s and samples/s, timed over ``learn`` after a short warm-up.
+  mode, decisions/s and samples/s, timed over ``learn`` after a short warm-up: ``ppo_macro``
+  on :class:`gatherzoo.learning.sb3.ParallelVecEnv` (every agent a sample each wrapper step,
+  "continue" included);
+* macro PPO on the batched env (:class:`gatherzoo.learning.sb3_batched.DecisionPPO` on 2
+  processes, decision samples only): ``ppo_macro_batched`` on ``tiny`` (16 copies) and
+  ``ppo_macro_batched_paper_a`` (4 copies), decisions/s and samples/s (equal but for the
+  open samples a rollout drops);
+* one evaluation episode (``eval_episode``) of the committed learned policy that scored best
+  on ``paper-a`` (:func:`gatherzoo.experiments.demo.default_learned_policy`) beside the
+  expert's on its plan, the same seed, wall seconds of ``run_episode`` in this process (the
+  policy's loading, Alg. 3 and a short warm-up episode each excluded), and their ratio.
 
-The targets: at least 20,000 agent-steps/s of primitive training and 5,000 decisions/s
-of macro training. A script that prints figures, never a test.
+The targets: at least 20,000 agent-steps/s of primitive training, 4,000 decisions/s of macro
+training on ``tiny`` and 1,000 on ``paper-a``, and a learned episode at most 1.2x the
+expert's. ``--quick`` shortens every measure (and plays the episodes on a 100 s ``tiny``). A
+script that prints figures, never a test.
 """
 
 from __future__ import annotations
@@ -86,6 +98,70 @@ def ppo_rate(mode: ActionMode, copies: int, steps: int) -> dict[str, float]:
     return {"samples_per_s": steps / dt, "decisions_per_s": (_decisions(venv) - d0) / dt}
 
 
+def batched_rate(
+    copies: int, steps: int, scenario: str = "tiny", processes: int = 2
+) -> dict[str, float]:
+    """DecisionPPO on ``copies`` batched copies of ``scenario`` for ``steps`` decisions after
+    one rollout of warm-up: decisions/s made and samples/s trained on."""
+    import torch
+
+    from gatherzoo.learning.saved import PolicySettings
+    from gatherzoo.learning.sb3_batched import DecisionPPO
+    from gatherzoo.learning.training import make_batched_env
+    from gatherzoo.scenario.config import load_scenario
+
+    torch.set_num_threads(1)
+    settings = PolicySettings(action_mode="macro", macro={"paths": "grid"})
+    venv = make_batched_env(load_scenario(scenario), settings, copies, 0, processes=processes)
+    try:
+        model = DecisionPPO(
+            "MlpPolicy", venv, n_steps=64, batch_size=512, n_epochs=4, seed=0, device="cpu",
+            policy_kwargs={"net_arch": [128, 128]},
+        )  # fmt: skip
+        model.learn(64 * venv.num_envs)  # warm-up: one rollout and update
+        d0, s0 = venv.decisions, model.num_timesteps
+        t0 = time.perf_counter()
+        model.learn(steps, reset_num_timesteps=False)
+        dt = time.perf_counter() - t0
+    finally:
+        venv.close()
+    return {
+        "decisions_per_s": (venv.decisions - d0) / dt,
+        "samples_per_s": (model.num_timesteps - s0) / dt,
+        "processes": float(processes),
+    }
+
+
+def eval_episodes(quick: bool = False, seed: int = 200_000) -> dict[str, Any]:
+    """Wall seconds of one episode of the best committed learned policy on ``paper-a`` and of
+    the expert on its plan, same seed (loading, Alg. 3 and a warm-up episode excluded)."""
+    from gatherzoo.experiments.demo import default_learned_policy
+    from gatherzoo.mission.data_gathering import DataGatheringEnv
+    from gatherzoo.policies import make_policy, run_episode
+    from gatherzoo.policies.planned import planned_policy, policy_for_plan
+    from gatherzoo.scenario.config import load_scenario
+
+    sc = load_scenario("tiny", t_mission=100.0) if quick else load_scenario("paper-a")
+    path = default_learned_policy(load_scenario("paper-a"))
+    expert_cls = planned_policy("expert")
+    if path is None or expert_cls is None:  # pragma: no cover - a checkout has both
+        return {}
+    plan = expert_cls.scenario_plan(sc, processes=1 if quick else None)
+    out: dict[str, Any] = {"scenario": sc.name, "seed": seed, "learned_policy": path.stem}
+    for key, pol in (
+        ("learned_s", make_policy(str(path))),
+        ("expert_s", policy_for_plan("expert", plan)),
+    ):
+        warm = DataGatheringEnv(load_scenario(sc.name, t_mission=10.0))
+        run_episode(warm, pol, seed=seed)
+        env = DataGatheringEnv(sc)
+        t0 = time.perf_counter()
+        run_episode(env, pol, seed=seed)
+        out[key] = time.perf_counter() - t0
+    out["ratio"] = out["learned_s"] / out["expert_s"]
+    return out
+
+
 def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
     from gatherzoo.bench.env import measure
     from gatherzoo.utils.io import print_json
@@ -111,6 +187,11 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
             "samples_per_s"
         ],
         "ppo_macro": ppo_rate("macro", copies, ppo_steps),
+        "ppo_macro_batched": batched_rate(copies, ppo_steps),
+        "ppo_macro_batched_paper_a": batched_rate(
+            PAPER_A_COPIES, ppo_steps // 8 if quick else ppo_steps // 4, "paper-a"
+        ),
+        "eval_episode": eval_episodes(quick),
     }
     if json_out:
         print_json(out)
@@ -135,6 +216,18 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
     p = out["ppo_macro"]
     print(
         f"  MaskablePPO macro            {p['decisions_per_s']:>10,.0f} decisions/s "
-        f"({p['samples_per_s']:,.0f} samples/s)"
+        f"({p['samples_per_s']:,.0f} samples/s, 'continue' included)"
     )
+    for key, what in (("ppo_macro_batched", "tiny   "), ("ppo_macro_batched_paper_a", "paper-a")):
+        b = out[key]
+        print(
+            f"  DecisionPPO batched, {what} {b['decisions_per_s']:>10,.0f} decisions/s "
+            f"({b['samples_per_s']:,.0f} samples/s, {b['processes']:.0f} processes)"
+        )
+    e = out["eval_episode"]
+    if e:
+        print(
+            f"  {e['scenario']} episode, seed {e['seed']}: {e['learned_policy']} "
+            f"{e['learned_s']:.2f} s, expert {e['expert_s']:.2f} s ({e['ratio']:.2f}x)"
+        )
     return out
