@@ -125,6 +125,11 @@ class MacroBatch:
         self.obs_size = env.config.obs_size
         self.n_actions = env.config.n_actions
         self._started = False
+        self._current: list[MacroStep] = [
+            MacroStep(
+                np.zeros(0, np.float32), np.zeros(0, np.int8), 0.0, False, 0, np.zeros(0, bool)
+            )
+        ] * self.copies
 
     @property
     def decisions(self) -> int:
@@ -148,13 +153,16 @@ class MacroBatch:
         for c, env in enumerate(self.envs):
             r = env.reset_arrays(seed=None if seed is None else int(seed) + c)
             obs[c], masks[c], dec[c] = r.obs, r.masks, r.deciding
+            self._current[c] = r
         self._started = True
         z = np.zeros(self.copies)
         return BatchStep(obs, masks, dec, z, z.copy(), np.zeros(self.copies, bool), obs, [])
 
-    def step(self, actions: IntArray) -> BatchStep:
+    def step(self, actions: IntArray, hold: BoolArray | None = None) -> BatchStep:
         """Step every copy with its row of ``(B, N)`` macros (those of deciding agents are
-        read; the others must be ``continue``, as the masks say)."""
+        read; the others must be ``continue``, as the masks say). A copy whose ``hold`` is
+        True is not stepped: its rows repeat its current observation, with no reward and no
+        time elapsed (an env runner's "reset on the next step")."""
         if not self._started:
             raise RuntimeError("MacroBatch.step() before reset()")
         acts = np.asarray(actions, dtype=np.int64).reshape(self.copies, self.n_agents)
@@ -165,7 +173,11 @@ class MacroBatch:
         ended: dict[int, Float32Array] = {}
         episodes: list[tuple[int, EpisodeSummary]] = []
         for c, env in enumerate(self.envs):
-            r: MacroStep = env.step_arrays(acts[c])
+            if hold is not None and hold[c]:
+                r = self._current[c]
+                obs[c], masks[c], dec[c] = r.obs, r.masks, r.deciding
+                continue
+            r = env.step_arrays(acts[c])
             reward[c] = r.reward * self.reward_scale
             elapsed[c] = r.steps * env.inner.world.dt
             if r.truncated:
@@ -174,6 +186,7 @@ class MacroBatch:
                 episodes.append((c, env.episode_summary()))
                 r = env.reset_arrays()
             obs[c], masks[c], dec[c] = r.obs, r.masks, r.deciding
+            self._current[c] = r
         terminal = obs
         if ended:
             terminal = obs.copy()
@@ -197,7 +210,7 @@ def _serve(conn: Any, spec: CopySpec, copies: int, base_seed: int, scale: float)
             cmd, arg = conn.recv()
             if cmd == "close":
                 break
-            out: Any = batch.reset(arg) if cmd == "reset" else batch.step(arg)
+            out: Any = batch.reset(arg) if cmd == "reset" else batch.step(*arg)
             conn.send(("ok", (out, batch.decisions)))
     except (EOFError, KeyboardInterrupt):  # the parent went away
         pass
@@ -267,14 +280,18 @@ class BatchedMacroEnv:
         b = self._bounds
         args: list[Any]
         if cmd == "step":
-            acts = np.asarray(arg, dtype=np.int64).reshape(self.copies, self.n_agents)
-            args = [acts[lo:hi] for lo, hi in itertools.pairwise(b)]
+            acts = np.asarray(arg[0], dtype=np.int64).reshape(self.copies, self.n_agents)
+            hold = arg[1]
+            args = [
+                (acts[lo:hi], None if hold is None else hold[lo:hi])
+                for lo, hi in itertools.pairwise(b)
+            ]
         else:  # reset: each share's first copy is seeded with seed + its first index
             args = [None if arg is None else int(arg) + lo for lo in b[:-1]]
         for w, conn in enumerate(self._conns):
             conn.send((cmd, args[w + 1]))
         try:
-            parts = [self.local.step(args[0]) if cmd == "step" else self.local.reset(args[0])]
+            parts = [self.local.step(*args[0]) if cmd == "step" else self.local.reset(args[0])]
         except Exception:
             for conn in self._conns:  # the workers answer the same call: drain them first
                 conn.recv()
@@ -288,9 +305,9 @@ class BatchedMacroEnv:
         """Reset every copy (see :meth:`MacroBatch.reset`)."""
         return self._call("reset", seed)
 
-    def step(self, actions: IntArray) -> BatchStep:
+    def step(self, actions: IntArray, hold: BoolArray | None = None) -> BatchStep:
         """Step every copy (see :meth:`MacroBatch.step`)."""
-        return self._call("step", actions)
+        return self._call("step", (actions, hold))
 
     def close(self) -> None:
         for conn in self._conns:
