@@ -117,12 +117,14 @@ def test_bench_train_quick_prints_every_rate(capsys):
     for part in ("macro_random", "macro_random_paper_a", "macro_random_fmm", "ppo_macro"):
         # Every decision is one sample, and samples also count mid-macro "continue" steps.
         assert 0 < out[part]["decisions_per_s"] <= out[part]["samples_per_s"]
-    for part in ("ppo_macro_batched", "ppo_macro_batched_paper_a"):
+    for part, procs in (
+        ("ppo_macro_batched", 2), ("ppo_macro_batched_1p", 1), ("ppo_macro_batched_paper_a", 2)
+    ):  # fmt: skip
         # decision samples only: a rollout drops at most the open ones, one per agent
         b = out[part]
-        assert 0 < b["samples_per_s"] <= b["decisions_per_s"] and b["processes"] == 2
+        assert 0 < b["samples_per_s"] <= b["decisions_per_s"] and b["processes"] == procs
     ev = out["eval_episode"]
-    assert ev["learned_s"] > 0 and ev["expert_s"] > 0 and ev["learned_policy"]
+    assert min(ev["learned_s"], ev["learned_grid_s"], ev["expert_s"]) > 0 and ev["learned_policy"]
 
 
 @pytest.mark.parametrize("shaping", [0.0, 0.05])

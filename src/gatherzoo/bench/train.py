@@ -18,11 +18,13 @@ on ``paper-a`` too):
 * macro PPO on the batched env (:class:`gatherzoo.learning.sb3_batched.DecisionPPO` on 2
   processes, decision samples only): ``ppo_macro_batched`` on ``tiny`` (16 copies) and
   ``ppo_macro_batched_paper_a`` (4 copies), decisions/s and samples/s (equal but for the
-  open samples a rollout drops);
+  open samples a rollout drops), and ``ppo_macro_batched_1p``, tiny in one process;
 * one evaluation episode (``eval_episode``) of the committed learned policy that scored best
   on ``paper-a`` (:func:`gatherzoo.experiments.demo.default_learned_policy`) beside the
   expert's on its plan, the same seed, wall seconds of ``run_episode`` in this process (the
-  policy's loading, Alg. 3 and a short warm-up episode each excluded), and their ratio.
+  policy's loading, Alg. 3 and a short warm-up episode each excluded), and their ratio;
+  ``learned_grid_s`` is the same model with ``paths = "grid"`` (the committed policies
+  record FMM paths, which compute a field per new request cell).
 
 The targets: at least 20,000 agent-steps/s of primitive training, 4,000 decisions/s of macro
 training on ``tiny`` and 1,000 on ``paper-a``, and a learned episode at most 1.2x the
@@ -32,6 +34,7 @@ script that prints figures, never a test.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import platform
 import time
@@ -40,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from gatherzoo.learning.macro.controller import PathMode
-from gatherzoo.learning.saved import ActionMode
+from gatherzoo.learning.saved import ActionMode, LearnedPolicy
 
 PAPER_A_COPIES = 4
 
@@ -148,8 +151,13 @@ def eval_episodes(quick: bool = False, seed: int = 200_000) -> dict[str, Any]:
         return {}
     plan = expert_cls.scenario_plan(sc, processes=1 if quick else None)
     out: dict[str, Any] = {"scenario": sc.name, "seed": seed, "learned_policy": path.stem}
+    learned = make_policy(str(path))
+    if not isinstance(learned, LearnedPolicy):  # pragma: no cover - a .zip loads as one
+        return {}
+    grid = dataclasses.replace(learned.settings, macro={**learned.settings.macro, "paths": "grid"})
     for key, pol in (
-        ("learned_s", make_policy(str(path))),
+        ("learned_s", learned),
+        ("learned_grid_s", LearnedPolicy(learned.model, grid)),
         ("expert_s", policy_for_plan("expert", plan)),
     ):
         warm = DataGatheringEnv(load_scenario(sc.name, t_mission=10.0))
@@ -159,6 +167,7 @@ def eval_episodes(quick: bool = False, seed: int = 200_000) -> dict[str, Any]:
         run_episode(env, pol, seed=seed)
         out[key] = time.perf_counter() - t0
     out["ratio"] = out["learned_s"] / out["expert_s"]
+    out["ratio_grid"] = out["learned_grid_s"] / out["expert_s"]
     return out
 
 
@@ -188,6 +197,7 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
         ],
         "ppo_macro": ppo_rate("macro", copies, ppo_steps),
         "ppo_macro_batched": batched_rate(copies, ppo_steps),
+        "ppo_macro_batched_1p": batched_rate(copies, ppo_steps, processes=1),
         "ppo_macro_batched_paper_a": batched_rate(
             PAPER_A_COPIES, ppo_steps // 8 if quick else ppo_steps // 4, "paper-a"
         ),
@@ -218,7 +228,11 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
         f"  MaskablePPO macro            {p['decisions_per_s']:>10,.0f} decisions/s "
         f"({p['samples_per_s']:,.0f} samples/s, 'continue' included)"
     )
-    for key, what in (("ppo_macro_batched", "tiny   "), ("ppo_macro_batched_paper_a", "paper-a")):
+    for key, what in (
+        ("ppo_macro_batched", "tiny   "),
+        ("ppo_macro_batched_1p", "tiny   "),
+        ("ppo_macro_batched_paper_a", "paper-a"),
+    ):
         b = out[key]
         print(
             f"  DecisionPPO batched, {what} {b['decisions_per_s']:>10,.0f} decisions/s "
@@ -228,6 +242,7 @@ def main(json_out: bool = False, quick: bool = False) -> dict[str, Any]:
     if e:
         print(
             f"  {e['scenario']} episode, seed {e['seed']}: {e['learned_policy']} "
-            f"{e['learned_s']:.2f} s, expert {e['expert_s']:.2f} s ({e['ratio']:.2f}x)"
+            f"{e['learned_s']:.2f} s ({e['ratio']:.2f}x the expert's {e['expert_s']:.2f} s); "
+            f"with grid paths {e['learned_grid_s']:.2f} s ({e['ratio_grid']:.2f}x)"
         )
     return out
