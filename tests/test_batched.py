@@ -113,7 +113,7 @@ def test_macro_vec_env_runs_maskable_ppo_with_continue_samples():
 
     from gatherzoo.learning.sb3_batched import MacroVecEnv
 
-    venv = MacroVecEnv(spec(t_mission=20.0), copies=2, processes=1)
+    venv = MacroVecEnv(BatchedMacroEnv(spec(t_mission=20.0), copies=2, processes=1))
     try:
         model = MaskablePPO("MlpPolicy", venv, n_steps=16, batch_size=32, seed=0, device="cpu")
         model.learn(160)
@@ -130,7 +130,7 @@ def test_macro_vec_env_runs_maskable_ppo_with_continue_samples():
 def learn_decisions(seed: int, steps: int = 600) -> tuple[object, object]:
     from gatherzoo.learning.sb3_batched import DecisionPPO, MacroVecEnv
 
-    venv = MacroVecEnv(spec(t_mission=20.0), copies=2, base_seed=seed, processes=1)
+    venv = MacroVecEnv(BatchedMacroEnv(spec(t_mission=20.0), 2, base_seed=seed, processes=1))
     model = DecisionPPO(
         "MlpPolicy", venv, n_steps=32, batch_size=64, n_epochs=2, seed=seed, device="cpu",
         gamma=0.99,

@@ -7,7 +7,7 @@ import pytest
 
 pytest.importorskip("ray.rllib")
 
-from gatherzoo.learning.batched import CopySpec
+from gatherzoo.learning.batched import BatchedMacroEnv, CopySpec
 from gatherzoo.learning.rllib_batched import MacroEnvRunner, MacroVectorEnv, batched_config
 from gatherzoo.scenario.config import load_scenario
 
@@ -17,7 +17,7 @@ def legal(obs: dict, rng: np.random.Generator) -> dict[str, int]:
 
 
 def test_only_deciding_agents_observe_and_a_copy_resets_on_the_next_step():
-    env = MacroVectorEnv(CopySpec(load_scenario("tiny", t_mission=10.0)), 2, processes=2)
+    env = MacroVectorEnv(BatchedMacroEnv(CopySpec(load_scenario("tiny", t_mission=10.0)), 2))
     try:
         obs, _ = env.reset(seed=3)
         assert [sorted(o) for o in obs] == [env.agent_ids] * 2  # everyone decides at reset

@@ -72,19 +72,13 @@ class MacroAgents(MultiAgentEnv):
 
 
 class MacroVectorEnv(VectorMultiAgentEnv):
-    """B copies of the macro env for RLlib's env runners (see the module docstring)."""
+    """The copies of ``batch`` for RLlib's env runners (see the module docstring)."""
 
-    def __init__(
-        self,
-        spec: CopySpec,
-        copies: int,
-        base_seed: int = 0,
-        processes: int = 2,
-        reward_scale: float = 1.0,
-    ) -> None:
+    def __init__(self, batch: BatchedMacroEnv) -> None:
         super().__init__()
-        self.batch = BatchedMacroEnv(spec, copies, base_seed, min(processes, copies), reward_scale)
-        agents = MacroAgents(spec)
+        self.batch = batch
+        copies = batch.copies
+        agents = MacroAgents(batch.spec)
         self.envs = [agents] * copies
         self.num_envs = copies
         self.agent_ids = list(agents.ids)
@@ -168,13 +162,9 @@ class MacroEnvRunner(MultiAgentEnvRunner):
         cfg = dict(self.config.env_config or {})
         scale = float(cfg.get("reward_scale", 1.0))
         seed = int(self.config.seed or 0) * 1000 + 100 * int(getattr(self, "worker_index", 0) or 0)
-        self.env = MacroVectorEnv(
-            spec_of(cfg),
-            int(self.config.num_envs_per_env_runner),
-            seed,
-            int(cfg.get("processes", 2)),
-            scale,
-        )
+        copies = int(self.config.num_envs_per_env_runner)
+        processes = min(int(cfg.get("processes", 2)), copies)
+        self.env = MacroVectorEnv(BatchedMacroEnv(spec_of(cfg), copies, seed, processes, scale))
         self.num_envs = self.env.num_envs
         self._needs_initial_reset = True
 

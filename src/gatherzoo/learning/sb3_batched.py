@@ -44,25 +44,19 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecEnv
 
 from gatherzoo.grid.arrays import IntArray
-from gatherzoo.learning.batched import BatchedMacroEnv, BatchStep, CopySpec
+from gatherzoo.learning.batched import BatchedMacroEnv, BatchStep
 
 __all__ = ["DecisionBuffer", "DecisionPPO", "MacroVecEnv"]
 
 
 class MacroVecEnv(VecEnv):
-    """B copies x N agents of the macro env as SB3 sub-envs (see the module docstring)."""
+    """The copies of ``batch`` x N agents as SB3 sub-envs (see the module docstring); closing
+    it closes ``batch``."""
 
-    def __init__(
-        self,
-        spec: CopySpec,
-        copies: int,
-        base_seed: int = 0,
-        processes: int = 2,
-        reward_scale: float = 1.0,
-    ) -> None:
-        self.batch = BatchedMacroEnv(spec, copies, base_seed, processes, reward_scale)
-        self.copies, self.n_agents = self.batch.copies, self.batch.n_agents
-        cfg = spec.macro
+    def __init__(self, batch: BatchedMacroEnv) -> None:
+        self.batch = batch
+        self.copies, self.n_agents = batch.copies, batch.n_agents
+        cfg = batch.spec.macro
         obs_space = spaces.Box(-1.0, 1.0, (cfg.obs_size,), np.float32)
         self.render_mode = None
         super().__init__(self.copies * self.n_agents, obs_space, spaces.Discrete(cfg.n_actions))

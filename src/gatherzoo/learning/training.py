@@ -188,7 +188,7 @@ def make_batched_env(
     :class:`~gatherzoo.learning.sb3_batched.MacroVecEnv` over ``processes`` processes, for
     :class:`~gatherzoo.learning.sb3_batched.DecisionPPO` (copy ``c`` first reset with seed
     ``1000 * seed + c``, as :func:`make_vec_env`)."""
-    from gatherzoo.learning.batched import CopySpec
+    from gatherzoo.learning.batched import BatchedMacroEnv, CopySpec
     from gatherzoo.learning.sb3_batched import MacroVecEnv
 
     if not isinstance(scenario, Scenario):
@@ -200,7 +200,7 @@ def make_batched_env(
         raise TypeError("batched rollouts: the scenario became a family")
     spec = CopySpec(source, settings.macro_config())
     processes = min(processes, n_copies)
-    return MacroVecEnv(spec, n_copies, 1000 * seed, processes, reward_scale)
+    return MacroVecEnv(BatchedMacroEnv(spec, n_copies, 1000 * seed, processes, reward_scale))
 
 
 def evaluate_policy(
