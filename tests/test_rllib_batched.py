@@ -59,3 +59,17 @@ def test_env_runner_samples_decisions_from_the_batched_copies():
             assert e.agent_steps() < 4 * e.env_steps()
     finally:
         runner.stop()
+
+
+@pytest.mark.slow
+def test_rllib_ppo_script_trains_one_iteration_on_batched_runners(tmp_path):
+    from test_rllib import SHORT, SMALL
+    from test_train import script
+
+    out = tmp_path / "run"
+    script("rllib_ppo").main(
+        [*SHORT, *SMALL, "--iterations", "1", "--env-runners", "1", "--envs-per-runner", "2",
+         "--batched", "2", "--out", str(out)]
+    )  # fmt: skip
+    rows = (out / "progress.csv").read_text().splitlines()
+    assert len(rows) == 2 and (out / "policy" / "gatherzoo.json").is_file()

@@ -69,6 +69,13 @@ class Args:
     out: str = field(default="runs/rllib", metadata={"help": "output folder (resumed if present)"})
     env_runners: int = field(default=1, metadata={"help": "remote env runners (0: in-process)"})
     envs_per_runner: int = field(default=1, metadata={"help": "env copies per runner"})
+    batched: int = field(
+        default=0,
+        metadata={
+            "help": "macro mode: each runner steps its copies in this many processes, only "
+            "deciding agents observing (0: RLlib's own vector env)"
+        },
+    )
     address: str = field(default="", metadata={"help": "Ray cluster (else RAY_ADDRESS/local)"})
     seed: int = field(default=1, metadata={"help": "training seed"})
     shared: bool = field(default=False, metadata={"help": "one policy for every agent"})
@@ -110,6 +117,9 @@ def parse_args(argv: list[str] | None) -> Args:
             integer("--" + name.replace("_", "-"), getattr(args, name), low=1)
         integer("--env-runners", args.env_runners, low=0)
         integer("--envs-per-runner", args.envs_per_runner, low=1)
+        integer("--batched", args.batched, low=0)
+        if args.batched and args.action_mode != "macro":
+            raise ValueError("--batched: macro mode only")
     except ValueError as exc:
         parser.error(str(exc))
     return args
@@ -163,6 +173,13 @@ def main(argv: list[str] | None = None) -> Path:
         gamma=args.gamma,
         seed=args.seed,
     )
+    if args.batched:
+        from gatherzoo.learning.rllib_batched import batched_config
+
+        config = batched_config(
+            config, args.batched, scenario=scenario, action_mode="macro", macro=macro,
+            reward_scale=scale,
+        )  # fmt: skip
     algo = config.build_algo()
     checkpoint = out / "checkpoint"
     progress_csv = out / "progress.csv"
