@@ -14,10 +14,12 @@ for any name that ends in ``.zip``.
 
 from __future__ import annotations
 
+import base64
+import contextlib
 import json
 import math
 import zipfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -225,30 +227,45 @@ def check_policy(path: str | Path, *, trust: bool = False) -> PolicySettings:
 
 
 def load_model(path: str | Path, *, trust: bool = False) -> tuple[Any, PolicySettings]:
-    """The SB3 model (MaskablePPO or PPO, by its settings) and settings of a policy file (hash
-    checked unless ``trust``)."""
+    """The model and settings of a policy file (hash checked unless ``trust``): a PPO or a
+    MaskablePPO, by its settings, or a :class:`~gatherzoo.learning.sb3_batched.DecisionPPO`
+    for one trained with it."""
     p = Path(path)
     settings = check_policy(p, trust=trust)
+    own = _own_classes(p)
     if settings.algorithm == "PPO":
         from stable_baselines3 import PPO
 
-        return PPO.load(p, device="cpu", custom_objects=_own_classes(p)), settings
+        return PPO.load(p, device="cpu", custom_objects=own), settings
+    if own.get("rollout_buffer_class") is not None and (
+        own["rollout_buffer_class"].__name__ == "DecisionBuffer"
+    ):
+        from gatherzoo.learning.sb3_batched import DecisionPPO
+
+        return DecisionPPO.load(p, device="cpu", custom_objects=own), settings
     from sb3_contrib import MaskablePPO
 
-    return MaskablePPO.load(p, device="cpu", custom_objects=_own_classes(p)), settings
+    return MaskablePPO.load(p, device="cpu", custom_objects=own), settings
 
 
 def _own_classes(path: Path) -> dict[str, Any]:
     """This package's classes that SB3 pickled by module path, given by their current home.
 
     SB3 saves a model's ``rollout_buffer_class`` by reference; a zip trained with
-    :class:`~gatherzoo.learning.smdp.SMDPRolloutBuffer` names the module that held it then. The
-    ``data`` member is JSON: reading it unpickles nothing.
+    :class:`~gatherzoo.learning.smdp.SMDPRolloutBuffer` may name the module that held it then,
+    one trained by :class:`~gatherzoo.learning.sb3_batched.DecisionPPO` names
+    ``DecisionBuffer``. The ``data`` member is JSON and the class's pickle is read as bytes:
+    nothing is unpickled here.
     """
     with zipfile.ZipFile(path) as z:
         data = json.loads(z.read("data")) if "data" in z.namelist() else {}
     item = data.get("rollout_buffer_class") if isinstance(data, dict) else None
     if isinstance(item, dict) and str(item.get("__module__", "")).startswith("gatherzoo."):
+        raw = base64.b64decode(str(item.get(":serialized:", "")))
+        if b"DecisionBuffer" in raw:
+            from gatherzoo.learning.sb3_batched import DecisionBuffer
+
+            return {"rollout_buffer_class": DecisionBuffer}
         from gatherzoo.learning.smdp import SMDPRolloutBuffer
 
         return {"rollout_buffer_class": SMDPRolloutBuffer}
@@ -283,14 +300,32 @@ class LearnedPolicy(Policy):
             from gatherzoo.learning.sb3 import ModelPolicy
 
             self._inner = ModelPolicy(model, deterministic=det)
+        self.observes = self._inner.observes
         self._geodesic: GeodesicFeatures | None = None
         self._rng_state = torch.get_rng_state()
 
+    @contextlib.contextmanager
+    def _own_rng(self) -> Iterator[None]:
+        """Run the model on this policy's torch RNG state; the global one is left as it was."""
+        import torch
+
+        with torch.random.fork_rng(devices=[]):
+            torch.set_rng_state(self._rng_state)
+            yield
+            self._rng_state = torch.get_rng_state()
+
     def _choose(self, obs: np.ndarray, masks: np.ndarray, idx: np.ndarray) -> np.ndarray:
-        acts, _ = self.model.predict(
-            obs, deterministic=self.settings.deterministic, action_masks=masks.astype(bool)
-        )
-        return np.asarray(acts, dtype=np.int64)
+        """One forward pass for all deciding agents: the masked distribution of the model's
+        policy, sampled (or its mode), as ``model.predict`` computes it without its checks."""
+        import torch
+
+        policy = self.model.policy
+        with self._own_rng(), torch.no_grad():
+            dist = policy.get_distribution(
+                torch.as_tensor(obs, device=policy.device), action_masks=masks.astype(bool)
+            )
+            acts = dist.get_actions(deterministic=self.settings.deterministic)
+        return np.asarray(acts.cpu().numpy(), dtype=np.int64)
 
     def reset_options(self, scenario: Scenario) -> dict[str, Any]:
         if self.settings.roles == "workers":
@@ -311,15 +346,12 @@ class LearnedPolicy(Policy):
         self._inner.reset(env, seed)
 
     def act(self, observations: Observations, infos: Mapping[str, Any]) -> dict[str, int]:
-        import torch
-
-        with torch.random.fork_rng(devices=[]):
-            torch.set_rng_state(self._rng_state)
+        if self.settings.action_mode == "macro":  # the chooser keeps to the policy's RNG
+            return self._inner.act(observations, infos)
+        with self._own_rng():
             if self._geodesic is not None and observations:
                 observations = self._augment(self._geodesic, observations)
-            out = self._inner.act(observations, infos)
-            self._rng_state = torch.get_rng_state()
-        return out
+            return self._inner.act(observations, infos)
 
     @staticmethod
     def _augment(geo: GeodesicFeatures, observations: Observations) -> dict[str, AgentObservation]:
