@@ -213,7 +213,10 @@ def test_new_configs_use_grid_paths_and_saved_policies_keep_fmm():
     assert saved_config({"k": 4, "paths": "grid"}).paths == "grid"
     zips = sorted((ROOT / "policies").glob("*.zip"))
     macro = [read_settings(p) for p in zips if read_settings(p).action_mode == "macro"]
-    assert macro and all(s.macro_config().paths == "fmm" for s in macro)
+    # A policy saved before the grid paths records none and runs on FMM paths, as trained;
+    # one trained on grid paths records them.
+    assert all(s.macro_config().paths == s.macro.get("paths", "fmm") for s in macro)
+    assert {s.macro_config().paths for s in macro} == {"fmm", "grid"}
     for card in sorted((ROOT / "policies").glob("*/gatherzoo.json")):
         assert saved_config(json.loads(card.read_text())["macro"]).paths == "fmm"
     with pytest.raises(ValueError, match=r"MacroConfig paths 'astar': expected one of"):
